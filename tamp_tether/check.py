@@ -1,0 +1,195 @@
+"""`tamp-tether check`: which master hand can grasp the tool at each task pose.
+
+For every named pose in the task (start, then goals), for each master arm, every
+grasp is tried: IK at the grasp and at the pre-grasp (backed off along the
+approach axis), each collision-free with the tool resting there. The tool at
+each pose is also checked: it must rest on the table (lowest point at the table
+top, inside its edges) and collide with nothing while the robots are at home.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4
+from tamp_tether.task.grasps import Grasp, sample_grasps
+from tamp_tether.world.collision import Contact, Scene
+from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.world import World
+
+
+@dataclass(frozen=True)
+class CheckOptions:
+    """Attributes:
+    pregrasp_distance: Back-off along the approach axis [m].
+    rest_tolerance: Allowed gap or penetration between tool and table [m].
+    ik_restarts: Random restarts per IK.
+    """
+
+    pregrasp_distance: float = 0.08
+    rest_tolerance: float = 2e-3
+    ik_restarts: int = 2
+
+
+@dataclass(frozen=True)
+class GraspReach:
+    """Reach of one grasp by one arm (both IK solutions when feasible)."""
+
+    grasp: Grasp
+    q_grasp: NDArray[np.float64]
+    q_pregrasp: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class HandReport:
+    """Attributes:
+    arm: e.g. ``master.rarm``.
+    feasible: Feasible grasps with their IK solutions.
+    tried: Grasps tried.
+    failures: Why the others failed (reason -> count), e.g. ``no IK at grasp``.
+    """
+
+    arm: str
+    feasible: tuple[GraspReach, ...]
+    tried: int
+    failures: dict[str, int]
+
+    @property
+    def reachable(self) -> bool:
+        return bool(self.feasible)
+
+
+@dataclass(frozen=True)
+class PoseReport:
+    """Attributes:
+    name: Pose name; role: ``start`` or ``goal N``.
+    T_world_tool: The pose.
+    rest_problem: Why the tool does not rest on the table there ("" if it does).
+    contacts: What the resting tool collides with (robots at home).
+    hands: One report per master arm.
+    """
+
+    name: str
+    role: str
+    T_world_tool: Mat4
+    rest_problem: str
+    contacts: tuple[Contact, ...]
+    hands: tuple[HandReport, ...]
+
+    @property
+    def ok(self) -> bool:
+        return not self.rest_problem and not self.contacts and any(h.reachable
+                                                                      for h in self.hands)
+
+    def reachable_arms(self) -> list[str]:
+        return [h.arm for h in self.hands if h.reachable]
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    scenario: str
+    poses: tuple[PoseReport, ...] = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        return all(p.ok for p in self.poses)
+
+
+def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
+    pts = (T_world_tool[:3, :3] @ world.tool.hull_points.T).T + T_world_tool[:3, 3]
+    low = float(pts[:, 2].min())
+    gap = low - world.table.top
+    if abs(gap) > tol:
+        side = "above" if gap > 0 else "below"
+        return f"lowest tool point {abs(gap) * 1000:.1f} mm {side} the table top"
+    (x0, x1), (y0, y1) = world.table.x_range, world.table.y_range
+    if not (x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1 and y0 <= pts[:, 1].min()
+            and pts[:, 1].max() <= y1):
+        return "tool not inside the table edges"
+    return ""
+
+
+def reach_grasp(world: World, arm: str, grasp: Grasp, T_world_tool: Mat4,
+                options: CheckOptions, rng: np.random.Generator) -> tuple[GraspReach | None, str]:
+    """IK + collision for one grasp of a resting tool; (reach, "") or (None, reason)."""
+    kin = world.kin
+    T_tcp = T_world_tool @ grasp.T_tool_tcp
+    if T_tcp[2, 2] > 0.3:
+        return None, "approach from below the table"
+    frame = kin.arms[arm].tcp_frame
+    ik_opt = IKOptions(restarts=options.ik_restarts)
+    res = world.ik.solve(world.home, [PoseTarget(frame, T_tcp)], [arm], ik_opt, rng)
+    if not res.converged:
+        return None, "no IK at grasp"
+    scene = Scene(tool=T_world_tool, tool_holders=frozenset({arm}), tool_resting=True)
+    if world.collision.in_collision(res.q, scene):
+        c = world.collision.contacts(res.q, scene)
+        return None, f"collision at grasp ({c[0]})" if c else "collision at grasp"
+    T_pre = T_tcp.copy()
+    T_pre[:3, 3] -= options.pregrasp_distance * T_tcp[:3, 2]
+    pre = world.ik.solve(res.q, [PoseTarget(frame, T_pre)], [arm], IKOptions(), rng)
+    if not pre.converged:
+        return None, "no IK at pre-grasp"
+    free = Scene(tool=T_world_tool, tool_resting=True)
+    if world.collision.in_collision(pre.q, free):
+        c = world.collision.contacts(pre.q, free)
+        return None, f"collision at pre-grasp ({c[0]})" if c else "collision at pre-grasp"
+    return GraspReach(grasp, res.q, pre.q), ""
+
+
+def check_scenario(world: World, options: CheckOptions | None = None) -> CheckReport:
+    """Reachability and collision report for every pose of the task."""
+    opt = options or CheckOptions()
+    sc = world.scenario
+    rng = np.random.default_rng(sc.planner.seed)
+    arms = world.arms_of("master")
+    grasps = {arm: sample_grasps(world, arm) for arm in arms}
+    roles: dict[str, str] = {sc.task.start: "start"}
+    for i, g in enumerate(sc.task.goals):
+        roles[g] = (roles[g] + ", " if g in roles else "") + f"goal {i + 1}"
+    reports = []
+    for name, role in roles.items():
+        T = sc.tool_pose(name)
+        rest = _rest_problem(world, T, opt.rest_tolerance)
+        contacts = tuple(world.collision.contacts(world.home, Scene(tool=T, tool_resting=True)))
+        hands = []
+        for arm in arms:
+            feasible, why = [], Counter()
+            for g in grasps[arm]:
+                reach, reason = reach_grasp(world, arm, g, T, opt, rng)
+                if reach is not None:
+                    feasible.append(reach)
+                else:
+                    why[reason.split(" (")[0]] += 1
+            hands.append(HandReport(arm, tuple(feasible), len(grasps[arm]), dict(why)))
+        reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
+    return CheckReport(sc.source, tuple(reports))
+
+
+def format_report(report: CheckReport) -> str:
+    """The text `tamp-tether check` prints."""
+    lines = [f"scenario: {report.scenario}"]
+    for p in report.poses:
+        xyz = ", ".join(f"{v:.3f}" for v in p.T_world_tool[:3, 3])
+        lines.append(f"{p.name} ({p.role}) at [{xyz}] m:")
+        for h in p.hands:
+            side = h.arm.split(".")[1]
+            if h.reachable:
+                lines.append(f"  {side}: graspable ({len(h.feasible)}/{h.tried} grasps)")
+            else:
+                top = ", ".join(f"{r}: {n}" for r, n in sorted(h.failures.items(),
+                                                              key=lambda kv: -kv[1]))
+                lines.append(f"  {side}: NOT graspable ({top})")
+        if p.rest_problem:
+            lines.append(f"  tool: does not rest on the table: {p.rest_problem}")
+        for c in p.contacts:
+            lines.append(f"  tool: COLLIDES {c}")
+        verdict = "ok" if p.ok else "PROBLEM"
+        arms = ", ".join(a.split(".")[1] for a in p.reachable_arms()) or "none"
+        lines.append(f"  -> {verdict}: graspable by {arms}")
+    lines.append("check: all poses fine" if report.ok else "check: problems found")
+    return "\n".join(lines)

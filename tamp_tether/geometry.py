@@ -1,0 +1,91 @@
+"""Pose helpers. Poses are 4x4 homogeneous matrices named ``T_a_b``: the pose
+of frame b expressed in frame a, so ``p_a = T_a_b @ p_b``."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+Mat4 = NDArray[np.float64]
+
+
+def rpy_matrix(rpy: tuple[float, float, float] | NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation from roll, pitch, yaw [rad] (URDF convention: R = Rz(y) Ry(p) Rx(r))."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def matrix_rpy(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Inverse of :func:`rpy_matrix` (yaw-pitch-roll extraction) [rad]."""
+    p = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
+    if abs(np.cos(p)) < 1e-9:
+        return np.array([0.0, p, np.arctan2(-R[0, 1], R[1, 1])])
+    return np.array([np.arctan2(R[2, 1], R[2, 2]), p, np.arctan2(R[1, 0], R[0, 0])])
+
+
+def pose(xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)) -> Mat4:
+    """4x4 pose from a translation [m] and roll-pitch-yaw [rad]."""
+    T = np.eye(4)
+    T[:3, :3] = rpy_matrix(rpy)
+    T[:3, 3] = xyz
+    return T
+
+
+def inv(T: Mat4) -> Mat4:
+    """Inverse of a rigid transform."""
+    Ti = np.eye(4)
+    Ti[:3, :3] = T[:3, :3].T
+    Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
+    return Ti
+
+
+def rot_z(a: float) -> Mat4:
+    return pose(rpy=(0.0, 0.0, a))
+
+
+def rotation_angle(R: NDArray[np.float64]) -> float:
+    """Angle [rad] of a rotation matrix."""
+    c = (np.trace(R) - 1.0) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def pose_error(T_a: Mat4, T_b: Mat4) -> tuple[float, float]:
+    """(position error [m], orientation error [rad]) between two poses."""
+    dp = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+    return dp, rotation_angle(T_a[:3, :3].T @ T_b[:3, :3])
+
+
+def segment_pose(p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[Mat4, float]:
+    """Pose of a capsule whose axis (local z) joins p0 to p1, and its half length [m].
+
+    Written with scalar arithmetic: it runs once per cable segment per collision
+    query, where numpy's per-call overhead would dominate.
+    """
+    x0, y0, z0 = float(p0[0]), float(p0[1]), float(p0[2])
+    dx, dy, dz = float(p1[0]) - x0, float(p1[1]) - y0, float(p1[2]) - z0
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
+    T = np.eye(4)
+    T[0, 3], T[1, 3], T[2, 3] = x0 + dx / 2, y0 + dy / 2, z0 + dz / 2
+    if n < 1e-12:
+        return T, 0.0
+    zx, zy, zz = dx / n, dy / n, dz / n
+    # x axis = normalize(a x z) with a = e_x, or e_y when z is close to e_x
+    if abs(zx) < 0.9:
+        ax, ay, az = 0.0, -zz, zy
+    else:
+        ax, ay, az = zz, 0.0, -zx
+    m = math.sqrt(ax * ax + ay * ay + az * az)
+    ax, ay, az = ax / m, ay / m, az / m
+    T[:3, :3] = ((ax, zy * az - zz * ay, zx),
+                 (ay, zz * ax - zx * az, zy),
+                 (az, zx * ay - zy * ax, zz))
+    return T, n / 2.0

@@ -1,0 +1,187 @@
+"""Read a scenario YAML file (and the files it extends) into a :class:`Scenario`.
+
+Errors name the file the bad value came from, its dotted key path and what was
+expected. Relative file paths (robot URDFs, meshes, ``extends``) are resolved
+against the file that wrote them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import types
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from tamp_tether.errors import ScenarioError
+from tamp_tether.scenario.convert import convert_dataclass
+from tamp_tether.scenario.schema import Scenario
+
+MAX_EXTENDS_DEPTH = 8
+
+
+def _read_yaml(path: Path, key: str, referrer: str) -> dict[str, Any]:
+    if not path.is_file():
+        where = referrer or str(path)
+        raise ScenarioError(where, key, f"an existing file, not found: {path}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(str(path), "", f"a readable UTF-8 text file ({exc})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        line = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(str(path), "", f"valid YAML{line}", problem) from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(str(path), "", "a YAML mapping at the top level",
+                            type(raw).__name__)
+    return raw
+
+
+def _looks_like_path(model: str) -> bool:
+    return "/" in model or model.endswith(".urdf")
+
+
+def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
+    """Make the file paths that ``raw`` (one file's content) writes absolute."""
+    robots = raw.get("robots")
+    if isinstance(robots, dict):
+        for r in robots.values():
+            if isinstance(r, dict) and isinstance(r.get("model"), str) and _looks_like_path(
+                    r["model"]):
+                r["model"] = str((base / r["model"]).resolve())
+    shape_lists = []
+    if isinstance(raw.get("tool"), dict):
+        shape_lists.append(raw["tool"].get("shapes"))
+    if isinstance(raw.get("workcell"), dict):
+        shape_lists.append(raw["workcell"].get("obstacles"))
+    for shapes in shape_lists:
+        if isinstance(shapes, list):
+            for s in shapes:
+                if isinstance(s, dict) and isinstance(s.get("file"), str):
+                    s["file"] = str((base / s["file"]).resolve())
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any], origins: dict[str, str], file: str,
+           prefix: str = "") -> dict[str, Any]:
+    """Deep-merge mappings (``over`` wins; lists are replaced); record key origins."""
+    out = dict(base)
+    for k, v in over.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v, origins, file, key)
+        else:
+            out[k] = v
+            for stale in [o for o in origins if o == key or o.startswith(key + ".")]:
+                del origins[stale]
+            origins[key] = file
+    return out
+
+
+def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], key: str = "",
+              referrer: str = "") -> dict[str, Any]:
+    path = path.resolve()
+    if path in chain:
+        names = " -> ".join(p.name for p in [*chain, path])
+        raise ScenarioError(str(chain[-1]), "extends", "no cycle of extends", names)
+    if len(chain) >= MAX_EXTENDS_DEPTH:
+        raise ScenarioError(str(path), "extends", f"at most {MAX_EXTENDS_DEPTH} levels")
+    raw = _read_yaml(path, key, referrer)
+    _resolve_paths(raw, path.parent)
+    merged: dict[str, Any] = {}
+    ext = raw.get("extends")
+    if ext is not None:
+        if not isinstance(ext, str) or not ext:
+            raise ScenarioError(str(path), "extends", "a relative path to a YAML file",
+                                repr(ext))
+        merged = _load_raw(path.parent / ext, origins, [*chain, path], "extends", str(path))
+        merged.pop("extends", None)
+    origins.setdefault("", str(path))
+    return _merge(merged, raw, origins, str(path))
+
+
+def _origin_fn(origins: dict[str, str], top: str):
+    def origin(key: str) -> str:
+        k = key
+        while k:
+            if k in origins:
+                return origins[k]
+            k = k.rsplit(".", 1)[0] if "." in k else ""
+            if "[" in k and k not in origins:
+                k = k.split("[", 1)[0]
+        return top
+
+    return origin
+
+
+def _check_cross_fields(sc: Scenario, origin) -> None:
+    """Checks that span several keys."""
+    names = list(sc.task.poses)
+    if sc.task.start not in sc.task.poses:
+        raise ScenarioError(origin("task.start"), "task.start",
+                            f"the name of a pose in task.poses (one of: {', '.join(names)})",
+                            repr(sc.task.start))
+    if not sc.task.goals:
+        raise ScenarioError(origin("task.goals"), "task.goals", "at least one goal", "[]")
+    for i, g in enumerate(sc.task.goals):
+        if g not in sc.task.poses:
+            raise ScenarioError(origin("task.goals"), f"task.goals[{i}]",
+                                f"the name of a pose in task.poses (one of: {', '.join(names)})",
+                                repr(g))
+    shape_sets = [("tool.shapes", sc.tool.shapes), ("workcell.obstacles", sc.workcell.obstacles)]
+    if not sc.tool.shapes:
+        raise ScenarioError(origin("tool.shapes"), "tool.shapes", "at least one shape", "[]")
+    needs = {"box": ("size",), "cylinder": ("radius", "length"), "capsule": ("radius", "length"),
+             "sphere": ("radius",), "mesh": ("file",)}
+    for base, shapes in shape_sets:
+        for i, s in enumerate(shapes):
+            key = f"{base}[{i}]"
+            for field_name in needs[s.shape]:
+                if getattr(s, field_name) is None:
+                    raise ScenarioError(origin(key), f"{key}.{field_name}",
+                                        f"a value for a {s.shape}", "nothing")
+            for other in ("size", "radius", "length", "file"):
+                if other not in needs[s.shape] and getattr(s, other) is not None:
+                    raise ScenarioError(origin(key), f"{key}.{other}",
+                                        f"no '{other}' for a {s.shape} "
+                                        f"(it takes {', '.join(needs[s.shape])})", "a value")
+            if s.file is not None and not Path(s.file).is_file():
+                raise ScenarioError(origin(key), f"{key}.file", "an existing mesh file",
+                                    s.file)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load, merge (``extends``) and validate a scenario file.
+
+    Raises:
+        ScenarioError: naming the file, the key path and what was expected.
+    """
+    path = Path(path)
+    origins: dict[str, str] = {}
+    raw = _load_raw(path, origins, [])
+    top = str(path)
+    origin = _origin_fn(origins, top)
+    raw.pop("extends", None)
+    gadget = raw.get("gadget")
+    params: dict[str, Any] = {}
+    if isinstance(gadget, dict):
+        params = {k: v for k, v in gadget.items() if k != "type"}
+        raw["gadget"] = {k: v for k, v in gadget.items() if k == "type"}
+    if "schema_version" not in raw:
+        raise ScenarioError(top, "schema_version", "schema_version: 1", "nothing")
+    canonical = json.dumps({**raw, "gadget": {**raw.get("gadget", {}), **params}},
+                           sort_keys=True, default=str)
+    sc = convert_dataclass(Scenario, raw, "", origin, source=str(path),
+                           content_hash=hashlib.sha256(canonical.encode()).hexdigest())
+    if params:
+        sc = dataclasses.replace(
+            sc, gadget=dataclasses.replace(sc.gadget, params=types.MappingProxyType(params)))
+    _check_cross_fields(sc, origin)
+    return sc
+

@@ -1,0 +1,198 @@
+"""Grasps of the tool for the master's end effector, in the tool frame.
+
+A grasp is ``T_tool_tcp``: the pose of the hand's TCP frame (z = approach, y =
+jaw closing axis) in the tool frame.
+
+- Parallel gripper: antipodal pairs on the tool's primitives (opposite box faces,
+  diameters of cylinders), rotated about the jaw axis, kept when the jaw opens
+  wide enough and the open gripper does not collide with any tool shape.
+- Suction cup: contact points on flat faces with the approach against the face
+  normal, rotated about it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+
+from tamp_tether.geometry import Mat4, inv
+from tamp_tether.world.shapes import Solid
+from tamp_tether.world.world import Tool, World
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """One way to hold the tool.
+
+    Attributes:
+        index: Position in the grasp list (stable for a given tool and gripper).
+        T_tool_tcp: TCP pose in the tool frame.
+        width: Jaw opening at contact [m] (0 for suction).
+        shape: Name of the tool shape grasped.
+    """
+
+    index: int
+    T_tool_tcp: Mat4
+    width: float
+    shape: str
+
+
+@dataclass(frozen=True)
+class GraspOptions:
+    """Sampling density and margins.
+
+    Attributes:
+        approach_steps: Rotations about the jaw (or suction) axis.
+        positions: Contact positions along the longest free extent of a face.
+        jaw_clearance: Required jaw opening beyond the object width [m].
+        edge_margin: Keep contacts this far inside a face edge [m].
+    """
+
+    approach_steps: int = 8
+    positions: int = 3
+    jaw_clearance: float = 0.01
+    edge_margin: float = 0.02
+
+
+def _frame(origin, y_axis, z_axis) -> Mat4:
+    y = np.asarray(y_axis, float) / np.linalg.norm(y_axis)
+    z = np.asarray(z_axis, float) - np.dot(z_axis, y) * y
+    z /= np.linalg.norm(z)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, origin
+    return T
+
+
+def _perpendicular(v: np.ndarray) -> np.ndarray:
+    a = np.array([1.0, 0.0, 0.0]) if abs(v[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    p = np.cross(v, a)
+    return p / np.linalg.norm(p)
+
+
+def _rotations_about(axis: np.ndarray, steps: int) -> list[np.ndarray]:
+    """Unit vectors perpendicular to ``axis``, evenly spaced."""
+    u = _perpendicular(axis)
+    w = np.cross(axis, u)
+    return [math.cos(a) * u + math.sin(a) * w
+            for a in np.linspace(0.0, 2 * math.pi, steps, endpoint=False)]
+
+
+def _grid(lo: float, hi: float, n: int) -> list[float]:
+    if hi <= lo:
+        return [(lo + hi) / 2]
+    return list(np.linspace(lo, hi, n)) if n > 1 else [(lo + hi) / 2]
+
+
+def _antipodal_candidates(solid: Solid, jaw_max: float, opt: GraspOptions):
+    """(centre, jaw axis, width) triples in the shape's own frame."""
+    g = solid.geometry
+    if isinstance(g, coal.Box):
+        half = np.asarray(g.halfSide)
+        for a in range(3):
+            width = 2 * half[a]
+            if width + opt.jaw_clearance > jaw_max:
+                continue
+            others = [i for i in range(3) if i != a]
+            long_axis = max(others, key=lambda i: half[i])
+            for off in _grid(-half[long_axis] + opt.edge_margin,
+                             half[long_axis] - opt.edge_margin, opt.positions):
+                c = np.zeros(3)
+                c[long_axis] = off
+                for sign in (1.0, -1.0):
+                    axis = np.zeros(3)
+                    axis[a] = sign
+                    yield c, axis, width
+    elif isinstance(g, (coal.Cylinder, coal.Capsule)):
+        width = 2 * g.radius
+        if width + opt.jaw_clearance <= jaw_max:
+            half = g.halfLength
+            for off in _grid(-half + opt.edge_margin, half - opt.edge_margin, opt.positions):
+                for axis in _rotations_about(np.array([0.0, 0.0, 1.0]), opt.approach_steps):
+                    yield np.array([0.0, 0.0, off]), axis, width
+
+
+def _face_candidates(solid: Solid, opt: GraspOptions):
+    """(contact point, outward normal) pairs on flat faces, in the shape frame."""
+    g = solid.geometry
+    if isinstance(g, coal.Box):
+        half = np.asarray(g.halfSide)
+        for a in range(3):
+            others = [i for i in range(3) if i != a]
+            long_axis = max(others, key=lambda i: half[i])
+            for sign in (1.0, -1.0):
+                for off in _grid(-half[long_axis] + opt.edge_margin,
+                                 half[long_axis] - opt.edge_margin, opt.positions):
+                    p = np.zeros(3)
+                    p[a] = sign * half[a]
+                    p[long_axis] = off
+                    n = np.zeros(3)
+                    n[a] = sign
+                    yield p, n
+    elif isinstance(g, coal.Cylinder):
+        for sign in (1.0, -1.0):
+            yield np.array([0.0, 0.0, sign * g.halfLength]), np.array([0.0, 0.0, sign])
+
+
+def _hand_solids(world: World, arm: str) -> list[tuple[coal.CollisionGeometry, Mat4]]:
+    """Collision shapes of an arm's hand, as poses in its TCP frame."""
+    kin, cw = world.kin, world.collision
+    a = kin.arms[arm]
+    model = kin.model
+    tcp = model.frames[kin.frame_id(a.tcp_frame)]
+    T_joint_tcp = tcp.placement.homogeneous
+    out = []
+    for go in cw.geom_model.geometryObjects:
+        if model.frames[go.parentFrame].name == a.hand_link:
+            out.append((go.geometry, inv(T_joint_tcp) @ go.placement.homogeneous))
+    return out
+
+
+def _collides(hand: list[tuple[coal.CollisionGeometry, Mat4]], tool: Tool, T_tool_tcp: Mat4,
+              ignore_within: float = 0.0) -> bool:
+    req, res = coal.CollisionRequest(), coal.CollisionResult()
+    for geom, T_tcp_g in hand:
+        T = T_tool_tcp @ T_tcp_g
+        tf = coal.Transform3s(T[:3, :3], T[:3, 3])
+        for s in tool.solids:
+            res.clear()
+            ts = coal.Transform3s(s.T_parent_shape[:3, :3], s.T_parent_shape[:3, 3])
+            if coal.collide(geom, tf, s.geometry, ts, req, res):
+                if ignore_within <= 0.0:
+                    return True
+                c = res.getContact(0)
+                if c.penetration_depth > ignore_within:
+                    return True
+    return False
+
+
+def sample_grasps(world: World, arm: str, options: GraspOptions | None = None) -> list[Grasp]:
+    """All collision-free grasps of the tool for ``arm``'s end effector.
+
+    The list order is deterministic (shape, contact, axis, approach).
+    """
+    opt = options or GraspOptions()
+    tool = world.tool
+    a = world.kin.arms[arm]
+    params = world.models[a.robot].ee_params
+    hand = _hand_solids(world, arm)
+    grasps: list[Grasp] = []
+    for solid in tool.solids:
+        T_s = solid.T_parent_shape
+        if a.end_effector == "gripper":
+            for c, axis, width in _antipodal_candidates(solid, params["jaw_max"], opt):
+                for approach in _rotations_about(axis, opt.approach_steps):
+                    T = T_s @ _frame(c, axis, approach)
+                    if not _collides(hand, tool, T):
+                        grasps.append(Grasp(len(grasps), T, float(width), solid.name))
+        else:
+            for p, n in _face_candidates(solid, opt):
+                z = -n
+                for y in _rotations_about(z, opt.approach_steps):
+                    T = T_s @ _frame(p + 1e-3 * n, y, z)
+                    # the cup touches the face: only deeper penetration is a collision
+                    if not _collides(hand, tool, T, ignore_within=2e-3):
+                        grasps.append(Grasp(len(grasps), T, 0.0, solid.name))
+    return grasps

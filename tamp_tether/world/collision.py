@@ -1,0 +1,397 @@
+"""Collision geometry of the whole workcell (coal, through Pinocchio) and its queries.
+
+Bodies: every robot link with geometry, the table, the obstacles, the tool, the
+cable slider and up to two cable segments (capsules). Robots move with ``q``;
+the tool, slider and cable are placed per query by a :class:`Scene`. Queries
+are stateless from the caller's view: configuration and scene in, answer out.
+
+Pairs never checked: links of one robot that are adjacent or touch at the home
+pose, bodies that are both fixed to the world, the tool against the hands that
+hold it (and the table while it rests on it), the slider against the hand that
+holds it, the cable against the slider and against the hands declared touching it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4, segment_pose
+from tamp_tether.world.kinematics import Kinematics
+from tamp_tether.world.shapes import Solid
+
+N_CABLE = 2  # cable segment slots: tool -> slider, slider -> source
+
+
+@dataclass(frozen=True)
+class Attached:
+    """A body carried rigidly by an arm: its pose in that arm's TCP frame.
+
+    For a tool held with grasp ``T_tool_tcp`` use ``Attached(arm, inv(T_tool_tcp))``.
+    """
+
+    arm: str
+    T_tcp_body: Mat4
+
+
+Placement = Mat4 | Attached
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Where the movable non-robot bodies are, and who touches what.
+
+    Attributes:
+        tool: T_world_tool, or the arm carrying it, or None (no tool in the scene).
+        tool_holders: Arms whose hand touches the tool (the carrying arm is implied).
+        tool_resting: The tool lies on the table (tool-table contact allowed).
+        slider: T_world_slider, or the arm carrying it, or None.
+        slider_holder: Arm touching a world-placed slider (the carrying arm is implied).
+        cable: Cable segments as (p0, p1) capsule axes in the world [m]; the caller
+            trims the ends where the cable is attached (tool, slider, source).
+        cable_touching: Arms allowed to touch the cable (grabbing it, holding its source).
+    """
+
+    tool: Placement | None = None
+    tool_holders: frozenset[str] = frozenset()
+    tool_resting: bool = False
+    slider: Placement | None = None
+    slider_holder: str | None = None
+    cable: tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...] = ()
+    cable_touching: frozenset[str] = frozenset()
+
+    @property
+    def all_tool_holders(self) -> frozenset[str]:
+        if isinstance(self.tool, Attached):
+            return self.tool_holders | {self.tool.arm}
+        return self.tool_holders
+
+    @property
+    def all_slider_holder(self) -> str | None:
+        return self.slider.arm if isinstance(self.slider, Attached) else self.slider_holder
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A colliding pair, by body name (``master/RARM_J3``, ``table``, ``cable/1``)."""
+
+    body_a: str
+    body_b: str
+
+    def __str__(self) -> str:
+        return f"{self.body_a} <-> {self.body_b}"
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Smallest distance [m] between checked bodies, and the pair attaining it."""
+
+    distance: float
+    body_a: str
+    body_b: str
+
+
+@dataclass
+class _Body:
+    name: str
+    kind: str  # robot | env | tool | slider | cable | probe
+    robot: str = ""
+    joint: int = 0
+    arm_hand: str = ""  # arm name when this geometry belongs to that arm's hand
+    geoms: list[int] = field(default_factory=list)
+
+
+class CollisionWorld:
+    """All collision bodies of the workcell.
+
+    Args:
+        kin: The combined kinematic model (robot geometry comes from its URDF).
+        env: Fixed bodies in the world frame (table, obstacles).
+        tool: Tool shapes in the tool frame.
+        slider_size: Slider box edges [m].
+        cable_radius: Cable radius [m].
+    """
+
+    def __init__(self, kin: Kinematics, env: list[Solid], tool: list[Solid],
+                 slider_size: tuple[float, float, float], cable_radius: float) -> None:
+        self.kin = kin
+        self.model = kin.model
+        self._data = self.model.createData()
+        gm = pin.buildGeomFromUrdfString(self.model, kin.urdf, pin.COLLISION)
+        self.cable_radius = cable_radius
+        self._bodies: list[_Body] = []
+        self._geom_body: list[int] = []
+        hand_of = {a.hand_link: a.name for a in kin.arms.values()}
+        by_link: dict[str, int] = {}
+        for gi, go in enumerate(gm.geometryObjects):
+            link = self.model.frames[go.parentFrame].name
+            if link not in by_link:
+                robot = link.split("/", 1)[0]
+                by_link[link] = len(self._bodies)
+                self._bodies.append(_Body(link, "robot", robot, int(go.parentJoint),
+                                          hand_of.get(link, "")))
+            self._bodies[by_link[link]].geoms.append(gi)
+            self._geom_body.append(by_link[link])
+
+        def add(name: str, kind: str, geom: coal.CollisionGeometry, T: Mat4) -> int:
+            go = pin.GeometryObject(name, 0, 0, pin.SE3(T), geom)
+            gi = gm.addGeometryObject(go)
+            if not self._bodies or self._bodies[-1].name != name:
+                self._bodies.append(_Body(name, kind))
+            self._bodies[-1].geoms.append(gi)
+            self._geom_body.append(len(self._bodies) - 1)
+            return gi
+
+        for s in env:
+            add(s.name, "env", s.geometry, s.T_parent_shape)
+        self._tool_geoms = [add("tool", "tool", s.geometry, s.T_parent_shape) for s in tool]
+        self._T_tool_shapes = [s.T_parent_shape for s in tool]
+        self._slider_geom = add("slider", "slider", coal.Box(*slider_size), np.eye(4))
+        self._cable_geoms = [add(f"cable/{k}", "cable", coal.Capsule(cable_radius, 0.1),
+                                 np.eye(4)) for k in range(N_CABLE)]
+        self._probe_geom = add("probe", "probe", coal.Capsule(cable_radius, 0.1), np.eye(4))
+        self.geom_model = gm
+        self._pairs = self._candidate_pairs()
+        for a, b in self._pairs:
+            gm.addCollisionPair(pin.CollisionPair(a, b))
+        self._pair_bodies = [(self._geom_body[a], self._geom_body[b]) for a, b in self._pairs]
+        self._datas: dict[tuple, pin.GeometryData] = {}
+        self._placed: dict[int, object] = {}  # geometry index -> key of its current placement
+        self._tcp_joint = {a.name: (int(self.model.frames[kin.frame_id(a.tcp_frame)].parentJoint),
+                                    self.model.frames[kin.frame_id(a.tcp_frame)].placement.homogeneous)
+                           for a in kin.arms.values()}
+        self._broadphase: dict[tuple, pin.BroadPhaseManager_DynamicAABBTreeCollisionManager] = {}
+
+    # --- pair selection -----------------------------------------------------
+    def _adjacent(self, ja: int, jb: int) -> bool:
+        parents = self.model.parents
+        return ja == jb or parents[ja] == jb or parents[jb] == ja
+
+    def _candidate_pairs(self) -> list[tuple[int, int]]:
+        """Every pair that can ever matter (static filters only)."""
+        gm = self.geom_model
+        n = len(gm.geometryObjects)
+        bodies = [self._bodies[b] for b in self._geom_body]
+        home_touch = self._touching_at_home()
+        pairs = []
+        for a in range(n):
+            for b in range(a + 1, n):
+                ba, bb = bodies[a], bodies[b]
+                if ba is bb:
+                    continue
+                kinds = {ba.kind, bb.kind}
+                if "probe" in kinds and kinds & {"cable", "slider"}:
+                    continue
+                if kinds == {"cable"}:
+                    continue
+                fixed_a = ba.kind == "env" or (ba.kind == "robot" and ba.joint == 0)
+                fixed_b = bb.kind == "env" or (bb.kind == "robot" and bb.joint == 0)
+                if fixed_a and fixed_b:
+                    continue
+                if ba.kind == bb.kind == "robot" and ba.robot == bb.robot and (
+                        self._adjacent(ba.joint, bb.joint) or (a, b) in home_touch):
+                    continue
+                pairs.append((a, b))
+        return pairs
+
+    def _touching_at_home(self) -> set[tuple[int, int]]:
+        """Geometry pairs of the same robot that touch at the home pose."""
+        gm = pin.buildGeomFromUrdfString(self.model, self.kin.urdf, pin.COLLISION)
+        gm.addAllCollisionPairs()
+        gd = gm.createData()
+        pin.computeCollisions(self.model, self._data, gm, gd, self.kin.home, False)
+        out = set()
+        for k, cp in enumerate(gm.collisionPairs):
+            if gd.collisionResults[k].isCollision():
+                out.add((min(cp.first, cp.second), max(cp.first, cp.second)))
+        return out
+
+    def static_contacts(self) -> list[Contact]:
+        """Collisions between bodies fixed in the world (never checked per query)."""
+        fixed = [gi for gi, b in enumerate(self._geom_body)
+                 if self._bodies[b].kind == "env"
+                 or (self._bodies[b].kind == "robot" and self._bodies[b].joint == 0)]
+        pin.updateGeometryPlacements(self.model, self._data, self.geom_model,
+                                     self._data_for(("static",)), self.kin.home)
+        gd = self._data_for(("static",))
+        out = []
+        req, res = coal.CollisionRequest(), coal.CollisionResult()
+        for i, a in enumerate(fixed):
+            for b in fixed[i + 1:]:
+                ba, bb = self._bodies[self._geom_body[a]], self._bodies[self._geom_body[b]]
+                if ba is bb or (ba.kind == bb.kind == "robot" and ba.robot == bb.robot):
+                    continue
+                res.clear()
+                ga, gb = self.geom_model.geometryObjects[a], self.geom_model.geometryObjects[b]
+                Ta, Tb = gd.oMg[a], gd.oMg[b]
+                if coal.collide(ga.geometry, coal.Transform3s(Ta.rotation, Ta.translation),
+                                gb.geometry, coal.Transform3s(Tb.rotation, Tb.translation),
+                                req, res):
+                    out.append(Contact(ba.name, bb.name))
+        return out
+
+    # --- per-scene pair activation -------------------------------------------
+    def _mode(self, scene: Scene, probe: bool = False) -> tuple:
+        return (scene.tool is not None, scene.all_tool_holders, scene.tool_resting,
+                scene.slider is not None, scene.all_slider_holder, len(scene.cable),
+                scene.cable_touching, probe)
+
+    def _data_for(self, mode: tuple) -> pin.GeometryData:
+        gd = self._datas.get(mode)
+        if gd is not None:
+            return gd
+        gd = pin.GeometryData(self.geom_model)
+        if mode == ("static",):
+            self._datas[mode] = gd
+            return gd
+        tool_on, holders, resting, slider_on, slider_holder, n_cable, touching, probe = mode
+        gd.deactivateAllCollisionPairs()
+        for k, (ia, ib) in enumerate(self._pair_bodies):
+            if self._pair_active(self._bodies[ia], self._bodies[ib], tool_on, holders, resting,
+                                 slider_on, slider_holder, n_cable, touching, probe):
+                gd.activateCollisionPair(k)
+        self._datas[mode] = gd
+        return gd
+
+    @staticmethod
+    def _pair_active(ba: _Body, bb: _Body, tool_on, holders, resting, slider_on, slider_holder,
+                     n_cable, touching, probe) -> bool:
+        kinds = {ba.kind, bb.kind}
+        if probe:
+            if "probe" not in kinds:
+                return False
+        elif "probe" in kinds:
+            return False
+        if "tool" in kinds and not tool_on:
+            return False
+        if "slider" in kinds and not slider_on:
+            return False
+        for b, o in ((ba, bb), (bb, ba)):
+            if b.kind == "cable" and int(b.name.split("/")[1]) >= n_cable:
+                return False
+            if b.kind == "tool":
+                if o.arm_hand and o.arm_hand in holders:
+                    return False
+                if resting and o.kind == "env" and o.name == "table":
+                    return False
+            if b.kind == "slider" and o.arm_hand and o.arm_hand == slider_holder:
+                return False
+            if b.kind in ("cable", "probe") and o.arm_hand and o.arm_hand in touching:
+                return False
+        return not ("cable" in kinds and "slider" in kinds)
+
+    # --- placing the scene ------------------------------------------------------
+    def _place(self, q: NDArray[np.float64], scene: Scene, gd: pin.GeometryData) -> None:
+        self._place_movable(scene)
+        pin.updateGeometryPlacements(self.model, self._data, self.geom_model, gd, q)
+
+    def _place_movable(self, scene: Scene) -> None:
+        if scene.tool is not None:
+            for gi, T in zip(self._tool_geoms, self._T_tool_shapes, strict=True):
+                self._put(gi, scene.tool, T)
+        if scene.slider is not None:
+            self._put(self._slider_geom, scene.slider, None)
+        for gi, (p0, p1) in zip(self._cable_geoms, scene.cable, strict=False):
+            self._set_capsule(gi, p0, p1, self.cable_radius)
+
+    def _put(self, gi: int, where: Placement, T_body_shape: Mat4 | None) -> None:
+        """Place geometry gi (a shape of a movable body) in the geometry model.
+
+        World-placed bodies hang from the universe joint; carried bodies from the
+        carrying arm's last joint, so Pinocchio moves them with q. The model is
+        only written when the placement changed.
+        """
+        if isinstance(where, Attached):
+            key: object = (where.arm, where.T_tcp_body.tobytes())
+        else:
+            key = where.tobytes()
+        if self._placed.get(gi) == key:
+            return
+        go = self.geom_model.geometryObjects[gi]
+        if isinstance(where, Attached):
+            joint, T_joint_tcp = self._tcp_joint[where.arm]
+            T = T_joint_tcp @ where.T_tcp_body
+        else:
+            joint, T = 0, where
+        if T_body_shape is not None:
+            T = T @ T_body_shape
+        go.parentJoint = joint
+        go.placement = pin.SE3(T)
+        self._placed[gi] = key
+
+    def _set_capsule(self, gi: int, p0, p1, radius: float) -> None:
+        T, half = segment_pose(p0, p1)
+        go = self.geom_model.geometryObjects[gi]
+        cap = go.geometry
+        if cap.halfLength != half or cap.radius != radius:
+            cap.halfLength = half
+            cap.radius = radius
+            cap.computeLocalAABB()
+        go.placement = pin.SE3(T)
+        self._placed.pop(gi, None)
+
+    # --- queries ------------------------------------------------------------------
+    def in_collision(self, q: NDArray[np.float64], scene: Scene = Scene()) -> bool:
+        """True if any checked pair collides.
+
+        Broad phase (a dynamic AABB tree) and narrow phase run in one Pinocchio call
+        that also does the forward kinematics; movable bodies are re-placed only when
+        the scene moved them.
+        """
+        mode = self._mode(scene)
+        gd = self._data_for(mode)
+        bp = self._broadphase.get(mode)
+        if bp is None:
+            bp = self._broadphase[mode] = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+                self.model, self.geom_model, gd)
+        self._place_movable(scene)
+        return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+
+    def contacts(self, q: NDArray[np.float64], scene: Scene = Scene()) -> list[Contact]:
+        """Every colliding pair, by body name (empty when collision-free)."""
+        gd = self._data_for(self._mode(scene))
+        self._place(q, scene, gd)
+        if not pin.computeCollisions(self.geom_model, gd, False):
+            return []
+        seen: dict[tuple[str, str], None] = {}
+        active = gd.activeCollisionPairs
+        for k, (ia, ib) in enumerate(self._pair_bodies):
+            if active[k] and gd.collisionResults[k].isCollision():
+                seen[(self._bodies[ia].name, self._bodies[ib].name)] = None
+        return [Contact(a, b) for a, b in seen]
+
+    def clearance(self, q: NDArray[np.float64], scene: Scene = Scene()) -> Clearance:
+        """Smallest distance between checked pairs (negative or 0 when in contact)."""
+        gd = self._data_for(self._mode(scene))
+        self._place(q, scene, gd)
+        return self._min_distance(gd)
+
+    def segment_clearance(self, q: NDArray[np.float64], scene: Scene, p0, p1,
+                          radius: float | None = None) -> Clearance:
+        """Distance [m] from a capsule (axis p0 -> p1, given radius, default the cable's)
+        to every body a cable segment is checked against in this scene."""
+        gd = self._data_for(self._mode(scene, probe=True))
+        self._set_capsule(self._probe_geom, p0, p1,
+                          self.cable_radius if radius is None else radius)
+        self._place(q, scene, gd)
+        return self._min_distance(gd)
+
+    def _min_distance(self, gd: pin.GeometryData) -> Clearance:
+        k = pin.computeDistances(self.geom_model, gd)
+        if not any(gd.activeCollisionPairs):
+            return Clearance(float("inf"), "", "")
+        ia, ib = self._pair_bodies[k]
+        d = gd.distanceResults[k].min_distance
+        return Clearance(float(d), self._bodies[ia].name, self._bodies[ib].name)
+
+    # --- introspection ----------------------------------------------------------------
+    @property
+    def body_names(self) -> list[str]:
+        return [b.name for b in self._bodies]
+
+    def n_active_pairs(self, scene: Scene = Scene()) -> int:
+        return int(sum(self._data_for(self._mode(scene)).activeCollisionPairs))

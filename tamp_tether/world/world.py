@@ -1,0 +1,165 @@
+"""The World: kinematics, collision geometry and IK of a scenario's workcell.
+
+``build_world(scenario)`` is the second stage of the pipeline. The World holds
+no configuration: every query takes ``q`` (and a :class:`Scene`) explicitly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.errors import RobotModelError, ScenarioError, WorldError
+from tamp_tether.geometry import Mat4, pose
+from tamp_tether.scenario.schema import Scenario, Shape
+from tamp_tether.world.collision import CollisionWorld, Scene
+from tamp_tether.world.ik import IKSolver
+from tamp_tether.world.kinematics import Kinematics
+from tamp_tether.world.robot_model import RobotModel, load_robot_model
+from tamp_tether.world.shapes import Solid, solid_from_shape
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Tool:
+    """The tethered tool, in its own frame.
+
+    Attributes:
+        name: Tool name.
+        solids: Collision shapes placed in the tool frame.
+        hull_points: Points whose convex hull bounds the tool [m].
+        mass: [kg]
+        com: Centre of mass in the tool frame [m].
+        T_tool_attach: Cable attach frame (z = cable exit direction).
+    """
+
+    name: str
+    solids: tuple[Solid, ...]
+    hull_points: NDArray[np.float64]
+    mass: float
+    com: NDArray[np.float64]
+    T_tool_attach: Mat4
+
+
+@dataclass(frozen=True)
+class TableGeometry:
+    top: float
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+
+
+class World:
+    """Everything the planner queries about the workcell.
+
+    Attributes:
+        scenario: The scenario it was built from.
+        kin: Forward kinematics of all robots.
+        collision: Collision queries.
+        ik: Inverse kinematics.
+        tool: The tool model.
+        table: Table surface bounds.
+        models: Robot models by role.
+    """
+
+    def __init__(self, scenario: Scenario, kin: Kinematics, collision: CollisionWorld,
+                 ik: IKSolver, tool: Tool, table: TableGeometry,
+                 models: dict[str, RobotModel]) -> None:
+        self.scenario = scenario
+        self.kin = kin
+        self.collision = collision
+        self.ik = ik
+        self.tool = tool
+        self.table = table
+        self.models = models
+
+    @property
+    def home(self) -> NDArray[np.float64]:
+        """Home configuration (a copy)."""
+        return self.kin.home.copy()
+
+    def arms_of(self, robot: str) -> list[str]:
+        return [a for a, arm in self.kin.arms.items() if arm.robot == robot]
+
+    def held_tool_pose(self, q: NDArray[np.float64], arm: str, T_tool_tcp: Mat4) -> Mat4:
+        """T_world_tool for a tool held by ``arm`` with grasp ``T_tool_tcp``."""
+        return self.kin.tcp_pose(q, arm) @ np.linalg.inv(T_tool_tcp)
+
+
+def _table_solid(sc: Scenario) -> Solid:
+    t = sc.workcell.table
+    shape = Shape(shape="box", size=t.size, name="table")
+    solid = solid_from_shape(shape, "table")
+    T = pose((t.center[0], t.center[1], t.top - t.size[2] / 2))
+    return Solid("table", solid.geometry, T, (T[:3, :3] @ solid.hull_points.T).T + T[:3, 3])
+
+
+def build_tool(sc: Scenario) -> Tool:
+    solids = tuple(solid_from_shape(s, f"{sc.tool.name}/{i}")
+                   for i, s in enumerate(sc.tool.shapes))
+    hull = np.vstack([s.hull_points for s in solids])
+    return Tool(sc.tool.name, solids, hull, sc.tool.mass, np.array(sc.tool.com),
+                sc.tool.cable_attach.matrix())
+
+
+def _load_models(sc: Scenario) -> dict[str, tuple[RobotModel, Mat4]]:
+    out = {}
+    specs = {"master": sc.robots.master, "assistant": sc.robots.assistant}
+    for role, spec in specs.items():
+        if spec is None:
+            continue
+        try:
+            model = load_robot_model(spec.model, spec.end_effector)
+        except RobotModelError as exc:
+            raise ScenarioError(sc.source, f"robots.{role}.model",
+                                "an installed robot model or a URDF path", str(exc)) from None
+        joints = {j.get("name") for j in model.urdf.iter("joint") if j.get("type") != "fixed"}
+        for jn in spec.home:
+            if jn not in joints:
+                names = ", ".join(sorted(joints))
+                raise ScenarioError(sc.source, f"robots.{role}.home.{jn}",
+                                    f"a joint of {model.name} (one of: {names})", repr(jn))
+        out[role] = (model, spec.base.matrix())
+    return out
+
+
+def build_world(sc: Scenario) -> World:
+    """Build the World of a scenario.
+
+    Raises:
+        ScenarioError: a robot model is missing or a home joint is unknown.
+        WorldError: the fixed scene is impossible (the table cuts a robot base) or a
+            robot collides at its home pose.
+    """
+    robots = _load_models(sc)
+    overrides = {"master": dict(sc.robots.master.home)}
+    if sc.robots.assistant is not None:
+        overrides["assistant"] = dict(sc.robots.assistant.home)
+    try:
+        kin = Kinematics(robots, overrides)
+    except RobotModelError as exc:
+        raise ScenarioError(sc.source, "robots.*.home", "home joint values inside the limits",
+                            str(exc)) from None
+    env = [_table_solid(sc)] + [
+        dataclasses.replace(solid_from_shape(s, ""), name=f"obstacle/{s.name or i}")
+        for i, s in enumerate(sc.workcell.obstacles)]
+    tool = build_tool(sc)
+    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius)
+    static = collision.static_contacts()
+    if static:
+        raise WorldError(f"{sc.source}: fixed bodies intersect: "
+                         + "; ".join(str(c) for c in static))
+    home_contacts = collision.contacts(kin.home, Scene())
+    if home_contacts:
+        raise WorldError(f"{sc.source}: robots collide at their home pose: "
+                         + "; ".join(str(c) for c in home_contacts))
+    t = sc.workcell.table
+    table = TableGeometry(t.top, (t.center[0] - t.size[0] / 2, t.center[0] + t.size[0] / 2),
+                          (t.center[1] - t.size[1] / 2, t.center[1] + t.size[1] / 2))
+    ik = IKSolver(kin)
+    log.debug("world: %d joints, %d bodies", kin.nq, len(collision.body_names))
+    return World(sc, kin, collision, ik, tool, table, {r: m for r, (m, _) in robots.items()})
