@@ -1,4 +1,4 @@
-# Table I, task i: goals 1, 4, 3.
+# Table I, task i: goals 1, 4, 3 (Sanchez et al. 2020).
 extends: workcell.yaml
 name: task_i
 task:

@@ -17,14 +17,14 @@ robots:
 workcell:
   table:
     top: 0.915
-    center: [0.6, 0.0]
-    size: [0.7, 1.2, 0.05]
+    center: [0.55, 0.0]
+    size: [0.8, 1.2, 0.05]
 tool:
   name: screwdriver
   # Tool frame: centre of the body; x towards the bit; the cable leaves the back (-x).
   shapes:
     - {name: body, shape: box, size: [0.18, 0.05, 0.04]}
-    - {name: bit, shape: cylinder, radius: 0.006, length: 0.07,
+    - {name: bit, shape: cylinder, radius: 0.006, length: 0.07, graspable: false,
        pose: {xyz: [0.125, 0, 0], rpy: [0, 90 deg, 0]}}
   mass: 1.0
   com: [0.01, 0.0, 0.0]
@@ -42,14 +42,15 @@ gadget:
 task:
   # T_world_tool of the tool resting on the table (body face down: z = top + 0.02).
   poses:
-    start: {xyz: [0.40, -0.30, 0.935], rpy: [0, 0, 0]}
-    goal1: {xyz: [0.45, -0.10, 0.935], rpy: [0, 0, 30 deg]}
-    goal2: {xyz: [0.35, -0.15, 0.935], rpy: [0, 0, -60 deg]}
-    goal3: {xyz: [0.50, -0.25, 0.935], rpy: [0, 0, 90 deg]}
-    goal4: {xyz: [0.40, 0.30, 0.935], rpy: [0, 0, 0]}
-    goal5: {xyz: [0.50, 0.25, 0.935], rpy: [0, 0, 45 deg]}
+    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 0]}        # right hand only
+    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
+    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
+    # bit towards the robot: no right-hand grasp feasible at the start works here
+    goal3: {xyz: [0.40, -0.30, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
+    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 0]}         # left hand only
+    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 90 deg]}    # left hand only
   start: start
-  goals: [goal1]
+  goals: [goal1, goal2, goal3, goal4, goal5]
 planner:
   seed: 0
   time_limit: 60

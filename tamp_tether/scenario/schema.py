@@ -71,6 +71,8 @@ class Shape:
     file: str | None = spec("mesh file (STL, OBJ, DAE), relative to the YAML file",
                             default=None)
     scale: float = spec("mesh scale factor to metres", default=1.0, gt=0.0)
+    graspable: bool = spec("tool shapes only: whether grasps may be sampled on it",
+                           default=True)
 
 
 @dataclass(frozen=True)

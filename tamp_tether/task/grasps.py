@@ -51,8 +51,8 @@ class GraspOptions:
         edge_margin: Keep contacts this far inside a face edge [m].
     """
 
-    approach_steps: int = 8
-    positions: int = 3
+    approach_steps: int = 12
+    positions: int = 5
     jaw_clearance: float = 0.01
     edge_margin: float = 0.02
 
@@ -180,6 +180,8 @@ def sample_grasps(world: World, arm: str, options: GraspOptions | None = None) -
     hand = _hand_solids(world, arm)
     grasps: list[Grasp] = []
     for solid in tool.solids:
+        if not solid.graspable:
+            continue
         T_s = solid.T_parent_shape
         if a.end_effector == "gripper":
             for c, axis, width in _antipodal_candidates(solid, params["jaw_max"], opt):

@@ -29,6 +29,7 @@ class Solid:
     geometry: coal.CollisionGeometry
     T_parent_shape: Mat4
     hull_points: NDArray[np.float64]
+    graspable: bool = True
 
 
 def _circle_points(radius: float, z_values: list[float], n: int = 24) -> np.ndarray:
@@ -64,4 +65,4 @@ def solid_from_shape(shape: Shape, default_name: str) -> Solid:
         geom = loader.load(shape.file, np.full(3, shape.scale))
         local = np.array(geom.vertices()) if hasattr(geom, "vertices") else np.zeros((0, 3))
     pts = (T[:3, :3] @ np.asarray(local, float).T).T + T[:3, 3]
-    return Solid(name, geom, T, pts)
+    return Solid(name, geom, T, pts, shape.graspable)

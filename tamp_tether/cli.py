@@ -1,0 +1,84 @@
+"""The ``tamp-tether`` command line.
+
+Exit codes: 0 success; 1 the input is well-formed but the task is not feasible
+(unreachable or colliding pose, no plan); 2 bad input (scenario file, robot
+model, gadget); 3 internal error (a bug: rerun with ``--debug``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from collections.abc import Callable, Sequence
+
+from tamp_tether import __version__
+from tamp_tether.errors import TampTetherError
+
+EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from tamp_tether.check import check_scenario, format_report
+    from tamp_tether.scenario import load_scenario
+    from tamp_tether.world import build_world
+
+    scenario = load_scenario(args.scenario)
+    report = check_scenario(build_world(scenario))
+    print(format_report(report))
+    return EXIT_OK if report.ok else EXIT_INFEASIBLE
+
+
+def _cmd_schema(args: argparse.Namespace) -> int:
+    from tamp_tether.scenario.convert import json_schema
+    from tamp_tether.scenario.schema import Scenario
+
+    schema = json_schema(Scenario)
+    schema["title"] = "tamp-tether scenario (schema_version 1)"
+    print(json.dumps(schema, indent=2))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="tamp-tether",
+        description="Task and motion planning for tethered tools with two dual-arm robots.")
+    p.add_argument("--version", action="version", version=f"tamp-tether {__version__}")
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    c = sub.add_parser("check", help="which master hand can grasp the tool at each task pose")
+    c.add_argument("scenario", help="scenario YAML file")
+    c.set_defaults(func=_cmd_check)
+
+    s = sub.add_parser("schema", help="print the JSON Schema of the scenario format")
+    s.set_defaults(func=_cmd_schema)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except TampTetherError as exc:
+        print(f"tamp-tether {args.command}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"tamp-tether {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: say so in one line unless asked for the traceback
+        if args.debug:
+            raise
+        print(f"tamp-tether {args.command}: internal error (a bug): {type(exc).__name__}: "
+              f"{exc} (rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":
+    sys.exit(main())
