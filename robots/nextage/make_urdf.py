@@ -83,7 +83,7 @@ def _mirror_box(b: tuple[float, ...]) -> tuple[float, ...]:
 
 
 def _f(v: float) -> str:
-    s = f"{v:.6f}".rstrip("0").rstrip(".")
+    s = f"{v:.9f}".rstrip("0").rstrip(".")
     return "0" if s in ("-0", "") else s
 
 

@@ -12,7 +12,7 @@
   <joint name="CHEST_JOINT0" type="revolute">
     <parent link="WAIST"/><child link="CHEST"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.844887" upper="2.844887" velocity="1" acceleration="2" effort="100"/>
+    <limit lower="-2.844886681" upper="2.844886681" velocity="1" acceleration="2" effort="100"/>
   </joint>
   <link name="HEAD0">
     <inertial><mass value="0.318"/><origin xyz="0 0 0"/><inertia ixx="0.000318" iyy="0.000318" izz="0.000318" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -20,7 +20,7 @@
   <joint name="HEAD_JOINT0" type="revolute">
     <parent link="CHEST"/><child link="HEAD0"/>
     <origin xyz="0 0 0.5695" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.22173" upper="1.22173" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-1.221730476" upper="1.221730476" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="HEAD1">
     <inertial><mass value="0.081"/><origin xyz="0 0 0"/><inertia ixx="0.000081" iyy="0.000081" izz="0.000081" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -29,7 +29,7 @@
   <joint name="HEAD_JOINT1" type="revolute">
     <parent link="HEAD0"/><child link="HEAD1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-0.349066" upper="1.22173" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-0.34906585" upper="1.221730476" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="RARM_J0">
     <inertial><mass value="1.326"/><origin xyz="0 0 0"/><inertia ixx="0.001326" iyy="0.001326" izz="0.001326" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -38,7 +38,7 @@
   <joint name="RARM_JOINT0" type="revolute">
     <parent link="CHEST"/><child link="RARM_J0"/>
     <origin xyz="0 -0.145 0.370296" rpy="0.261799 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.53589" upper="1.53589" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-1.535889742" upper="1.535889742" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="RARM_J1">
     <inertial><mass value="1.149"/><origin xyz="0 0 0"/><inertia ixx="0.001149" iyy="0.001149" izz="0.001149" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -47,7 +47,7 @@
   <joint name="RARM_JOINT1" type="revolute">
     <parent link="RARM_J0"/><child link="RARM_J1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-2.443461" upper="1.047198" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-2.443460953" upper="1.047197551" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="RARM_J2">
     <inertial><mass value="0.578"/><origin xyz="0 0 0"/><inertia ixx="0.000578" iyy="0.000578" izz="0.000578" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -56,7 +56,7 @@
   <joint name="RARM_JOINT2" type="revolute">
     <parent link="RARM_J1"/><child link="RARM_J2"/>
     <origin xyz="0 -0.095 -0.25" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-2.75762" upper="0" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-2.757620218" upper="0" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="RARM_J3">
     <inertial><mass value="0.457"/><origin xyz="0 0 0"/><inertia ixx="0.000457" iyy="0.000457" izz="0.000457" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -65,7 +65,7 @@
   <joint name="RARM_JOINT3" type="revolute">
     <parent link="RARM_J2"/><child link="RARM_J3"/>
     <origin xyz="-0.03 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.879793" upper="1.832596" velocity="2.5" acceleration="5" effort="100"/>
+    <limit lower="-2.879793266" upper="1.832595715" velocity="2.5" acceleration="5" effort="100"/>
   </joint>
   <link name="RARM_J4">
     <inertial><mass value="0.418"/><origin xyz="0 0 0"/><inertia ixx="0.000418" iyy="0.000418" izz="0.000418" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -74,7 +74,7 @@
   <joint name="RARM_JOINT4" type="revolute">
     <parent link="RARM_J3"/><child link="RARM_J4"/>
     <origin xyz="0 0 -0.235" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-1.745329" upper="1.745329" velocity="2.5" acceleration="5" effort="100"/>
+    <limit lower="-1.745329252" upper="1.745329252" velocity="2.5" acceleration="5" effort="100"/>
   </joint>
   <link name="RARM_J5">
     <inertial><mass value="1.052"/><origin xyz="0 0 0"/><inertia ixx="0.001052" iyy="0.001052" izz="0.001052" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -83,12 +83,12 @@
   <joint name="RARM_JOINT5" type="revolute">
     <parent link="RARM_J4"/><child link="RARM_J5"/>
     <origin xyz="-0.047 0 -0.09" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-2.844887" upper="2.844887" velocity="3" acceleration="6" effort="100"/>
+    <limit lower="-2.844886681" upper="2.844886681" velocity="3" acceleration="6" effort="100"/>
   </joint>
   <link name="rarm_hand">
     <inertial><mass value="0.3"/><origin xyz="0 0 0"/><inertia ixx="0.0003" iyy="0.0003" izz="0.0003" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="-0.075 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.018" length="0.11"/></geometry></collision>
-    <collision><origin xyz="-0.14 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.022" length="0.02"/></geometry></collision>
+    <collision><origin xyz="-0.075 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.018" length="0.11"/></geometry></collision>
+    <collision><origin xyz="-0.14 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.022" length="0.02"/></geometry></collision>
   </link>
   <joint name="RARM_HAND_FIXED" type="fixed">
     <parent link="RARM_J5"/><child link="rarm_hand"/>
@@ -97,7 +97,7 @@
   <link name="rarm_tcp"/>
   <joint name="RARM_TCP_FIXED" type="fixed">
     <parent link="rarm_hand"/><child link="rarm_tcp"/>
-    <origin xyz="-0.15 0 0" rpy="0 -1.570796 0"/>
+    <origin xyz="-0.15 0 0" rpy="0 -1.570796327 0"/>
   </joint>
   <link name="LARM_J0">
     <inertial><mass value="1.326"/><origin xyz="0 0 0"/><inertia ixx="0.001326" iyy="0.001326" izz="0.001326" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -106,7 +106,7 @@
   <joint name="LARM_JOINT0" type="revolute">
     <parent link="CHEST"/><child link="LARM_J0"/>
     <origin xyz="0 0.145 0.370296" rpy="-0.261799 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.53589" upper="1.53589" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-1.535889742" upper="1.535889742" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="LARM_J1">
     <inertial><mass value="1.149"/><origin xyz="0 0 0"/><inertia ixx="0.001149" iyy="0.001149" izz="0.001149" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -115,7 +115,7 @@
   <joint name="LARM_JOINT1" type="revolute">
     <parent link="LARM_J0"/><child link="LARM_J1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-2.443461" upper="1.047198" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-2.443460953" upper="1.047197551" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="LARM_J2">
     <inertial><mass value="0.578"/><origin xyz="0 0 0"/><inertia ixx="0.000578" iyy="0.000578" izz="0.000578" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -124,7 +124,7 @@
   <joint name="LARM_JOINT2" type="revolute">
     <parent link="LARM_J1"/><child link="LARM_J2"/>
     <origin xyz="0 0.095 -0.25" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-2.75762" upper="0" velocity="1.5" acceleration="3" effort="100"/>
+    <limit lower="-2.757620218" upper="0" velocity="1.5" acceleration="3" effort="100"/>
   </joint>
   <link name="LARM_J3">
     <inertial><mass value="0.457"/><origin xyz="0 0 0"/><inertia ixx="0.000457" iyy="0.000457" izz="0.000457" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -133,7 +133,7 @@
   <joint name="LARM_JOINT3" type="revolute">
     <parent link="LARM_J2"/><child link="LARM_J3"/>
     <origin xyz="-0.03 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.832596" upper="2.879793" velocity="2.5" acceleration="5" effort="100"/>
+    <limit lower="-1.832595715" upper="2.879793266" velocity="2.5" acceleration="5" effort="100"/>
   </joint>
   <link name="LARM_J4">
     <inertial><mass value="0.418"/><origin xyz="0 0 0"/><inertia ixx="0.000418" iyy="0.000418" izz="0.000418" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -142,7 +142,7 @@
   <joint name="LARM_JOINT4" type="revolute">
     <parent link="LARM_J3"/><child link="LARM_J4"/>
     <origin xyz="0 0 -0.235" rpy="0 0 0"/><axis xyz="0 1 0"/>
-    <limit lower="-1.745329" upper="1.745329" velocity="2.5" acceleration="5" effort="100"/>
+    <limit lower="-1.745329252" upper="1.745329252" velocity="2.5" acceleration="5" effort="100"/>
   </joint>
   <link name="LARM_J5">
     <inertial><mass value="1.052"/><origin xyz="0 0 0"/><inertia ixx="0.001052" iyy="0.001052" izz="0.001052" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -151,12 +151,12 @@
   <joint name="LARM_JOINT5" type="revolute">
     <parent link="LARM_J4"/><child link="LARM_J5"/>
     <origin xyz="-0.047 0 -0.09" rpy="0 0 0"/><axis xyz="1 0 0"/>
-    <limit lower="-2.844887" upper="2.844887" velocity="3" acceleration="6" effort="100"/>
+    <limit lower="-2.844886681" upper="2.844886681" velocity="3" acceleration="6" effort="100"/>
   </joint>
   <link name="larm_hand">
     <inertial><mass value="0.3"/><origin xyz="0 0 0"/><inertia ixx="0.0003" iyy="0.0003" izz="0.0003" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="-0.075 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.018" length="0.11"/></geometry></collision>
-    <collision><origin xyz="-0.14 0 0" rpy="0 1.570796 0"/><geometry><cylinder radius="0.022" length="0.02"/></geometry></collision>
+    <collision><origin xyz="-0.075 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.018" length="0.11"/></geometry></collision>
+    <collision><origin xyz="-0.14 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.022" length="0.02"/></geometry></collision>
   </link>
   <joint name="LARM_HAND_FIXED" type="fixed">
     <parent link="LARM_J5"/><child link="larm_hand"/>
@@ -165,6 +165,6 @@
   <link name="larm_tcp"/>
   <joint name="LARM_TCP_FIXED" type="fixed">
     <parent link="larm_hand"/><child link="larm_tcp"/>
-    <origin xyz="-0.15 0 0" rpy="0 -1.570796 0"/>
+    <origin xyz="-0.15 0 0" rpy="0 -1.570796327 0"/>
   </joint>
 </robot>

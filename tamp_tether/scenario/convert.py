@@ -211,8 +211,9 @@ def convert_dataclass(cls: Any, raw: Any, key: str, origin: OriginFn, **internal
     known = _yaml_fields(cls)
     for k in raw:
         if k not in known:
+            sub = f"{key}.{k}" if key else str(k)
             raise ScenarioError(
-                origin(key), f"{key}.{k}" if key else str(k),
+                origin(sub), sub,
                 f"a known key at {where} (one of: {', '.join(known)})", "an unknown key",
             )
     kwargs: dict[str, Any] = dict(internal)

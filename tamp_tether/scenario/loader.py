@@ -108,13 +108,15 @@ def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], key: str =
 
 def _origin_fn(origins: dict[str, str], top: str):
     def origin(key: str) -> str:
+        """The file that wrote ``key`` or its nearest written ancestor."""
         k = key
         while k:
             if k in origins:
                 return origins[k]
-            k = k.rsplit(".", 1)[0] if "." in k else ""
-            if "[" in k and k not in origins:
-                k = k.split("[", 1)[0]
+            if k.endswith("]"):
+                k = k[: k.rindex("[")]
+            else:
+                k = k.rsplit(".", 1)[0] if "." in k else ""
         return top
 
     return origin

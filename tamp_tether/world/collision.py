@@ -154,6 +154,8 @@ class CollisionWorld:
         self._cable_geoms = [add(f"cable/{k}", "cable", coal.Capsule(cable_radius, 0.1),
                                  np.eye(4)) for k in range(N_CABLE)]
         self._probe_geom = add("probe", "probe", coal.Capsule(cable_radius, 0.1), np.eye(4))
+        for go in gm.geometryObjects:
+            go.geometry.computeLocalAABB()  # shapes built in Python start without one
         self.geom_model = gm
         self._pairs = self._candidate_pairs()
         for a, b in self._pairs:
@@ -210,8 +212,9 @@ class CollisionWorld:
                 out.add((min(cp.first, cp.second), max(cp.first, cp.second)))
         return out
 
-    def static_contacts(self) -> list[Contact]:
-        """Collisions between bodies fixed in the world (never checked per query)."""
+    def static_contacts(self, tolerance: float = 1e-3) -> list[Contact]:
+        """Bodies fixed in the world that interpenetrate by more than ``tolerance`` [m]
+        (resting on each other is fine); such pairs are never checked per query."""
         fixed = [gi for gi, b in enumerate(self._geom_body)
                  if self._bodies[b].kind == "env"
                  or (self._bodies[b].kind == "robot" and self._bodies[b].joint == 0)]
@@ -219,7 +222,7 @@ class CollisionWorld:
                                      self._data_for(("static",)), self.kin.home)
         gd = self._data_for(("static",))
         out = []
-        req, res = coal.CollisionRequest(), coal.CollisionResult()
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
         for i, a in enumerate(fixed):
             for b in fixed[i + 1:]:
                 ba, bb = self._bodies[self._geom_body[a]], self._bodies[self._geom_body[b]]
@@ -228,9 +231,10 @@ class CollisionWorld:
                 res.clear()
                 ga, gb = self.geom_model.geometryObjects[a], self.geom_model.geometryObjects[b]
                 Ta, Tb = gd.oMg[a], gd.oMg[b]
-                if coal.collide(ga.geometry, coal.Transform3s(Ta.rotation, Ta.translation),
-                                gb.geometry, coal.Transform3s(Tb.rotation, Tb.translation),
-                                req, res):
+                d = coal.distance(ga.geometry, coal.Transform3s(Ta.rotation, Ta.translation),
+                                  gb.geometry, coal.Transform3s(Tb.rotation, Tb.translation),
+                                  req, res)
+                if d < -tolerance:
                     out.append(Contact(ba.name, bb.name))
         return out
 
@@ -245,6 +249,11 @@ class CollisionWorld:
         if gd is not None:
             return gd
         gd = pin.GeometryData(self.geom_model)
+        for req in gd.collisionRequests:
+            # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
+            # box-box overlap depending on the pair's previous query (a stale
+            # early-exit); with contacts on, every re-check agreed with a fresh query.
+            req.enable_contact = True
         if mode == ("static",):
             self._datas[mode] = gd
             return gd

@@ -84,8 +84,8 @@ def compose_urdf(robots: dict[str, tuple[RobotModel, Mat4]]) -> str:
         j = ET.SubElement(top, "joint", name=f"{prefix}base_fixed", type="fixed")
         ET.SubElement(j, "parent", link="world")
         ET.SubElement(j, "child", link=prefix + model.root_link)
-        xyz = " ".join(f"{v:.9g}" for v in T_world_base[:3, 3])
-        rpy = " ".join(f"{v:.9g}" for v in matrix_rpy(T_world_base[:3, :3]))
+        xyz = " ".join(repr(float(v)) for v in T_world_base[:3, 3])
+        rpy = " ".join(repr(float(v)) for v in matrix_rpy(T_world_base[:3, :3]))
         ET.SubElement(j, "origin", xyz=xyz, rpy=rpy)
     return ET.tostring(top, encoding="unicode")
 

@@ -1,0 +1,108 @@
+"""`check` on the benchmark tasks: the reachability Table I relies on."""
+
+import subprocess
+import sys
+
+import pytest
+
+from conftest import TASKS, WORKCELL
+from tamp_tether.check import check_scenario
+from tamp_tether.scenario import load_scenario
+
+EXPECTED = {  # pose -> master arms that can grasp the tool there
+    "start": {"master.rarm"},
+    "goal1": {"master.rarm"},
+    "goal2": {"master.rarm"},
+    "goal3": {"master.rarm"},
+    "goal4": {"master.larm"},
+    "goal5": {"master.larm"},
+}
+
+
+@pytest.fixture(scope="module")
+def report(world):
+    return check_scenario(world)
+
+
+def test_every_pose_has_exactly_the_expected_hands(report):
+    got = {p.name: set(p.reachable_arms()) for p in report.poses}
+    assert got == EXPECTED
+    assert report.ok
+
+
+def test_goal3_forces_a_different_grasp_than_the_start(report):
+    by_name = {p.name: p for p in report.poses}
+
+    def grasps(name):
+        hand = next(h for h in by_name[name].hands if h.arm == "master.rarm")
+        return {r.grasp.index for r in hand.feasible}
+
+    assert grasps("start") and grasps("goal3")
+    assert not grasps("start") & grasps("goal3")
+
+
+def test_feasible_grasps_really_reach_and_are_collision_free(world, report):
+    from tamp_tether.geometry import pose_error
+    from tamp_tether.world import Scene
+
+    for p in report.poses:
+        for h in p.hands:
+            for r in h.feasible[:3]:
+                T = world.kin.tcp_pose(r.q_grasp, h.arm)
+                dp, dr = pose_error(T, p.T_world_tool @ r.grasp.T_tool_tcp)
+                assert dp < 1e-4 and dr < 1e-3
+                scene = Scene(tool=p.T_world_tool, tool_holders=frozenset({h.arm}),
+                              tool_resting=True)
+                assert not world.collision.contacts(r.q_grasp, scene)
+
+
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_each_task_lists_start_and_its_goals(task):
+    sc = load_scenario(TASKS[task])
+    names = [sc.task.start, *sc.task.goals]
+    assert len(names) == 4 and all(n in EXPECTED for n in names)
+
+
+def test_cli_check_succeeds_on_task_i_and_names_the_hands():
+    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(TASKS["i"])],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "goal4 (goal 2)" in out.stdout and "graspable by larm" in out.stdout
+    assert "check: all poses fine" in out.stdout
+
+
+def test_unreachable_goal_is_exit_1_and_said_per_pose(tmp_path):
+    p = tmp_path / "far.yaml"
+    p.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
+                 "    start: {xyz: [0.40, -0.40, 0.935]}\n"
+                 "    far: {xyz: [0.90, 0.0, 0.935]}\n"
+                 "  goals: [far]\n")
+    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1
+    assert "far (goal 1)" in out.stdout and "rarm: NOT graspable" in out.stdout
+    assert "larm: NOT graspable" in out.stdout
+
+
+def test_colliding_goal_is_exit_1(tmp_path):
+    p = tmp_path / "sunk.yaml"
+    p.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
+                 "    start: {xyz: [0.40, -0.40, 0.935]}\n"
+                 "    sunk: {xyz: [0.45, -0.2, 0.90]}\n"
+                 "  goals: [sunk]\n")
+    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1
+    assert "sunk (goal 1)" in out.stdout and "35.0 mm below the table top" in out.stdout
+
+
+def test_goal_inside_an_obstacle_reports_the_colliding_pair(tmp_path):
+    p = tmp_path / "blocked.yaml"
+    p.write_text(f"extends: {WORKCELL}\nworkcell:\n  obstacles:\n"
+                 "    - {name: block, shape: box, size: [0.1, 0.1, 0.1],"
+                 " pose: {xyz: [0.5, -0.3, 0.965]}}\n"
+                 "task: {goals: [goal1]}\n")
+    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1
+    assert "COLLIDES obstacle/block <-> tool" in out.stdout

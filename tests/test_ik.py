@@ -1,0 +1,66 @@
+import numpy as np
+
+from tamp_tether.geometry import pose_error
+from tamp_tether.world import IKOptions, PoseTarget, PositionTarget
+
+
+def test_round_trip_on_random_reachable_targets(world):
+    """FK(IK(x)) == x for targets made by FK of random configurations."""
+    rng = np.random.default_rng(42)
+    kin = world.kin
+    converged = 0
+    for k in range(100):
+        arm = ("master.rarm", "master.larm")[k % 2]
+        a = kin.arms[arm]
+        q = world.home
+        q[a.q_index] = rng.uniform(a.lower * 0.8, a.upper * 0.8)
+        T = kin.tcp_pose(q, arm)
+        res = world.ik.solve(world.home, [PoseTarget(a.tcp_frame, T)], [arm],
+                             IKOptions(restarts=8), rng)
+        if res.converged:
+            dp, dr = pose_error(kin.tcp_pose(res.q, arm), T)
+            assert dp < 1e-4 and dr < 1e-3
+            assert np.all(res.q >= kin.lower - 1e-9) and np.all(res.q <= kin.upper + 1e-9)
+            converged += 1
+    assert converged >= 95
+
+
+def test_two_targets_on_two_robots_at_once_and_other_joints_locked(world):
+    kin = world.kin
+    rng = np.random.default_rng(1)
+    q_goal = world.home
+    for arm in ("master.rarm", "assistant.larm"):
+        a = kin.arms[arm]
+        q_goal[a.q_index] = rng.uniform(a.lower * 0.5, a.upper * 0.5)
+    T_m = kin.tcp_pose(q_goal, "master.rarm")
+    p_a = kin.tcp_pose(q_goal, "assistant.larm")[:3, 3]
+    targets = [PoseTarget(kin.arms["master.rarm"].tcp_frame, T_m),
+               PositionTarget(kin.arms["assistant.larm"].tcp_frame, p_a)]
+    res = world.ik.solve(world.home, targets, ["master.rarm", "assistant.larm"],
+                         IKOptions(restarts=8), rng)
+    assert res.converged
+    assert np.linalg.norm(kin.tcp_pose(res.q, "assistant.larm")[:3, 3] - p_a) < 1e-4
+    moved = np.concatenate([kin.arms[a].q_index for a in ("master.rarm", "assistant.larm")])
+    still = np.setdiff1d(np.arange(kin.nq), moved)
+    np.testing.assert_array_equal(res.q[still], world.home[still])
+
+
+def test_unreachable_target_is_reported_with_its_residual(world):
+    a = world.kin.arms["master.rarm"]
+    T = np.eye(4)
+    T[:3, 3] = [1.5, -0.2, 0.9]  # 1.5 m in front of the master: out of reach
+    res = world.ik.solve(world.home, [PoseTarget(a.tcp_frame, T)], ["master.rarm"])
+    assert not res.converged
+    assert res.position_error > 0.3
+
+
+def test_warm_start_converges_in_a_few_steps(world):
+    kin = world.kin
+    a = kin.arms["master.larm"]
+    q = world.home
+    q[a.q_index] += 0.2
+    T = kin.tcp_pose(q, "master.larm")
+    q0 = q.copy()
+    q0[a.q_index] += 0.02
+    res = world.ik.solve(q0, [PoseTarget(a.tcp_frame, T)], ["master.larm"])
+    assert res.converged and res.iterations <= 10

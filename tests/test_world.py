@@ -1,0 +1,134 @@
+import numpy as np
+import pytest
+
+from tamp_tether.geometry import pose
+from tamp_tether.world import PositionTarget, Scene
+from tamp_tether.world.collision import Attached
+
+
+def test_two_robots_with_15_joints_each(world):
+    names = world.kin.joint_names
+    assert world.kin.nq == 30
+    assert sum(n.startswith("master/") for n in names) == 15
+    assert sum(n.startswith("assistant/") for n in names) == 15
+
+
+def test_assistant_faces_the_master_across_the_table(world):
+    q = world.home
+    m = world.kin.frame_pose(q, "master/WAIST")
+    a = world.kin.frame_pose(q, "assistant/WAIST")
+    assert a[0, 3] - m[0, 3] == pytest.approx(1.2)
+    # the assistant's forward axis points back at the master
+    np.testing.assert_allclose(a[:3, 0], [-1.0, 0.0, 0.0], atol=1e-9)
+    # its left arm is therefore on the master's right (negative y)
+    assert world.kin.tcp_pose(q, "assistant.larm")[1, 3] < 0
+
+
+def test_home_is_collision_free(world):
+    assert not world.collision.in_collision(world.home)
+    assert world.collision.contacts(world.home) == []
+    assert world.collision.clearance(world.home).distance > 0
+
+
+def test_arm_pushed_through_the_table_is_detected(world):
+    arm = world.kin.arms["master.rarm"]
+    target = np.array([0.40, -0.30, world.table.top - 0.05])  # TCP 5 cm inside the table
+    res = world.ik.solve(world.home, [PositionTarget(arm.tcp_frame, target)], ["master.rarm"])
+    assert res.converged
+    q = res.q
+    assert world.collision.in_collision(q)
+    pairs = {frozenset((c.body_a, c.body_b)) for c in world.collision.contacts(q)}
+    assert any("table" in p and any(b.startswith("master/") for b in p) for p in pairs)
+
+
+def test_resting_tool_touches_the_table_only_when_not_declared_resting(world, scenario):
+    T = scenario.tool_pose("start")
+    assert not world.collision.in_collision(world.home, Scene(tool=T, tool_resting=True))
+    contacts = world.collision.contacts(world.home, Scene(tool=T))
+    assert [(c.body_a, c.body_b) for c in contacts] == [("table", "tool")]
+
+
+def test_tool_carried_by_a_hand_moves_with_the_arm(world):
+    arm = "master.rarm"
+    T_tcp_tool = pose((0.0, 0.0, 0.0))
+    scene = Scene(tool=Attached(arm, T_tcp_tool))
+    q = world.home
+    assert not world.collision.in_collision(q, scene)
+    # lower the hand until the carried tool (not the hand) would go through the table:
+    # the carried tool sits 0.10 m beyond the TCP along the approach axis
+    scene_far = Scene(tool=Attached(arm, pose((0.0, 0.0, 0.10))))
+    a = world.kin.arms[arm]
+    hits = 0
+    for j2 in np.linspace(-2.4, -0.6, 10):
+        qq = q.copy()
+        qq[a.q_index] = [0.0, -0.6, j2, 0.0, -0.6, 0.0]
+        tool_contacts = [c for c in world.collision.contacts(qq, scene_far)
+                         if "tool" in (c.body_a, c.body_b)]
+        hits += bool(tool_contacts)
+    assert hits > 0
+
+
+def test_segment_clearance_above_the_table_is_its_height_minus_radius(world):
+    r = world.scenario.cable.radius
+    h = 0.15
+    p0 = np.array([0.55, -0.05, world.table.top + h])
+    p1 = np.array([0.75, 0.05, world.table.top + h])
+    c = world.collision.segment_clearance(world.home, Scene(), p0, p1)
+    assert c.distance == pytest.approx(h - r, abs=1e-6)
+    assert "table" in (c.body_a, c.body_b)
+
+
+def test_cable_through_an_arm_is_a_collision_naming_the_cable(world):
+    q = world.home
+    T_hand = world.kin.frame_pose(q, world.kin.arms["master.rarm"].hand_link)
+    palm = (T_hand @ [-0.06, 0.0, 0.0, 1.0])[:3]  # inside the gripper palm
+    seg = (palm + [0.0, 0.0, -0.3], palm + [0.0, 0.0, 0.3])
+    contacts = world.collision.contacts(q, Scene(cable=(seg,)))
+    assert any("cable/0" in (c.body_a, c.body_b) and "master/rarm_hand" in (c.body_a, c.body_b)
+               for c in contacts)
+    # the same cable is allowed to touch a hand declared holding it
+    held = Scene(cable=(seg,), cable_touching=frozenset({"master.rarm"}))
+    assert not any("master/rarm_hand" in (c.body_a, c.body_b)
+                   for c in world.collision.contacts(q, held))
+
+
+def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
+    rng = np.random.default_rng(0)
+    T = scenario.tool_pose("start")
+    scenes = [Scene(), Scene(tool=T, tool_resting=True),
+              Scene(tool=Attached("master.larm", pose((0, 0, 0.05))))]
+    n_coll = 0
+    for k in range(300):
+        q = world.home + rng.normal(0.0, 0.25, world.kin.nq)
+        q = np.clip(q, world.kin.lower, world.kin.upper)
+        s = scenes[k % 3]
+        fast = world.collision.in_collision(q, s)
+        full = bool(world.collision.contacts(q, s))
+        assert fast == full
+        n_coll += full
+    assert 20 < n_coll < 280  # the sample holds both kinds
+
+
+def test_queries_do_not_depend_on_call_history(world, scenario):
+    q = world.home
+    T = scenario.tool_pose("goal4")
+    s = Scene(tool=T, tool_resting=True)
+    first = world.collision.clearance(q, s)
+    world.collision.in_collision(q, Scene(tool=Attached("master.rarm", np.eye(4))))
+    world.collision.contacts(q, Scene(cable=((np.zeros(3), np.ones(3)),)))
+    again = world.collision.clearance(q, s)
+    # equal up to coal's GJK warm start, which may change the last bits
+    assert (again.body_a, again.body_b) == (first.body_a, first.body_b)
+    assert again.distance == pytest.approx(first.distance, rel=1e-9)
+
+
+def test_overlap_is_found_whatever_the_previous_query_was(world, scenario):
+    """Regression: coal's narrow phase once missed a box-box overlap after a query
+    in which the same pair was apart."""
+    apart = Scene(tool=scenario.tool_pose("start"), tool_resting=True)
+    inside = Scene(tool=pose((0.0, 0.2, 0.9)), tool_resting=True)  # in the master's pedestal
+    q = world.home
+    assert world.collision.contacts(q, apart) == []
+    found = {frozenset((c.body_a, c.body_b)) for c in world.collision.contacts(q, inside)}
+    assert frozenset(("master/WAIST", "tool")) in found
+    assert world.collision.in_collision(q, inside)
