@@ -45,6 +45,9 @@ Placement = Mat4 | Attached
 class Scene:
     """Where the movable non-robot bodies are, and who touches what.
 
+    Build a new Scene when something moves; do not mutate the arrays of one
+    already passed to a query (queries recognise a Scene they have just placed).
+
     Attributes:
         tool: T_world_tool, or the arm carrying it, or None (no tool in the scene).
         tool_holders: Arms whose hand touches the tool (the carrying arm is implied).
@@ -163,6 +166,8 @@ class CollisionWorld:
         self._pair_bodies = [(self._geom_body[a], self._geom_body[b]) for a, b in self._pairs]
         self._datas: dict[tuple, pin.GeometryData] = {}
         self._placed: dict[int, object] = {}  # geometry index -> key of its current placement
+        self._last_scene: Scene | None = None  # the scene placed last (fast path)
+        self._last_bp = None
         self._tcp_joint = {a.name: (int(self.model.frames[kin.frame_id(a.tcp_frame)].parentJoint),
                                     self.model.frames[kin.frame_id(a.tcp_frame)].placement.homogeneous)
                            for a in kin.arms.values()}
@@ -306,6 +311,9 @@ class CollisionWorld:
             self._put(self._slider_geom, scene.slider, None)
         for gi, (p0, p1) in zip(self._cable_geoms, scene.cable, strict=False):
             self._set_capsule(gi, p0, p1, self.cable_radius)
+        # A Scene is frozen: the same object means the same placements (its arrays
+        # must not be mutated after it is built).
+        self._last_scene, self._last_bp = scene, None
 
     def _put(self, gi: int, where: Placement, T_body_shape: Mat4 | None) -> None:
         """Place geometry gi (a shape of a movable body) in the geometry model.
@@ -333,6 +341,10 @@ class CollisionWorld:
         self._placed[gi] = key
 
     def _set_capsule(self, gi: int, p0, p1, radius: float) -> None:
+        """Place capsule gi on the axis p0 -> p1 (only written when it moved)."""
+        key = (np.asarray(p0, float).tobytes(), np.asarray(p1, float).tobytes(), radius)
+        if self._placed.get(gi) == key:
+            return
         T, half = segment_pose(p0, p1)
         go = self.geom_model.geometryObjects[gi]
         cap = go.geometry
@@ -341,7 +353,7 @@ class CollisionWorld:
             cap.radius = radius
             cap.computeLocalAABB()
         go.placement = pin.SE3(T)
-        self._placed.pop(gi, None)
+        self._placed[gi] = key
 
     # --- queries ------------------------------------------------------------------
     def in_collision(self, q: NDArray[np.float64], scene: Scene = Scene()) -> bool:
@@ -351,14 +363,17 @@ class CollisionWorld:
         that also does the forward kinematics; movable bodies are re-placed only when
         the scene moved them.
         """
-        mode = self._mode(scene)
-        gd = self._data_for(mode)
-        bp = self._broadphase.get(mode)
-        if bp is None:
-            bp = self._broadphase[mode] = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
-                self.model, self.geom_model, gd)
-        self._place_movable(scene)
-        return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+        if scene is not self._last_scene or self._last_bp is None:
+            mode = self._mode(scene)
+            gd = self._data_for(mode)
+            bp = self._broadphase.get(mode)
+            if bp is None:
+                bp = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+                    self.model, self.geom_model, gd)
+                self._broadphase[mode] = bp
+            self._place_movable(scene)
+            self._last_bp = bp
+        return bool(pin.computeCollisions(self.model, self._data, self._last_bp, q, True))
 
     def contacts(self, q: NDArray[np.float64], scene: Scene = Scene()) -> list[Contact]:
         """Every colliding pair, by body name (empty when collision-free)."""
