@@ -63,46 +63,48 @@ def test_each_task_lists_start_and_its_goals(task):
     assert len(names) == 4 and all(n in EXPECTED for n in names)
 
 
+def _check(path):
+    return subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(path)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def _task_with(tmp_path, name, body):
+    """A scenario extending the benchmark workcell with ``body`` (YAML) appended."""
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(f"extends: {WORKCELL}\n{body}")
+    return p
+
+
 def test_cli_check_succeeds_on_task_i_and_names_the_hands():
-    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(TASKS["i"])],
-                         capture_output=True, text=True, timeout=300)
+    out = _check(TASKS["i"])
     assert out.returncode == 0, out.stderr
     assert "goal4 (goal 2)" in out.stdout and "graspable by larm" in out.stdout
     assert "check: all poses fine" in out.stdout
 
 
 def test_unreachable_goal_is_exit_1_and_said_per_pose(tmp_path):
-    p = tmp_path / "far.yaml"
-    p.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
-                 "    start: {xyz: [0.40, -0.40, 0.935]}\n"
-                 "    far: {xyz: [0.90, 0.0, 0.935]}\n"
-                 "  goals: [far]\n")
-    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
-                         capture_output=True, text=True, timeout=300)
+    out = _check(_task_with(tmp_path, "far", "task:\n  poses:\n"
+                            "    start: {xyz: [0.40, -0.40, 0.935]}\n"
+                            "    far: {xyz: [0.90, 0.0, 0.935]}\n"
+                            "  goals: [far]\n"))
     assert out.returncode == 1
     assert "far (goal 1)" in out.stdout and "rarm: NOT graspable" in out.stdout
     assert "larm: NOT graspable" in out.stdout
 
 
 def test_colliding_goal_is_exit_1(tmp_path):
-    p = tmp_path / "sunk.yaml"
-    p.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
-                 "    start: {xyz: [0.40, -0.40, 0.935]}\n"
-                 "    sunk: {xyz: [0.45, -0.2, 0.90]}\n"
-                 "  goals: [sunk]\n")
-    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
-                         capture_output=True, text=True, timeout=300)
+    out = _check(_task_with(tmp_path, "sunk", "task:\n  poses:\n"
+                            "    start: {xyz: [0.40, -0.40, 0.935]}\n"
+                            "    sunk: {xyz: [0.45, -0.2, 0.90]}\n"
+                            "  goals: [sunk]\n"))
     assert out.returncode == 1
     assert "sunk (goal 1)" in out.stdout and "35.0 mm below the table top" in out.stdout
 
 
 def test_goal_inside_an_obstacle_reports_the_colliding_pair(tmp_path):
-    p = tmp_path / "blocked.yaml"
-    p.write_text(f"extends: {WORKCELL}\nworkcell:\n  obstacles:\n"
-                 "    - {name: block, shape: box, size: [0.1, 0.1, 0.1],"
-                 " pose: {xyz: [0.5, -0.3, 0.965]}}\n"
-                 "task: {goals: [goal1]}\n")
-    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(p)],
-                         capture_output=True, text=True, timeout=300)
+    out = _check(_task_with(tmp_path, "blocked", "workcell:\n  obstacles:\n"
+                            "    - {name: block, shape: box, size: [0.1, 0.1, 0.1],"
+                            " pose: {xyz: [0.5, -0.3, 0.965]}}\n"
+                            "task: {goals: [goal1]}\n"))
     assert out.returncode == 1
     assert "COLLIDES obstacle/block <-> tool" in out.stdout
