@@ -95,18 +95,23 @@ def test_cable_through_an_arm_is_a_collision_naming_the_cable(world):
 def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
     rng = np.random.default_rng(0)
     T = scenario.tool_pose("start")
+    slider = np.array([0.45, -0.25, 1.25])
+    cable = ((np.array([0.40, -0.35, 1.05]), slider - [0, 0, 0.02]),
+             (slider + [0, 0, 0.02], np.array([0.55, 0.0, 1.75])))
     scenes = [Scene(), Scene(tool=T, tool_resting=True),
-              Scene(tool=Attached("master.larm", pose((0, 0, 0.05))))]
+              Scene(tool=Attached("master.larm", pose((0, 0, 0.05)))),
+              Scene(tool=Attached("master.rarm", pose((0, 0, 0.05))), cable=cable,
+                    slider=Attached("assistant.larm", np.eye(4)))]
     n_coll = 0
-    for k in range(300):
-        q = world.home + rng.normal(0.0, 0.25, world.kin.nq)
+    for k in range(1000):
+        q = world.home + rng.normal(0.0, 0.12, world.kin.nq)
         q = np.clip(q, world.kin.lower, world.kin.upper)
-        s = scenes[k % 3]
+        s = scenes[k % 4]
         fast = world.collision.in_collision(q, s)
         full = bool(world.collision.contacts(q, s))
         assert fast == full
         n_coll += full
-    assert 20 < n_coll < 280  # the sample holds both kinds
+    assert 200 < n_coll < 800  # the sample holds both kinds
 
 
 def test_queries_do_not_depend_on_call_history(world, scenario):
