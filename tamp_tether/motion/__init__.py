@@ -1,0 +1,1 @@
+"""Joint-space motion: OMPL free moves and straight-line Cartesian moves."""

@@ -1,0 +1,65 @@
+"""Straight-line Cartesian moves of a TCP through IK steps (approach, depart, lift)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4
+from tamp_tether.world.collision import Scene
+from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.world import World
+
+
+@dataclass(frozen=True)
+class CartesianOptions:
+    """Attributes:
+    step: TCP step along the line [m].
+    max_joint_step: Largest joint change allowed between two steps [rad].
+    """
+
+    step: float = 0.01
+    max_joint_step: float = 0.15
+
+
+class CartesianFailed(Exception):
+    def __init__(self, why: str, sample: int) -> None:
+        super().__init__(f"{why} at step {sample}")
+        self.why, self.sample = why, sample
+
+
+def cartesian_line(world: World, q_start: NDArray[np.float64], arm: str, T_end: Mat4,
+                   scene: Scene, options: CartesianOptions | None = None,
+                   check_last: bool = True) -> NDArray[np.float64]:
+    """Joint path (K, 6) moving the TCP of ``arm`` on a straight line to ``T_end``
+    (orientation fixed to the start's if it equals the end's, else interpolated).
+
+    Raises:
+        CartesianFailed: an IK step failed, jumped, or collided.
+    """
+    opt = options or CartesianOptions()
+    kin = world.kin
+    a = kin.arms[arm]
+    T0 = kin.tcp_pose(q_start, arm)
+    dist = float(np.linalg.norm(T_end[:3, 3] - T0[:3, 3]))
+    n = max(1, int(np.ceil(dist / opt.step)))
+    q = np.array(q_start, dtype=float, copy=True)
+    path = [q[a.q_index].copy()]
+    ik_opt = IKOptions(max_iterations=30)
+    for k in range(1, n + 1):
+        s = k / n
+        T = np.array(T_end, copy=True)
+        T[:3, 3] = T0[:3, 3] + s * (T_end[:3, 3] - T0[:3, 3])
+        res = world.ik.solve(q, [PoseTarget(a.tcp_frame, T)], [arm], ik_opt)
+        if not res.converged:
+            raise CartesianFailed(f"no IK (residual {res.position_error * 1000:.1f} mm)", k)
+        if np.max(np.abs(res.q[a.q_index] - q[a.q_index])) > opt.max_joint_step:
+            raise CartesianFailed("joint jump", k)
+        q = res.q
+        if (k < n or check_last) and world.collision.in_collision(q, scene):
+            c = world.collision.contacts(q, scene)
+            raise CartesianFailed(f"collision {c[0] if c else ''}".strip(), k)
+        path.append(q[a.q_index].copy())
+    return np.array(path)

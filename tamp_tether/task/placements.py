@@ -1,0 +1,169 @@
+"""Stable resting poses of the tool on the table, and handover poses in the air.
+
+A stable face is a facet of the tool's convex hull such that the centre of
+mass projects inside it by at least ``margin`` and the tool would have to tip by
+at least ``min_tip_angle`` to fall over that edge. Placements are stable faces
+instantiated at a grid of table spots and yaw angles.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4, pose, rpy_matrix
+from tamp_tether.world.world import Tool, World
+
+
+@dataclass(frozen=True)
+class StableFace:
+    """Attributes:
+    normal: Outward facet normal in the tool frame (points down when resting).
+    R_rest: Rotation of the tool resting on this face with yaw 0 (R_rest @ normal = -z).
+    height: Height of the tool origin above the support plane [m].
+    margin: Distance from the projected centre of mass to the nearest facet edge [m].
+    """
+
+    normal: NDArray[np.float64]
+    R_rest: NDArray[np.float64]
+    height: float
+    margin: float
+
+
+@dataclass(frozen=True)
+class ToolPose:
+    """A named tool pose a node of the regrasp graph can use.
+
+    Attributes:
+        name: ``start``, ``goal3``, ``place/12``, ``handover/4``...
+        T_world_tool: The pose.
+        kind: ``table`` (resting on the table) or ``air`` (held for a handover).
+    """
+
+    name: str
+    T_world_tool: Mat4
+    kind: str
+
+
+@dataclass(frozen=True)
+class PlacementOptions:
+    """Attributes:
+    margin: Minimum distance of the projected centre of mass to a facet edge [m].
+    min_tip_angle: Minimum tipping angle over the nearest edge [rad].
+    spots_x, spots_y: Table spots for intermediate placements [m].
+    yaws: Yaw angles per spot [rad].
+    handover_positions: Tool positions for handovers, world frame [m].
+    handover_orientations: Roll-pitch-yaw of the tool at a handover [rad].
+    """
+
+    margin: float = 0.01
+    min_tip_angle: float = math.radians(20.0)
+    spots_x: tuple[float, ...] = (0.40, 0.50)
+    spots_y: tuple[float, ...] = (-0.25, 0.0, 0.25)
+    yaws: tuple[float, ...] = tuple(math.radians(a) for a in (0, 90, 180, 270))
+    handover_positions: tuple[tuple[float, float, float], ...] = (
+        (0.40, 0.0, 1.12), (0.35, 0.0, 1.20))
+    handover_orientations: tuple[tuple[float, float, float], ...] = tuple(
+        (math.radians(r), math.radians(p), math.radians(y))
+        for y in (90, -90) for p in (0, 90) for r in (0, 90, 180, 270))
+
+
+def _hull_2d(pts: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
+    p = sorted(map(tuple, np.round(pts, 12)))
+    if len(p) <= 2:
+        return np.array(p)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for q in p:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    upper: list = []
+    for q in reversed(p):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def _rotation_to_down(n: np.ndarray) -> np.ndarray:
+    """Smallest rotation taking unit vector n to -z."""
+    target = np.array([0.0, 0.0, -1.0])
+    v = np.cross(n, target)
+    c = float(np.dot(n, target))
+    if np.linalg.norm(v) < 1e-12:
+        return np.eye(3) if c > 0 else rpy_matrix((math.pi, 0.0, 0.0))
+    k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + k + k @ k * (1.0 / (1.0 + c))
+
+
+def stable_faces(tool: Tool, options: PlacementOptions | None = None) -> list[StableFace]:
+    """The tool's stable resting faces, most stable first."""
+    opt = options or PlacementOptions()
+    pts = coal.StdVec_Vec3s()
+    for p in tool.hull_points:
+        pts.append(np.asarray(p, float))
+    hull = coal.Convex.convexHull(pts, True, None)
+    verts = np.array([hull.points(i) for i in range(hull.num_points)])
+    normals: list[np.ndarray] = []
+    for i in range(hull.num_normals_and_offsets):
+        n = np.asarray(hull.normal(i), float)
+        if not any(np.dot(n, m) > 1 - 1e-9 for m in normals):
+            normals.append(n)
+    faces = []
+    for n in normals:
+        d = float(np.max(verts @ n))
+        on = verts[np.abs(verts @ n - d) < 1e-7]
+        if len(on) < 3:
+            continue
+        u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(n, u)
+        poly = _hull_2d(np.c_[on @ u, on @ v])
+        c = np.array([tool.com @ u, tool.com @ v])
+        h = d - float(tool.com @ n)  # com height above the support plane
+        dists = []
+        for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
+            e = b - a
+            # inward distance (counter-clockwise polygon: inside is on the left)
+            dists.append(float((e[0] * (c[1] - a[1]) - e[1] * (c[0] - a[0])) / np.linalg.norm(e)))
+        margin = min(dists)
+        if margin < opt.margin or math.atan2(margin, h) < opt.min_tip_angle:
+            continue
+        faces.append(StableFace(n, _rotation_to_down(n), d, margin))
+    faces.sort(key=lambda f: -f.margin / max(f.height, 1e-9))
+    return faces
+
+
+def table_placements(world: World, options: PlacementOptions | None = None) -> list[ToolPose]:
+    """Intermediate placements: stable faces x table spots x yaws (deterministic order)."""
+    opt = options or PlacementOptions()
+    out = []
+    top = world.table.top
+    for fi, face in enumerate(stable_faces(world.tool, opt)):
+        for x in opt.spots_x:
+            for y in opt.spots_y:
+                for yaw in opt.yaws:
+                    T = np.eye(4)
+                    T[:3, :3] = rpy_matrix((0.0, 0.0, yaw)) @ face.R_rest
+                    T[:3, 3] = (x, y, top + face.height)
+                    out.append(ToolPose(f"place/{fi}/{len(out)}", T, "table"))
+    return out
+
+
+def handover_poses(options: PlacementOptions | None = None) -> list[ToolPose]:
+    """Tool poses in the air in front of the master for handovers."""
+    opt = options or PlacementOptions()
+    out = []
+    for p in opt.handover_positions:
+        for rpy in opt.handover_orientations:
+            out.append(ToolPose(f"handover/{len(out)}", pose(p, rpy), "air"))
+    return out
