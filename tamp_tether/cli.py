@@ -30,6 +30,38 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK if report.ok else EXIT_INFEASIBLE
 
 
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from tamp_tether.export.planfile import write_plan
+    from tamp_tether.scenario import load_scenario
+    from tamp_tether.solve import SolveOptions, solve
+
+    scenario = load_scenario(args.scenario)
+    sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
+    out = write_plan(sol, args.out or f"{scenario.name}.plan.json")
+    t = sol.timings
+    print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")
+    print(f"plan: {len(sol.task.actions)} actions, {sol.n_handovers} handovers, "
+          f"{sol.n_regrasps} regrasps on the table")
+    for i, a in enumerate(sol.task.actions):
+        print(f"  {i:2d} {a.describe()}")
+    print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
+          + f" (total {sum(t.values()):.2f} s)")
+    print(f"cable: {sol.cable.summary()}")
+    print(f"status: {sol.status}; plan written to {out}")
+    return EXIT_OK
+
+
+def _cmd_gadgets(args: argparse.Namespace) -> int:
+    from tamp_tether.gadgets import installed_gadgets
+
+    found = installed_gadgets()
+    if not found:
+        print("no gadget plugins installed (pip install plugins/balancer)")
+    for name, dist in found.items():
+        print(f"{name}: {dist}")
+    return EXIT_OK
+
+
 def _cmd_schema(args: argparse.Namespace) -> int:
     from tamp_tether.scenario.convert import json_schema
     from tamp_tether.scenario.schema import Scenario
@@ -52,6 +84,17 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="which master hand can grasp the tool at each task pose")
     c.add_argument("scenario", help="scenario YAML file")
     c.set_defaults(func=_cmd_check)
+
+    v = sub.add_parser("solve", help="plan a scenario and write the plan file")
+    v.add_argument("scenario", help="scenario YAML file")
+    v.add_argument("--method", choices=["tms+ams", "tms", "cms", "csh"],
+                   help="planning method (default: the scenario's planner.method)")
+    v.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
+    v.set_defaults(func=_cmd_solve)
+
+    gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
+    gd.set_defaults(func=_cmd_gadgets)
 
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format")
     s.set_defaults(func=_cmd_schema)

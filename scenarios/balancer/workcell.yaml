@@ -55,3 +55,10 @@ planner:
   seed: 0
   time_limit: 60
   method: tms+ams
+  regrasp:
+    # Regrasp spots on each side of the table: the right hand reaches the right
+    # ones, the left hand the left ones, so moving the tool across needs a handover.
+    spots_x: [0.40, 0.50]
+    spots_y: [-0.35, 0.35]
+    yaws: [0 deg, 90 deg, 180 deg, 270 deg]
+    handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20]]

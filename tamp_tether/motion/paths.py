@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -12,7 +14,7 @@ from tamp_tether.world.world import World
 def densify(path: NDArray[np.float64], max_step: float) -> NDArray[np.float64]:
     """Insert waypoints so no joint moves more than ``max_step`` [rad] between two."""
     out = [path[0]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step)))
         for k in range(1, n + 1):
             out.append(a + (b - a) * (k / n))

@@ -153,6 +153,29 @@ class TaskSpec:
 
 
 @dataclass(frozen=True)
+class RegraspSpec:
+    """Where the master may put the tool down to regrasp it, and hand it over."""
+
+    spots_x: tuple[float, ...] = spec("x of the table spots for regrasp placements",
+                                      default=(0.40, 0.50), unit="m")
+    spots_y: tuple[float, ...] = spec("y of the table spots for regrasp placements",
+                                      default=(-0.25, 0.0, 0.25), unit="m")
+    yaws: tuple[float, ...] = spec("yaw angles of the tool at each spot",
+                                   default=tuple(k * 90 * DEG for k in range(4)), unit="rad")
+    stability_margin: float = spec("minimum distance from the projected centre of mass to "
+                                   "a support facet edge", default=0.01, unit="m", ge=0.0)
+    min_tip_angle: float = spec("minimum angle the tool must tip to fall over an edge",
+                                default=20 * DEG, unit="rad", ge=0.0, lt=math.pi / 2)
+    handover_positions: tuple[Vec3, ...] = spec(
+        "tool positions in the air for handovers (world)",
+        default=((0.40, 0.0, 1.12), (0.35, 0.0, 1.20)), unit="m")
+    handover_orientations: tuple[Vec3, ...] = spec(
+        "tool roll-pitch-yaw at the handover positions",
+        default=tuple((r * 90 * DEG, p * 90 * DEG, y * 90 * DEG)
+                      for y in (1, -1) for p in (0, 1) for r in range(4)), unit="rad")
+
+
+@dataclass(frozen=True)
 class PlannerSpec:
     """Planner options."""
 
@@ -161,6 +184,8 @@ class PlannerSpec:
     time_limit: float = spec("wall-clock limit for one solve", default=60.0, unit="s", gt=0.0)
     method: Literal["tms+ams", "tms", "cms", "csh"] = spec("planning method",
                                                           default="tms+ams")
+    regrasp: RegraspSpec = spec("regrasp placements and handover poses",
+                                default=RegraspSpec())
 
 
 @dataclass(frozen=True)

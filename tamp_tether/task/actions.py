@@ -84,7 +84,8 @@ class Pick(Action):
     kind = "pick"
 
     def check(self, s):
-        _need(not s.holders and s.resting, f"pick: the tool must rest free (held by {set(s.holders)})")
+        _need(not s.holders and s.resting,
+              f"pick: the tool must rest free (held by {set(s.holders)})")
         _need(s.tool_at == self.at, f"pick at {self.at}: the tool is at {s.tool_at}")
 
     def effect(self, s):

@@ -3,7 +3,8 @@
 A stable face is a facet of the tool's convex hull such that the centre of
 mass projects inside it by at least ``margin`` and the tool would have to tip by
 at least ``min_tip_angle`` to fall over that edge. Placements are stable faces
-instantiated at a grid of table spots and yaw angles.
+instantiated at a grid of table spots and yaw angles (scenario
+``planner.regrasp``).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4, pose, rpy_matrix
+from tamp_tether.scenario.schema import RegraspSpec
 from tamp_tether.world.world import Tool, World
 
 
@@ -47,29 +49,6 @@ class ToolPose:
     name: str
     T_world_tool: Mat4
     kind: str
-
-
-@dataclass(frozen=True)
-class PlacementOptions:
-    """Attributes:
-    margin: Minimum distance of the projected centre of mass to a facet edge [m].
-    min_tip_angle: Minimum tipping angle over the nearest edge [rad].
-    spots_x, spots_y: Table spots for intermediate placements [m].
-    yaws: Yaw angles per spot [rad].
-    handover_positions: Tool positions for handovers, world frame [m].
-    handover_orientations: Roll-pitch-yaw of the tool at a handover [rad].
-    """
-
-    margin: float = 0.01
-    min_tip_angle: float = math.radians(20.0)
-    spots_x: tuple[float, ...] = (0.40, 0.50)
-    spots_y: tuple[float, ...] = (-0.25, 0.0, 0.25)
-    yaws: tuple[float, ...] = tuple(math.radians(a) for a in (0, 90, 180, 270))
-    handover_positions: tuple[tuple[float, float, float], ...] = (
-        (0.40, 0.0, 1.12), (0.35, 0.0, 1.20))
-    handover_orientations: tuple[tuple[float, float, float], ...] = tuple(
-        (math.radians(r), math.radians(p), math.radians(y))
-        for y in (90, -90) for p in (0, 90) for r in (0, 90, 180, 270))
 
 
 def _hull_2d(pts: np.ndarray) -> np.ndarray:
@@ -105,9 +84,8 @@ def _rotation_to_down(n: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + k @ k * (1.0 / (1.0 + c))
 
 
-def stable_faces(tool: Tool, options: PlacementOptions | None = None) -> list[StableFace]:
+def stable_faces(tool: Tool, spec: RegraspSpec) -> list[StableFace]:
     """The tool's stable resting faces, most stable first."""
-    opt = options or PlacementOptions()
     pts = coal.StdVec_Vec3s()
     for p in tool.hull_points:
         pts.append(np.asarray(p, float))
@@ -136,22 +114,21 @@ def stable_faces(tool: Tool, options: PlacementOptions | None = None) -> list[St
             # inward distance (counter-clockwise polygon: inside is on the left)
             dists.append(float((e[0] * (c[1] - a[1]) - e[1] * (c[0] - a[0])) / np.linalg.norm(e)))
         margin = min(dists)
-        if margin < opt.margin or math.atan2(margin, h) < opt.min_tip_angle:
+        if margin < spec.stability_margin or math.atan2(margin, h) < spec.min_tip_angle:
             continue
         faces.append(StableFace(n, _rotation_to_down(n), d, margin))
     faces.sort(key=lambda f: -f.margin / max(f.height, 1e-9))
     return faces
 
 
-def table_placements(world: World, options: PlacementOptions | None = None) -> list[ToolPose]:
+def table_placements(world: World, spec: RegraspSpec) -> list[ToolPose]:
     """Intermediate placements: stable faces x table spots x yaws (deterministic order)."""
-    opt = options or PlacementOptions()
     out = []
     top = world.table.top
-    for fi, face in enumerate(stable_faces(world.tool, opt)):
-        for x in opt.spots_x:
-            for y in opt.spots_y:
-                for yaw in opt.yaws:
+    for fi, face in enumerate(stable_faces(world.tool, spec)):
+        for x in spec.spots_x:
+            for y in spec.spots_y:
+                for yaw in spec.yaws:
                     T = np.eye(4)
                     T[:3, :3] = rpy_matrix((0.0, 0.0, yaw)) @ face.R_rest
                     T[:3, 3] = (x, y, top + face.height)
@@ -159,11 +136,10 @@ def table_placements(world: World, options: PlacementOptions | None = None) -> l
     return out
 
 
-def handover_poses(options: PlacementOptions | None = None) -> list[ToolPose]:
+def handover_poses(spec: RegraspSpec) -> list[ToolPose]:
     """Tool poses in the air in front of the master for handovers."""
-    opt = options or PlacementOptions()
     out = []
-    for p in opt.handover_positions:
-        for rpy in opt.handover_orientations:
+    for p in spec.handover_positions:
+        for rpy in spec.handover_orientations:
             out.append(ToolPose(f"handover/{len(out)}", pose(p, rpy), "air"))
     return out

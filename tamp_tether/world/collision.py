@@ -406,6 +406,23 @@ class CollisionWorld:
         self._place(q, scene, gd)
         return self._min_distance(gd)
 
+    def segment_contacts(self, q: NDArray[np.float64], scene: Scene, p0, p1,
+                         radius: float | None = None) -> list[str]:
+        """Names of the bodies a capsule (axis p0 -> p1) collides with, checked as in
+        :meth:`segment_clearance`."""
+        gd = self._data_for(self._mode(scene, probe=True))
+        self._set_capsule(self._probe_geom, p0, p1,
+                          self.cable_radius if radius is None else radius)
+        self._place(q, scene, gd)
+        pin.computeCollisions(self.geom_model, gd, False)
+        out: dict[str, None] = {}
+        active = gd.activeCollisionPairs
+        for k, (ia, ib) in enumerate(self._pair_bodies):
+            if active[k] and gd.collisionResults[k].isCollision():
+                other = ib if self._bodies[ia].kind == "probe" else ia
+                out[self._bodies[other].name] = None
+        return list(out)
+
     def _min_distance(self, gd: pin.GeometryData) -> Clearance:
         k = pin.computeDistances(self.geom_model, gd)
         if not any(gd.activeCollisionPairs):

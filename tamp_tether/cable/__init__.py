@@ -1,0 +1,1 @@
+"""The cable: straight segments, their constraints, and judging a plan against them."""

@@ -1,0 +1,96 @@
+"""Judge a finished master-only plan against the straight cable (paper baseline TMS).
+
+The cable is one straight segment from the gadget's source to the tool's
+attach point. It is checked at every sample against every robot link, the
+table, the obstacles and the tool; and every release of the tool while the
+gadget pulls on it (no tension hold) is a placement under tension. Either
+makes the verdict ``cable_collision`` (the paper's Δ).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tamp_tether.gadgets.api import Gadget
+from tamp_tether.task.actions import Action, Place, Regrasp
+from tamp_tether.task.trajectory import Sample
+from tamp_tether.world.collision import Scene
+from tamp_tether.world.world import World
+
+#: The cable capsule starts this far from where the cable is fixed [m], so the
+#: tool it leaves (and the gadget outlet) do not count as contacts.
+END_TRIM = 0.01
+
+
+@dataclass(frozen=True)
+class CableHit:
+    sample: int
+    action: int
+    bodies: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class CableVerdict:
+    """Attributes:
+    status: ``success`` or ``cable_collision``.
+    hits: Samples where the cable touches something, with the bodies.
+    releases_under_tension: Actions releasing the tool while the cable pulls on it.
+    min_clearance: Smallest cable clearance over the samples [m].
+    samples: Samples checked.
+    """
+
+    status: str
+    hits: tuple[CableHit, ...] = field(default_factory=tuple)
+    releases_under_tension: tuple[int, ...] = field(default_factory=tuple)
+    min_clearance: float = float("inf")
+    samples: int = 0
+
+    def summary(self) -> str:
+        if self.status == "success":
+            return f"success (min clearance {self.min_clearance * 1000:.1f} mm)"
+        parts = []
+        if self.hits:
+            bodies = sorted({b for h in self.hits for b in h.bodies})
+            parts.append(f"cable touches {', '.join(bodies)} at {len(self.hits)} of "
+                         f"{self.samples} samples (first: sample {self.hits[0].sample}, "
+                         f"action {self.hits[0].action})")
+        if self.releases_under_tension:
+            parts.append(f"{len(self.releases_under_tension)} placement(s) under tension "
+                         f"(actions {', '.join(map(str, self.releases_under_tension))})")
+        return "cable_collision: " + "; ".join(parts)
+
+
+def straight_segment(p_attach: np.ndarray, source: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d = source - p_attach
+    n = float(np.linalg.norm(d))
+    if n <= 2 * END_TRIM:
+        return p_attach, p_attach
+    u = d / n
+    return p_attach + END_TRIM * u, source - END_TRIM * u
+
+
+def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
+                         samples: Iterable[Sample]) -> CableVerdict:
+    """Check the straight cable at every sample and the releases under tension."""
+    T_attach = world.tool.T_tool_attach
+    hits, clearance, n = [], float("inf"), 0
+    for s in samples:
+        n += 1
+        hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
+        source = gadget.source(hands)
+        attach = (s.T_world_tool @ T_attach)[:3, 3]
+        p0, p1 = straight_segment(attach, source)
+        scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=not s.holders)
+        c = world.collision.segment_clearance(s.q, scene, p0, p1)
+        clearance = min(clearance, c.distance)
+        if c.distance <= 0.0:
+            bodies = world.collision.segment_contacts(s.q, scene, p0, p1)
+            hits.append(CableHit(s.index, s.action, tuple(bodies)))
+    releases = ()
+    if gadget.tension_on_release:
+        releases = tuple(i for i, a in enumerate(actions) if isinstance(a, (Place, Regrasp)))
+    status = "cable_collision" if hits or releases else "success"
+    return CableVerdict(status, tuple(hits), releases, clearance, n)

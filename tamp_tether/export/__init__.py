@@ -1,0 +1,1 @@
+"""Consumers of a Solution: the plan file (JSON)."""

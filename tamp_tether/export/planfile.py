@@ -1,0 +1,86 @@
+"""The plan file (JSON): actions with their joint waypoints, status, metrics.
+
+Written to a temporary file in the target folder and renamed, so a reader never
+sees half a plan.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from tamp_tether import __version__
+from tamp_tether.solve import Solution
+
+FORMAT = "tamp-tether-plan/0"  # becomes /1 with the timed trajectory (issue: timing)
+
+
+def plan_to_dict(sol: Solution) -> dict[str, Any]:
+    kin = sol.world.kin
+    actions = []
+    for i, a in enumerate(sol.task.actions):
+        fields = {k: v for k, v in vars(a).items() if k != "segments"}
+        actions.append({
+            "index": i,
+            "kind": a.kind,
+            "description": a.describe(),
+            **fields,
+            "segments": [{
+                "kind": s.kind,
+                "arm": s.arm,
+                "joints": list(kin.arms[s.arm].joints),
+                "holding": sorted(s.holding),
+                "waypoints": [[round(float(v), 6) for v in row] for row in s.path],
+            } for s in a.segments],
+        })
+    v = sol.cable
+    return {
+        "format": FORMAT,
+        "tamp_tether_version": __version__,
+        "scenario": {"name": sol.scenario.name, "file": sol.scenario.source,
+                     "content_hash": sol.scenario.content_hash},
+        "method": sol.method,
+        "seed": sol.seed,
+        "status": sol.status,
+        "joint_names": list(kin.joint_names),
+        "q_start": [round(float(x), 6) for x in sol.task.q_start],
+        "goal_first_action": list(sol.task.goal_starts),
+        "grasps": [{"index": g.index, "T_tool_tcp": g.T_tool_tcp.round(9).tolist()}
+                   for g in sol.task.grasps],
+        "actions": actions,
+        "cable": {
+            "status": v.status,
+            "summary": v.summary(),
+            "min_clearance": v.min_clearance,
+            "samples": v.samples,
+            "hits": [{"sample": h.sample, "action": h.action, "bodies": list(h.bodies)}
+                     for h in v.hits],
+            "releases_under_tension": list(v.releases_under_tension),
+        },
+        "metrics": {
+            "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},
+            "handovers": sol.n_handovers,
+            "regrasps": sol.n_regrasps,
+            "nodes_evaluated": sol.task.nodes_evaluated,
+            "motion_repairs": sol.task.repairs,
+        },
+    }
+
+
+def write_plan(sol: Solution, path: str | Path) -> Path:
+    """Write the plan file atomically; returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = plan_to_dict(sol)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=1)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

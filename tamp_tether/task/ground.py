@@ -1,0 +1,171 @@
+"""Grounding: turn a node path of the regrasp graph into typed actions with
+joint-space motion segments.
+
+Per action (arm moves in order, the other arms wait):
+
+- Pick: free move to the pre-grasp, approach, (close), lift with the tool.
+- Transfer: carry the tool (OMPL, tool attached) to the next lift pose, or to
+  the grasp configuration of a handover pose.
+- Place: lower, (open), depart to the pre-grasp.
+- Regrasp: lower, (open), depart; the releasing arm goes home if another arm
+  takes over; the taking arm moves to its pre-grasp, approaches, lifts.
+- Handover: the taking arm moves to its pre-grasp and approaches (both hold),
+  the giving arm departs and goes home.
+
+A motion that cannot be planned raises :class:`GroundingFailed` naming the edge,
+so the search can drop it and try again (lazy repair).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import inv
+from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
+from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
+from tamp_tether.task.actions import Action, Handover, Pick, Place, Regrasp, Segment, Transfer
+from tamp_tether.task.regrasp import Node, RegraspGraph, Step
+from tamp_tether.world.collision import Attached, Scene
+
+
+class GroundingFailed(Exception):
+    """Attributes: edge (from node, to node) whose motion failed; what; why."""
+
+    def __init__(self, edge: tuple[Node | None, Node], what: str, why: str) -> None:
+        super().__init__(f"{what}: {why}")
+        self.edge, self.what, self.why = edge, what, why
+
+
+@dataclass
+class _Cursor:
+    """Where the robots are while grounding (advanced segment by segment)."""
+
+    q: NDArray[np.float64]
+
+
+class Grounder:
+    def __init__(self, graph: RegraspGraph, motion: MotionOptions | None = None) -> None:
+        self.g = graph
+        self.w = graph.world
+        self.motion = motion or MotionOptions()
+
+    # --- segment helpers --------------------------------------------------------
+    def _free(self, cur: _Cursor, arm: str, q_target: NDArray[np.float64], scene: Scene,
+              kind: str, holding: frozenset[str], edge, what: str) -> Segment:
+        idx = self.w.kin.arms[arm].q_index
+        try:
+            path = plan_free_move(self.w, cur.q, arm, q_target[idx], scene, self.motion)
+        except MotionFailed as exc:
+            raise GroundingFailed(edge, what, exc.why) from None
+        cur.q = cur.q.copy()
+        cur.q[idx] = path[-1]
+        return Segment(kind, arm, path, holding)
+
+    def _line(self, cur: _Cursor, arm: str, q_target: NDArray[np.float64], scene: Scene,
+              kind: str, holding: frozenset[str], edge, what: str) -> Segment:
+        T_end = self.w.kin.tcp_pose(q_target, arm)
+        try:
+            path = cartesian_line(self.w, cur.q, arm, T_end, scene)
+        except CartesianFailed as exc:
+            raise GroundingFailed(edge, what, str(exc)) from None
+        idx = self.w.kin.arms[arm].q_index
+        cur.q = cur.q.copy()
+        cur.q[idx] = path[-1]
+        return Segment(kind, arm, path, holding)
+
+    def _carried(self, node: Node) -> Scene:
+        g = self.g.grasps[node[1]]
+        return Scene(tool=Attached(node[2], inv(g.T_tool_tcp)))
+
+    def _resting(self, node: Node, holders: frozenset[str] = frozenset()) -> Scene:
+        return Scene(tool=self.g.poses[node[0]].T_world_tool, tool_resting=True,
+                     tool_holders=holders)
+
+    # --- actions -------------------------------------------------------------------
+    def pick(self, cur: _Cursor, node: Node, edge) -> list[Segment]:
+        r = self.g.reach(node)
+        assert r is not None and r.q_lift is not None
+        arm = node[2]
+        where = f"pick at {node[0]} with {arm}"
+        return [
+            self._free(cur, arm, r.q_pre, self._resting(node), "free", frozenset(), edge,
+                       f"{where}: move to pre-grasp"),
+            self._line(cur, arm, r.q_grasp, self._resting(node, frozenset({arm})), "approach",
+                       frozenset(), edge, f"{where}: approach"),
+            self._line(cur, arm, r.q_lift, Scene(tool=Attached(arm, inv(
+                self.g.grasps[node[1]].T_tool_tcp)), tool_resting=True), "lift",
+                frozenset({arm}), edge, f"{where}: lift"),
+        ]
+
+    def release(self, cur: _Cursor, node: Node, edge, what: str) -> list[Segment]:
+        """Lower the carried tool onto the table pose of ``node`` and depart."""
+        r = self.g.reach(node)
+        assert r is not None
+        arm = node[2]
+        scene_lower = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
+                            tool_resting=True)
+        return [
+            self._line(cur, arm, r.q_grasp, scene_lower, "lower", frozenset({arm}), edge,
+                       f"{what}: lower"),
+            self._line(cur, arm, r.q_pre, self._resting(node), "depart", frozenset(), edge,
+                       f"{what}: depart"),
+        ]
+
+    def ground(self, steps: list[Step], q0: NDArray[np.float64]) -> tuple[list[Action],
+                                                                           NDArray[np.float64]]:
+        """Actions with segments for one goal's node path, starting at ``q0``."""
+        cur = _Cursor(np.array(q0, dtype=float, copy=True))
+        home = self.w.home
+        actions: list[Action] = []
+        first = steps[0].node
+        actions.append(Pick(first[2], first[1], first[0],
+                            segments=tuple(self.pick(cur, first, (None, first)))))
+        last = len(steps) - 1
+        for k in range(1, len(steps)):
+            prev, node, step = steps[k - 1].node, steps[k].node, steps[k]
+            edge = (prev, node)
+            pose = self.g.poses[node[0]]
+            if step.edge == "transfer":
+                r = self.g.reach(node)
+                assert r is not None
+                target = r.q_lift if pose.kind == "table" else r.q_grasp
+                seg = self._free(cur, node[2], target, self._carried(node), "carry",
+                                 frozenset({node[2]}), edge,
+                                 f"transfer to {node[0]} with {node[2]}")
+                actions.append(Transfer(node[2], node[0], segments=(seg,)))
+                if k == last:
+                    segs = self.release(cur, node, edge, f"place at {node[0]}")
+                    actions.append(Place(node[2], node[0], segments=tuple(segs)))
+            elif step.edge == "regrasp":
+                what = f"regrasp at {node[0]}"
+                segs = self.release(cur, prev, edge, what)
+                if prev[2] != node[2]:
+                    segs.append(self._free(cur, prev[2], home, self._resting(node), "free",
+                                           frozenset(), edge, f"{what}: {prev[2]} home"))
+                segs += self.pick(cur, node, edge)
+                actions.append(Regrasp(prev[2], node[2], node[1], node[0], segments=tuple(segs)))
+            else:  # handover
+                what = f"handover at {node[0]}"
+                r = self.g.reach(node)
+                rp = self.g.reach(prev)
+                assert r is not None and rp is not None
+                giver = prev[2]
+                held = self._carried(prev)
+                segs = [
+                    self._free(cur, node[2], r.q_pre, held, "free", frozenset({giver}), edge,
+                               f"{what}: {node[2]} to pre-grasp"),
+                    self._line(cur, node[2], r.q_grasp, Scene(
+                        tool=held.tool, tool_holders=frozenset({node[2]})), "approach",
+                        frozenset({giver}), edge, f"{what}: {node[2]} approach"),
+                ]
+                taken = self._carried(node)
+                segs.append(self._line(cur, giver, rp.q_pre, Scene(
+                    tool=taken.tool, tool_holders=frozenset({giver})), "depart",
+                    frozenset({node[2]}), edge, f"{what}: {giver} depart"))
+                segs.append(self._free(cur, giver, home, taken, "free", frozenset({node[2]}),
+                                       edge, f"{what}: {giver} home"))
+                actions.append(Handover(giver, node[2], node[1], node[0], segments=tuple(segs)))
+        return actions, cur.q

@@ -1,0 +1,372 @@
+"""The regrasp graph of the master robot and its search.
+
+A node is (tool pose, grasp, arm): the arm holds the tool at that pose with that
+grasp. Nodes are evaluated lazily (IK for pre-grasp, grasp and, on the table,
+lift; each collision-free) and memoised. Edges:
+
+- transfer: same grasp and arm, another pose (the hand carries the tool);
+- regrasp: same table pose, another grasp or arm (release and grasp again);
+- handover: same pose in the air, the other arm (both hold, then one lets go).
+
+Cost: ``REGRASP_COST`` per regrasp and handover, plus the joint-space length
+[rad] of the arm moves, so fewer regrasps and handovers always win and motion
+length breaks ties. The search is A* with lazy node evaluation: a node's
+feasibility and its real edge cost are computed when it is popped; the
+heuristic (0 when the node's grasp can place the tool at the goal, else one
+regrasp) never overestimates.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4, inv
+from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.placements import ToolPose
+from tamp_tether.world.collision import Attached, Scene
+from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.world import World
+
+log = logging.getLogger(__name__)
+
+REGRASP_COST = 100.0
+#: A TCP moves at most this far per radian of joint-space motion of a NEXTAGE-
+#: class arm (sum of link lengths, rounded up) [m/rad]: distance / this is a
+#: lower bound of the joint-space length of a transfer.
+TCP_PER_RAD = 0.9
+Node = tuple[str, int, str]  # (pose name, grasp index, arm)
+
+
+@dataclass(frozen=True)
+class GraphOptions:
+    """Attributes:
+    pregrasp_distance: Back-off along the approach axis [m].
+    lift_height: Vertical lift after a grasp on the table [m].
+    ik_restarts: Random IK restarts per node.
+    max_expansions: Give up after this many node expansions.
+    """
+
+    pregrasp_distance: float = 0.08
+    lift_height: float = 0.08
+    ik_restarts: int = 2
+    max_expansions: int = 4000
+
+
+@dataclass(frozen=True)
+class NodeReach:
+    """IK solutions of a feasible node (full configurations)."""
+
+    q_grasp: NDArray[np.float64]
+    q_pre: NDArray[np.float64]
+    q_lift: NDArray[np.float64] | None  # table poses only
+
+
+@dataclass(frozen=True)
+class Step:
+    """One edge of a found path: how the node was reached from the previous one."""
+
+    node: Node
+    edge: str  # pick | transfer | regrasp | handover
+
+
+@dataclass
+class SearchStats:
+    evaluated: int = 0
+    feasible: int = 0
+    expansions: int = 0
+    failures: Counter = field(default_factory=Counter)
+
+
+class NoPath(Exception):
+    """No sequence reaches the goal; ``why`` summarises what failed."""
+
+    def __init__(self, why: str) -> None:
+        super().__init__(why)
+        self.why = why
+
+
+class RegraspGraph:
+    """Lazy regrasp graph over a fixed set of poses and grasps.
+
+    Args:
+        world: The world.
+        grasps: Grasps of the tool (same list for every master arm).
+        poses: Every pose a node may use (start, goals, placements, handovers).
+        arms: Master arms.
+        rng: Random generator (IK restarts).
+    """
+
+    def __init__(self, world: World, grasps: list[Grasp], poses: list[ToolPose],
+                 arms: list[str], rng: np.random.Generator,
+                 options: GraphOptions | None = None) -> None:
+        self.world = world
+        self.grasps = grasps
+        self.poses = {p.name: p for p in poses}
+        self.arms = arms
+        self.rng = rng
+        self.opt = options or GraphOptions()
+        self._reach: dict[Node, NodeReach | str] = {}
+        self._pairs: dict[tuple[Node, Node], bool] = {}
+        self.stats = SearchStats()
+        self.blocked: set[tuple[Node, Node]] = set()
+        self.blocked_nodes: set[Node] = set()
+        self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
+
+    def _wrist_reach(self, arm: str) -> tuple[NDArray[np.float64], float]:
+        """Shoulder position and the largest shoulder -> wrist (hand link) distance [m]
+        over a joint-space sample: a TCP whose wrist lies farther is unreachable."""
+        kin = self.world.kin
+        a = kin.arms[arm]
+        shoulder_frame = kin.model.frames[kin.frame_id(a.joints[0])]
+        q = self.world.home
+        rng = np.random.default_rng(0)
+        far = 0.0
+        p0 = kin.model.frames[kin.frame_id(a.joints[0])]
+        del p0
+        shoulder = None
+        for _ in range(400):
+            q[a.q_index] = rng.uniform(a.lower, a.upper)
+            T_s, T_w = kin.frame_poses(q, [a.joints[0], a.hand_link])
+            shoulder = T_s[:3, 3]
+            far = max(far, float(np.linalg.norm(T_w[:3, 3] - shoulder)))
+        del shoulder_frame
+        return shoulder, far * 1.02
+    # --- node evaluation ------------------------------------------------------
+    def reach(self, node: Node) -> NodeReach | None:
+        """IK + collision for a node (memoised); None when infeasible."""
+        r = self._reach.get(node)
+        if r is None:
+            r = self._evaluate(node)
+            self._reach[node] = r
+            self.stats.evaluated += 1
+            if isinstance(r, str):
+                self.stats.failures[r] += 1
+            else:
+                self.stats.feasible += 1
+        return None if isinstance(r, str) else r
+
+    def failure(self, node: Node) -> str:
+        r = self._reach.get(node)
+        return r if isinstance(r, str) else ""
+
+    def _evaluate(self, node: Node) -> NodeReach | str:
+        pose_name, gi, arm = node
+        w, opt = self.world, self.opt
+        tp = self.poses[pose_name]
+        g = self.grasps[gi]
+        T_tcp = tp.T_world_tool @ g.T_tool_tcp
+        table = tp.kind == "table"
+        if table and T_tcp[2, 2] > 0.3:
+            return "approach from below the table"
+        shoulder, radius = self._reach_radius[arm]
+        wrist = T_tcp[:3, 3] - self._tcp_offset(arm) * T_tcp[:3, 2]
+        if np.linalg.norm(wrist - shoulder) > radius:
+            return "no IK at grasp"
+        frame = w.kin.arms[arm].tcp_frame
+        res = w.ik.solve(w.home, [PoseTarget(frame, T_tcp)], [arm],
+                         IKOptions(restarts=opt.ik_restarts), self.rng)
+        if not res.converged:
+            return "no IK at grasp"
+        held = Scene(tool=tp.T_world_tool, tool_holders=frozenset({arm}), tool_resting=table)
+        if w.collision.in_collision(res.q, held):
+            return "collision at grasp"
+        T_pre = T_tcp.copy()
+        T_pre[:3, 3] -= opt.pregrasp_distance * T_tcp[:3, 2]
+        pre = w.ik.solve(res.q, [PoseTarget(frame, T_pre)], [arm], IKOptions(), self.rng)
+        if not pre.converged:
+            return "no IK at pre-grasp"
+        if w.collision.in_collision(pre.q, Scene(tool=tp.T_world_tool, tool_resting=table)):
+            return "collision at pre-grasp"
+        q_lift = None
+        if table:
+            T_lift = T_tcp.copy()
+            T_lift[2, 3] += opt.lift_height
+            lift = w.ik.solve(res.q, [PoseTarget(frame, T_lift)], [arm], IKOptions(), self.rng)
+            if not lift.converged:
+                return "no IK at lift"
+            carried = Scene(tool=Attached(arm, inv(g.T_tool_tcp)))
+            if w.collision.in_collision(lift.q, carried):
+                return "collision at lift"
+            q_lift = lift.q
+        return NodeReach(res.q, pre.q, q_lift)
+
+    def _tcp_offset(self, arm: str) -> float:
+        kin = self.world.kin
+        a = kin.arms[arm]
+        T = kin.frame_poses(self.world.home, [a.hand_link, a.tcp_frame])
+        return float(np.linalg.norm(T[1][:3, 3] - T[0][:3, 3]))
+
+    def handover_ok(self, giver: Node, taker: Node) -> bool:
+        """Both arms hold the tool at the handover pose without collision."""
+        key = (giver, taker)
+        ok = self._pairs.get(key)
+        if ok is None:
+            a, b = self.reach(giver), self.reach(taker)
+            ok = False
+            if a is not None and b is not None:
+                q = a.q_grasp.copy()
+                idx = self.world.kin.arms[taker[2]].q_index
+                q[idx] = b.q_grasp[idx]
+                T = self.poses[giver[0]].T_world_tool
+                both = Scene(tool=T, tool_holders=frozenset({giver[2], taker[2]}))
+                ok = not self.world.collision.in_collision(q, both)
+                # the taker's pre-grasp must also clear the giver's hand
+                q_pre = a.q_grasp.copy()
+                q_pre[idx] = b.q_pre[idx]
+                ok = ok and not self.world.collision.in_collision(
+                    q_pre, Scene(tool=T, tool_holders=frozenset({giver[2]})))
+            self._pairs[key] = ok
+        return ok
+
+    # --- costs ------------------------------------------------------------------
+    def _arm_distance(self, arm: str, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> float:
+        idx = self.world.kin.arms[arm].q_index
+        return float(np.linalg.norm(qa[idx] - qb[idx]))
+
+    def _carry_config(self, node: Node, r: NodeReach) -> NDArray[np.float64]:
+        return r.q_lift if r.q_lift is not None else r.q_grasp
+
+    def edge_cost(self, prev: Node | None, node: Node, edge: str) -> float:
+        """Real cost of reaching ``node`` (evaluated) from ``prev`` (evaluated)."""
+        r = self._reach[node]
+        assert isinstance(r, NodeReach)
+        arm = node[2]
+        if prev is None:
+            return self._arm_distance(arm, self.world.home, r.q_pre)
+        p = self._reach[prev]
+        assert isinstance(p, NodeReach)
+        if edge == "transfer":
+            return self._arm_distance(arm, self._carry_config(prev, p), self._carry_config(node, r))
+        return REGRASP_COST + self._arm_distance(arm, self.world.home, r.q_pre)
+
+    # --- search --------------------------------------------------------------------
+    def search(self, start: str, goal: str, via: list[str]) -> list[Step]:
+        """Cheapest node path from the tool resting at ``start`` to resting at ``goal``.
+
+        Args:
+            start, goal: Table pose names.
+            via: Intermediate pose names (placements and handover poses).
+
+        Raises:
+            NoPath: no feasible sequence (with the reasons nodes failed).
+        """
+        goal_ok = {(gi, arm) for gi in range(len(self.grasps)) for arm in self.arms
+                   if self.reach((goal, gi, arm)) is not None}
+        if not goal_ok:
+            why = Counter(self.failure((goal, gi, arm)) for gi in range(len(self.grasps))
+                          for arm in self.arms)
+            raise NoPath(f"no master hand can grasp the tool at {goal}: "
+                         + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
+        start_ok = [(gi, arm) for gi in range(len(self.grasps)) for arm in self.arms
+                    if self.reach((start, gi, arm)) is not None
+                    and (start, gi, arm) not in self.blocked_nodes]
+        if not start_ok:
+            why = Counter(self.failure((start, gi, arm)) for gi in range(len(self.grasps))
+                          for arm in self.arms)
+            raise NoPath(f"no master hand can grasp the tool at {start}: "
+                         + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
+
+        T_goal = self.poses[goal].T_world_tool
+
+        def h(node: Node) -> float:
+            d = self._transfer_estimate(self.poses[node[0]].T_world_tool, T_goal)
+            return d + (0.0 if (node[1], node[2]) in goal_ok else REGRASP_COST)
+
+        counter = 0
+        heap: list = []
+        for gi, arm in start_ok:
+            n = (start, gi, arm)
+            c = self.edge_cost(None, n, "pick")
+            heapq.heappush(heap, (c + h(n), counter, c, n, None, "pick", True))
+            counter += 1
+        parents: dict[Node, tuple[Node | None, str]] = {}
+        closed: set[Node] = set()
+        targets = [goal, *via]
+        expansions = 0
+        while heap:
+            _f, _, c, node, prev, edge, exact = heapq.heappop(heap)
+            if node in closed or node in self.blocked_nodes:
+                continue
+            if self.reach(node) is None:
+                continue
+            if edge == "handover" and not self.handover_ok(prev, node):
+                continue
+            if not exact:  # replace the optimistic estimate by the real cost
+                prev_c = c - self._estimate(prev, node, edge)
+                real = prev_c + self.edge_cost(prev, node, edge)
+                heapq.heappush(heap, (real + h(node), counter, real, node, prev, edge, True))
+                counter += 1
+                continue
+            closed.add(node)
+            parents[node] = (prev, edge)
+            if node[0] == goal:
+                self.stats.expansions += expansions
+                return self._unwind(node, parents)
+            expansions += 1
+            if expansions > self.opt.max_expansions:
+                break
+            pose_name, gi, arm = node
+            kind = self.poses[pose_name].kind
+            for other in targets:
+                if other in (pose_name, start):
+                    continue
+                n2 = (other, gi, arm)
+                if n2 in closed or (node, n2) in self.blocked:
+                    continue
+                est = self._estimate(node, n2, "transfer")
+                heapq.heappush(heap, (c + est + h(n2), counter, c + est, n2, node, "transfer",
+                                      False))
+                counter += 1
+            if pose_name in (start, goal):
+                continue
+            edge2 = "regrasp" if kind == "table" else "handover"
+            for gj in range(len(self.grasps)):
+                for arm2 in self.arms:
+                    if (gj, arm2) == (gi, arm) or (edge2 == "handover" and arm2 == arm):
+                        continue
+                    n2 = (pose_name, gj, arm2)
+                    if n2 in closed or (node, n2) in self.blocked:
+                        continue
+                    est = REGRASP_COST
+                    heapq.heappush(heap, (c + est + h(n2), counter, c + est, n2, node, edge2,
+                                          False))
+                    counter += 1
+        self.stats.expansions += expansions
+        raise NoPath(f"no sequence of transfers, regrasps and handovers from {start} to {goal} "
+                     f"({expansions} expansions, {self.stats.evaluated} nodes evaluated)")
+
+    def _estimate(self, prev: Node, node: Node, edge: str) -> float:
+        """Optimistic cost before the node is evaluated (never above the real one)."""
+        if edge != "transfer":
+            return REGRASP_COST
+        return self._transfer_estimate(self.poses[prev[0]].T_world_tool,
+                                       self.poses[node[0]].T_world_tool)
+
+    @staticmethod
+    def _transfer_estimate(T_a: Mat4, T_b: Mat4) -> float:
+        """Joint-space length a transfer between two tool poses typically takes [rad]:
+        translation / TCP_PER_RAD plus the tool rotation angle. Not a strict lower
+        bound (a wrist turn can rotate the tool with little joint motion), so the
+        search is a weighted A*: regrasp counts stay minimal, motion length is a
+        close, not exact, tie-break."""
+        d = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+        R = T_a[:3, :3].T @ T_b[:3, :3]
+        ang = float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+        return d / TCP_PER_RAD + ang
+
+    @staticmethod
+    def _unwind(node: Node, parents: dict[Node, tuple[Node | None, str]]) -> list[Step]:
+        steps = []
+        cur: Node | None = node
+        while cur is not None:
+            prev, edge = parents[cur]
+            steps.append(Step(cur, edge))
+            cur = prev
+        return steps[::-1]
+

@@ -1,0 +1,119 @@
+"""The tool manipulation sequence (TMS) of the master robot: goal by goal, search
+the regrasp graph, ground the node path into motion, and repair lazily when a
+motion fails (the failing edge is removed and the search runs again)."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.errors import PlanningFailed
+from tamp_tether.geometry import Mat4
+from tamp_tether.motion.rrt import MotionOptions
+from tamp_tether.task.actions import Action, SymbolicState, apply_all
+from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.ground import Grounder, GroundingFailed
+from tamp_tether.task.placements import ToolPose
+from tamp_tether.task.regrasp import GraphOptions, NoPath, RegraspGraph
+from tamp_tether.world.world import World
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TMSOptions:
+    """Attributes:
+    max_repairs: Failed motions tolerated per goal before giving up.
+    graph: Regrasp graph options; motion: free-move options.
+    """
+
+    max_repairs: int = 30
+    graph: GraphOptions = field(default_factory=GraphOptions)
+    motion: MotionOptions = field(default_factory=MotionOptions)
+
+
+@dataclass(frozen=True)
+class TaskPlan:
+    """The master's plan.
+
+    Attributes:
+        actions: Grounded actions in order.
+        goal_starts: Index of the first action of each goal.
+        q_start: Configuration at the start (home).
+        T_tool_start: Tool pose at the start.
+        grasps: The grasp list the actions' grasp indices refer to.
+        timings: Seconds per phase (search, grounding).
+        nodes_evaluated: Regrasp-graph nodes evaluated (IK + collision).
+        repairs: Motions that failed and were routed around.
+    """
+
+    actions: tuple[Action, ...]
+    goal_starts: tuple[int, ...]
+    q_start: NDArray[np.float64]
+    T_tool_start: Mat4
+    grasps: tuple[Grasp, ...]
+    timings: dict[str, float]
+    nodes_evaluated: int
+    repairs: int
+
+
+def plan_task(world: World, grasps: list[Grasp], named: list[ToolPose], via: list[ToolPose],
+              rng: np.random.Generator, options: TMSOptions | None = None) -> TaskPlan:
+    """Plan the master's actions through the scenario's goals.
+
+    Raises:
+        PlanningFailed: naming the goal, the action and why.
+    """
+    opt = options or TMSOptions()
+    sc = world.scenario
+    arms = world.arms_of("master")
+    graph = RegraspGraph(world, grasps, [*named, *via], arms, rng, opt.graph)
+    grounder = Grounder(graph, opt.motion)
+    via_names = [p.name for p in via]
+    q = world.home
+    actions: list[Action] = []
+    starts: list[int] = []
+    t_search = t_ground = 0.0
+    repairs = 0
+    cur = sc.task.start
+    for gi, goal in enumerate(sc.task.goals):
+        where = f"goal {gi + 1} ({goal})"
+        for _attempt in range(opt.max_repairs + 1):
+            t0 = time.perf_counter()
+            try:
+                steps = graph.search(cur, goal, via_names)
+            except NoPath as exc:
+                raise PlanningFailed(f"{where}: {exc.why}") from None
+            finally:
+                t_search += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            try:
+                new, q_end = grounder.ground(steps, q)
+            except GroundingFailed as exc:
+                prev, node = exc.edge
+                log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
+                if prev is None:
+                    graph.blocked_nodes.add(node)
+                else:
+                    graph.blocked.add((prev, node))
+                repairs += 1
+                last_failure = exc
+                continue
+            finally:
+                t_ground += time.perf_counter() - t0
+            starts.append(len(actions))
+            actions.extend(new)
+            q = q_end
+            break
+        else:
+            raise PlanningFailed(f"{where}: every candidate sequence failed in motion planning; "
+                                 f"last: {last_failure}")
+        cur = goal
+    apply_all(SymbolicState(tool_at=sc.task.start), actions)
+    return TaskPlan(tuple(actions), tuple(starts), world.home, sc.tool_pose(sc.task.start),
+                    tuple(grasps), {"tms_search": t_search, "tms_motion": t_ground},
+                    graph.stats.evaluated, repairs)
