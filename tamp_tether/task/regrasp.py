@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import heapq
 import logging
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.geometry import Mat4, inv
+from tamp_tether.geometry import inv
 from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.collision import Attached, Scene
@@ -116,6 +117,7 @@ class RegraspGraph:
         self.stats = SearchStats()
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
+        self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
 
     def _wrist_reach(self, arm: str) -> tuple[NDArray[np.float64], float]:
@@ -272,11 +274,10 @@ class RegraspGraph:
             raise NoPath(f"no master hand can grasp the tool at {start}: "
                          + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
 
-        T_goal = self.poses[goal].T_world_tool
+        to_goal = {name: self._transfer_estimate(name, goal) for name in self.poses}
 
         def h(node: Node) -> float:
-            d = self._transfer_estimate(self.poses[node[0]].T_world_tool, T_goal)
-            return d + (0.0 if (node[1], node[2]) in goal_ok else REGRASP_COST)
+            return to_goal[node[0]] + (0.0 if (node[1], node[2]) in goal_ok else REGRASP_COST)
 
         counter = 0
         heap: list = []
@@ -345,20 +346,23 @@ class RegraspGraph:
         """Optimistic cost before the node is evaluated (never above the real one)."""
         if edge != "transfer":
             return REGRASP_COST
-        return self._transfer_estimate(self.poses[prev[0]].T_world_tool,
-                                       self.poses[node[0]].T_world_tool)
+        return self._transfer_estimate(prev[0], node[0])
 
-    @staticmethod
-    def _transfer_estimate(T_a: Mat4, T_b: Mat4) -> float:
+    def _transfer_estimate(self, a: str, b: str) -> float:
         """Joint-space length a transfer between two tool poses typically takes [rad]:
         translation / TCP_PER_RAD plus the tool rotation angle. Not a strict lower
         bound (a wrist turn can rotate the tool with little joint motion), so the
         search is a weighted A*: regrasp counts stay minimal, motion length is a
-        close, not exact, tie-break."""
-        d = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
-        R = T_a[:3, :3].T @ T_b[:3, :3]
-        ang = float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
-        return d / TCP_PER_RAD + ang
+        close, not exact, tie-break. Memoised per pose pair."""
+        key = (a, b)
+        est = self._estimates.get(key)
+        if est is None:
+            T_a, T_b = self.poses[a].T_world_tool, self.poses[b].T_world_tool
+            d = float(np.linalg.norm(T_a[:3, 3] - T_b[:3, 3]))
+            R = T_a[:3, :3].T @ T_b[:3, :3]
+            c = max(-1.0, min(1.0, (float(R[0, 0] + R[1, 1] + R[2, 2]) - 1.0) / 2.0))
+            est = self._estimates[key] = d / TCP_PER_RAD + math.acos(c)
+        return est
 
     @staticmethod
     def _unwind(node: Node, parents: dict[Node, tuple[Node | None, str]]) -> list[Step]:

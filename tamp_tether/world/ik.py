@@ -51,11 +51,14 @@ class IKOptions:
         max_iterations: QP steps per attempt.
         position_tolerance: Converged when every position error is below this [m].
         orientation_tolerance: ... and every orientation error below this [rad].
+        stall_iterations: Abandon an attempt still far from the target (> 1 cm or
+            > 0.1 rad) after this many steps.
         restarts: Extra attempts from random configurations of the moving joints
             when the warm start does not converge (needs ``rng``).
     """
 
     max_iterations: int = 50
+    stall_iterations: int = 20
     position_tolerance: float = 1e-4
     orientation_tolerance: float = 1e-3
     restarts: int = 0
@@ -102,6 +105,27 @@ class _Problem:
             self.tasks.append(task)
         reg = self.solver.add_regularization_task(1e-6)
         reg.configure("regularization", "soft", 1.0)
+
+    def converged_before_step(self, opt: IKOptions) -> bool:
+        """All task errors (as of the last solve) within half the tolerances."""
+        for task in self.tasks:
+            if isinstance(task, placo.FrameTask):
+                if (task.position().error_norm() > 0.5 * opt.position_tolerance
+                        or task.orientation().error_norm() > 0.5 * opt.orientation_tolerance):
+                    return False
+            elif task.error_norm() > 0.5 * opt.position_tolerance:
+                return False
+        return True
+
+    def far_before_step(self) -> bool:
+        """Some task error is still large (> 1 cm or > 0.1 rad)."""
+        for task in self.tasks:
+            if isinstance(task, placo.FrameTask):
+                if task.position().error_norm() > 1e-2 or task.orientation().error_norm() > 0.1:
+                    return True
+            elif task.error_norm() > 1e-2:
+                return True
+        return False
 
     def set_targets(self, targets: Sequence[Target]) -> None:
         for task, t in zip(self.tasks, targets, strict=True):
@@ -194,21 +218,14 @@ class IKSolver:
         robot.state.q = pq
         robot.update_kinematics()
         it = 0
-        for it in range(1, opt.max_iterations + 1):  # noqa: B007 (used after the loop)
+        for it in range(1, opt.max_iterations + 1):
             problem.solver.solve(True)
             robot.update_kinematics()
-            if self._placo_converged(targets, opt):
+            # task errors are those before this step; steps contract near the
+            # solution, so the state after it is at least as close
+            if problem.converged_before_step(opt):
                 break
+            if it >= opt.stall_iterations and problem.far_before_step():
+                break  # still centimetres away: this start will not converge
         q = np.array(robot.state.q)[self._placo_idx]
         return np.clip(q, self.kin.lower, self.kin.upper), it
-
-    def _placo_converged(self, targets: Sequence[Target], opt: IKOptions) -> bool:
-        for t in targets:
-            T = self._robot.get_T_world_frame(t.frame)
-            if isinstance(t, PoseTarget):
-                dp, do = pose_error(T, t.T_world_frame)
-                if dp > opt.position_tolerance * 0.5 or do > opt.orientation_tolerance * 0.5:
-                    return False
-            elif np.linalg.norm(T[:3, 3] - t.p_world) > opt.position_tolerance * 0.5:
-                return False
-        return True
