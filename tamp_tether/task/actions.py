@@ -24,6 +24,7 @@ class SymbolicState:
     holders: Arms holding the tool (empty: it rests; two: mid-handover).
     tool_at: Name of the tool pose (where it rests, or where the hand holds it).
     resting: The tool lies on the table.
+    in_air: The tool is held at a pose in the air (a handover pose), not over a table pose.
     cable_held: An assistant hand holds the cable (tension hold).
     paid_out: Cable paid out by a motorized pulley [m] (None without a pulley).
     """
@@ -31,11 +32,12 @@ class SymbolicState:
     holders: frozenset[str] = frozenset()
     tool_at: str = ""
     resting: bool = True
+    in_air: bool = False
     cable_held: bool = False
     paid_out: float | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # holds arrays: compared by identity
 class Segment:
     """One continuous motion of one arm.
 
@@ -99,13 +101,14 @@ class Pick(Action):
 class Transfer(Action):
     arm: str
     to: str
+    air: bool = False  # the target is a pose in the air (for a handover)
     kind = "transfer"
 
     def check(self, s):
         _need(s.holders == {self.arm}, f"transfer by {self.arm}: held by {set(s.holders)}")
 
     def effect(self, s):
-        return replace(s, tool_at=self.to)
+        return replace(s, tool_at=self.to, in_air=self.air)
 
     def describe(self):
         return f"transfer to {self.to} with {self.arm}"
@@ -119,7 +122,8 @@ class Place(Action):
 
     def check(self, s):
         _need(s.holders == {self.arm}, f"place by {self.arm}: held by {set(s.holders)}")
-        _need(s.tool_at == self.at, f"place at {self.at}: the tool is at {s.tool_at}")
+        _need(s.tool_at == self.at and not s.in_air,
+              f"place at {self.at}: the tool is at {s.tool_at}{' (in the air)' * s.in_air}")
 
     def effect(self, s):
         return replace(s, holders=frozenset(), resting=True)
@@ -140,7 +144,8 @@ class Regrasp(Action):
 
     def check(self, s):
         _need(s.holders == {self.from_arm}, f"regrasp: held by {set(s.holders)}")
-        _need(s.tool_at == self.at, f"regrasp at {self.at}: the tool is at {s.tool_at}")
+        _need(s.tool_at == self.at and not s.in_air,
+              f"regrasp at {self.at}: the tool is at {s.tool_at}")
 
     def effect(self, s):
         return replace(s, holders=frozenset({self.to_arm}), resting=False)
@@ -161,8 +166,9 @@ class Handover(Action):
         _need(s.holders == {self.from_arm}, f"handover from {self.from_arm}: held by "
               f"{set(s.holders)}")
         _need(self.from_arm != self.to_arm, "handover needs two arms")
-        _need(s.tool_at == self.at and not s.resting, f"handover at {self.at}: tool at "
-              f"{s.tool_at}")
+        _need(s.tool_at == self.at and s.in_air,
+              f"handover at {self.at}: the tool is at {s.tool_at}"
+              f"{'' if s.in_air else ' (not in the air)'}")
 
     def effect(self, s):
         return replace(s, holders=frozenset({self.to_arm}))

@@ -135,7 +135,7 @@ class Grounder:
                 seg = self._free(cur, node[2], target, self._carried(node), "carry",
                                  frozenset({node[2]}), edge,
                                  f"transfer to {node[0]} with {node[2]}")
-                actions.append(Transfer(node[2], node[0], segments=(seg,)))
+                actions.append(Transfer(node[2], node[0], pose.kind == "air", segments=(seg,)))
                 if k == last:
                     segs = self.release(cur, node, edge, f"place at {node[0]}")
                     actions.append(Place(node[2], node[0], segments=tuple(segs)))

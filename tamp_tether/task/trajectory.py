@@ -29,6 +29,7 @@ class Sample:
     q: Full configuration.
     T_world_tool: Tool pose.
     holders: Arms holding the tool (empty: it rests on the table).
+    kind: Kind of the segment (``free``, ``approach``, ``lift``, ``carry``...).
     """
 
     index: int
@@ -37,6 +38,12 @@ class Sample:
     q: NDArray[np.float64]
     T_world_tool: Mat4
     holders: frozenset[str]
+    kind: str = ""
+
+    @property
+    def near_table(self) -> bool:
+        """The tool is on the table or being put down / picked up there."""
+        return not self.holders or self.kind in ("approach", "depart", "lift", "lower")
 
 
 def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_tool0: Mat4,
@@ -59,5 +66,5 @@ def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_too
                 if seg.holding:
                     arm = sorted(seg.holding)[0]
                     T_tool = world.kin.tcp_pose(q, arm) @ inv(grasps[grasp_of[arm]].T_tool_tcp)
-                yield Sample(n, ai, si, q, T_tool, seg.holding)
+                yield Sample(n, ai, si, q, T_tool, seg.holding, seg.kind)
                 n += 1

@@ -1,0 +1,125 @@
+"""The master's task plan (TMS) on the benchmark workcell."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import TASKS, WORKCELL
+from tamp_tether.geometry import pose_error
+from tamp_tether.scenario import load_scenario
+from tamp_tether.solve import SolveOptions, solve
+from tamp_tether.task.actions import Handover, Pick, Place, Regrasp
+from tamp_tether.task.trajectory import walk
+from tamp_tether.world import Scene
+
+pytestmark = pytest.mark.slow
+
+
+def _scenario(tmp_path, name, body):
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(f"extends: {WORKCELL}\nname: {name}\n{body}")
+    return load_scenario(p)
+
+
+@pytest.fixture(scope="module")
+def plan_i():
+    return solve(load_scenario(TASKS["i"]), SolveOptions(method="tms"))
+
+
+def test_left_side_goal_forces_a_handover(tmp_path):
+    # regrasp spots only on the right: the left goal can only be reached in the air
+    sc = _scenario(tmp_path, "left", "planner:\n  regrasp: {spots_y: [-0.4]}\n"
+                   "task: {goals: [goal4]}\n")
+    sol = solve(sc, SolveOptions(method="tms"))
+    kinds = [a.kind for a in sol.task.actions]
+    assert "handover" in kinds
+    h = next(a for a in sol.task.actions if isinstance(a, Handover))
+    assert (h.from_arm, h.to_arm) == ("master.rarm", "master.larm")
+    last = sol.task.actions[-1]
+    assert isinstance(last, Place) and last.arm == "master.larm" and last.at == "goal4"
+    first = sol.task.actions[0]
+    assert isinstance(first, Pick) and first.arm == "master.rarm"
+
+
+def test_goal_orientation_unreachable_with_the_start_grasp_forces_a_regrasp(tmp_path):
+    sc = _scenario(tmp_path, "turn", "task: {goals: [goal3]}\n")
+    sol = solve(sc, SolveOptions(method="tms"))
+    acts = sol.task.actions
+    changes = [a for a in acts if isinstance(a, (Regrasp, Handover))]
+    assert changes, [a.describe() for a in acts]
+    assert acts[0].grasp != changes[-1].grasp
+
+
+def test_every_path_is_collision_free_at_fine_resolution(plan_i):
+    world = plan_i.world
+    n = 0
+    for s in walk(world, plan_i.task.actions, plan_i.task.q_start, plan_i.task.T_tool_start,
+                  plan_i.task.grasps, max_step=0.005):
+        scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table)
+        assert not world.collision.in_collision(s.q, scene), (
+            s.index, s.action, world.collision.contacts(s.q, scene))
+        n += 1
+    assert n > 1000
+
+
+def test_plan_reaches_every_goal_with_the_tool_on_it(plan_i):
+    sc = plan_i.scenario
+    places = [a for a in plan_i.task.actions if isinstance(a, Place)]
+    assert [p.at for p in places] == list(sc.task.goals)
+    # where the tool really is after each place: FK of the holding arm at the release
+    samples = list(walk(plan_i.world, plan_i.task.actions, plan_i.task.q_start,
+                        plan_i.task.T_tool_start, plan_i.task.grasps))
+    for idx, p in enumerate(plan_i.task.actions):
+        if not isinstance(p, Place):
+            continue
+        last_held = [s for s in samples if s.action == idx and s.holders][-1]
+        dp, dr = pose_error(last_held.T_world_tool, sc.tool_pose(p.at))
+        assert dp < 1e-3 and dr < 1e-2
+
+
+def test_tms_is_judged_against_the_straight_cable(plan_i):
+    v = plan_i.cable
+    assert plan_i.status == v.status == "cable_collision"
+    places = [i for i, a in enumerate(plan_i.task.actions) if isinstance(a, (Place, Regrasp))]
+    assert list(v.releases_under_tension) == places  # the balancer pulls: no hold in TMS
+    assert v.samples > 100
+
+
+@pytest.mark.parametrize("task", ["ii", "iii", "iv", "v"])
+def test_every_benchmark_task_gets_a_plan(task):
+    sol = solve(load_scenario(TASKS[task]), SolveOptions(method="tms"))
+    places = [a.at for a in sol.task.actions if isinstance(a, Place)]
+    assert places == list(sol.scenario.task.goals)
+    assert sol.status in ("success", "cable_collision")
+
+
+def _solve_cli(*args):
+    return subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve", *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_same_seed_gives_the_same_plan(tmp_path):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"p{k}.json"
+        r = _solve_cli(str(TASKS["iii"]), "--method", "tms", "--seed", "3", "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        data = json.loads(out.read_text())
+        del data["metrics"]["planning_time"]
+        outs.append(data)
+    assert outs[0] == outs[1]
+
+
+def test_unreachable_goal_says_which_goal_and_why(tmp_path):
+    p = tmp_path / "far.yaml"
+    p.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
+                 "    start: {xyz: [0.40, -0.40, 0.935]}\n"
+                 "    far: {xyz: [0.90, 0.0, 0.935]}\n"
+                 "  goals: [far]\n")
+    r = _solve_cli(str(p), "--method", "tms", "--out", str(tmp_path / "x.json"))
+    assert r.returncode == 1
+    assert "goal 1 (far)" in r.stderr and "no master hand can grasp the tool at far" in r.stderr
+    assert "no IK at grasp" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "x.json").exists()
