@@ -1,8 +1,8 @@
 """`tamp-tether check`: which master hand can grasp the tool at each task pose.
 
 For every named pose in the task (start, then goals), for each master arm, every
-grasp is tried: IK at the grasp and at the pre-grasp (backed off along the
-approach axis), each collision-free with the tool resting there. The tool at
+grasp is tried: IK at the grasp, at the pre-grasp (backed off along the approach
+axis) and at the lift, each collision-free with the tool resting there. The tool at
 each pose is also checked: it must rest on the table (lowest point at the table
 top, inside its edges) and collide with nothing while the robots are at home.
 """
@@ -13,12 +13,13 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4
-from tamp_tether.task.grasps import Grasp, sample_grasps
+from tamp_tether.task.grasp_cache import cached_grasps
+from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.placements import ToolPose
+from tamp_tether.task.regrasp import GraphOptions, NodeReach, RegraspGraph
 from tamp_tether.world.collision import Contact, Scene
-from tamp_tether.world.ik import IKOptions, PoseTarget
 from tamp_tether.world.world import World
 
 
@@ -36,15 +37,6 @@ class CheckOptions:
 
 
 @dataclass(frozen=True)
-class GraspReach:
-    """Reach of one grasp by one arm (both IK solutions when feasible)."""
-
-    grasp: Grasp
-    q_grasp: NDArray[np.float64]
-    q_pregrasp: NDArray[np.float64]
-
-
-@dataclass(frozen=True)
 class HandReport:
     """Attributes:
     arm: e.g. ``master.rarm``.
@@ -54,7 +46,7 @@ class HandReport:
     """
 
     arm: str
-    feasible: tuple[GraspReach, ...]
+    feasible: tuple[tuple[Grasp, NodeReach], ...]
     tried: int
     failures: dict[str, int]
 
@@ -113,41 +105,20 @@ def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
     return ""
 
 
-def reach_grasp(world: World, arm: str, grasp: Grasp, T_world_tool: Mat4,
-                options: CheckOptions, rng: np.random.Generator) -> tuple[GraspReach | None, str]:
-    """IK + collision for one grasp of a resting tool; (reach, "") or (None, reason)."""
-    kin = world.kin
-    T_tcp = T_world_tool @ grasp.T_tool_tcp
-    if T_tcp[2, 2] > 0.3:
-        return None, "approach from below the table"
-    frame = kin.arms[arm].tcp_frame
-    ik_opt = IKOptions(restarts=options.ik_restarts)
-    res = world.ik.solve(world.home, [PoseTarget(frame, T_tcp)], [arm], ik_opt, rng)
-    if not res.converged:
-        return None, "no IK at grasp"
-    scene = Scene(tool=T_world_tool, tool_holders=frozenset({arm}), tool_resting=True)
-    if world.collision.in_collision(res.q, scene):
-        c = world.collision.contacts(res.q, scene)
-        return None, f"collision at grasp ({c[0]})" if c else "collision at grasp"
-    T_pre = T_tcp.copy()
-    T_pre[:3, 3] -= options.pregrasp_distance * T_tcp[:3, 2]
-    pre = world.ik.solve(res.q, [PoseTarget(frame, T_pre)], [arm], IKOptions(), rng)
-    if not pre.converged:
-        return None, "no IK at pre-grasp"
-    free = Scene(tool=T_world_tool, tool_resting=True)
-    if world.collision.in_collision(pre.q, free):
-        c = world.collision.contacts(pre.q, free)
-        return None, f"collision at pre-grasp ({c[0]})" if c else "collision at pre-grasp"
-    return GraspReach(grasp, res.q, pre.q), ""
-
-
 def check_scenario(world: World, options: CheckOptions | None = None) -> CheckReport:
-    """Reachability and collision report for every pose of the task."""
+    """Reachability and collision report for every pose of the task.
+
+    Grasp feasibility is the regrasp graph's node test (IK at grasp, pre-grasp and
+    lift, each collision-free), so `check` says exactly what the planner will see.
+    """
     opt = options or CheckOptions()
     sc = world.scenario
     rng = np.random.default_rng(sc.planner.seed)
     arms = world.arms_of("master")
-    grasps = {arm: sample_grasps(world, arm) for arm in arms}
+    grasps = cached_grasps(world, arms[0])
+    poses = [ToolPose(n, sc.tool_pose(n), "table") for n in sc.task.poses]
+    graph = RegraspGraph(world, grasps, poses, arms, rng, GraphOptions(
+        pregrasp_distance=opt.pregrasp_distance, ik_restarts=opt.ik_restarts))
     roles: dict[str, str] = {sc.task.start: "start"}
     for i, g in enumerate(sc.task.goals):
         roles[g] = (roles[g] + ", " if g in roles else "") + f"goal {i + 1}"
@@ -159,13 +130,13 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
         hands = []
         for arm in arms:
             feasible, why = [], Counter()
-            for g in grasps[arm]:
-                reach, reason = reach_grasp(world, arm, g, T, opt, rng)
-                if reach is not None:
-                    feasible.append(reach)
+            for g in grasps:
+                r = graph.reach((name, g.index, arm))
+                if r is not None:
+                    feasible.append((g, r))
                 else:
-                    why[reason.split(" (")[0]] += 1
-            hands.append(HandReport(arm, tuple(feasible), len(grasps[arm]), dict(why)))
+                    why[graph.failure((name, g.index, arm))] += 1
+            hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why)))
         reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
     return CheckReport(sc.source, tuple(reports))
 

@@ -35,7 +35,7 @@ def test_goal3_forces_a_different_grasp_than_the_start(report):
 
     def grasps(name):
         hand = next(h for h in by_name[name].hands if h.arm == "master.rarm")
-        return {r.grasp.index for r in hand.feasible}
+        return {g.index for g, _ in hand.feasible}
 
     assert grasps("start") and grasps("goal3")
     assert not grasps("start") & grasps("goal3")
@@ -47,9 +47,9 @@ def test_feasible_grasps_really_reach_and_are_collision_free(world, report):
 
     for p in report.poses:
         for h in p.hands:
-            for r in h.feasible[:3]:
+            for g, r in h.feasible[:3]:
                 T = world.kin.tcp_pose(r.q_grasp, h.arm)
-                dp, dr = pose_error(T, p.T_world_tool @ r.grasp.T_tool_tcp)
+                dp, dr = pose_error(T, p.T_world_tool @ g.T_tool_tcp)
                 assert dp < 1e-4 and dr < 1e-3
                 scene = Scene(tool=p.T_world_tool, tool_holders=frozenset({h.arm}),
                               tool_resting=True)

@@ -7,7 +7,7 @@ import pytest
 from conftest import WORKCELL
 from tamp_tether.scenario import load_scenario
 from tamp_tether.task.grasp_cache import cached_grasps, grasp_key
-from tamp_tether.task.grasps import GraspOptions, _hand_solids, sample_grasps
+from tamp_tether.task.grasps import GraspOptions, hand_solids, sample_grasps
 from tamp_tether.task.placements import handover_poses, stable_faces, table_placements
 from tamp_tether.world import build_world
 
@@ -48,7 +48,7 @@ def test_handover_poses_are_in_the_air(scenario):
 def test_grasps_are_antipodal_and_collision_free(world):
     grasps = sample_grasps(world, "master.rarm")
     assert len(grasps) >= 50
-    hand = _hand_solids(world, "master.rarm")
+    hand = hand_solids(world, "master.rarm")
     body = world.tool.solids[0]
     req = coal.CollisionRequest()
     for g in grasps:

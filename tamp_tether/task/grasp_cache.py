@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tamp_tether.task.grasps import Grasp, GraspOptions, _hand_solids, sample_grasps
+from tamp_tether.task.grasps import Grasp, GraspOptions, hand_solids, sample_grasps
 from tamp_tether.world.world import World
 
 FORMAT = "tamp-tether-grasps/1"
@@ -32,7 +32,7 @@ def grasp_key(world: World, arm: str, options: GraspOptions) -> str:
     h.update(FORMAT.encode())
     h.update(json.dumps([asdict(s) for s in world.scenario.tool.shapes], sort_keys=True,
                         default=str).encode())
-    for geom, T in _hand_solids(world, arm):
+    for geom, T in hand_solids(world, arm):
         h.update(type(geom).__name__.encode())
         h.update(np.round(T, 9).tobytes())
         for attr in ("halfSide", "radius", "halfLength"):

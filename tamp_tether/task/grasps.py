@@ -136,7 +136,7 @@ def _face_candidates(solid: Solid, opt: GraspOptions):
             yield np.array([0.0, 0.0, sign * g.halfLength]), np.array([0.0, 0.0, sign])
 
 
-def _hand_solids(world: World, arm: str) -> list[tuple[coal.CollisionGeometry, Mat4]]:
+def hand_solids(world: World, arm: str) -> list[tuple[coal.CollisionGeometry, Mat4]]:
     """Collision shapes of an arm's hand, as poses in its TCP frame."""
     kin, cw = world.kin, world.collision
     a = kin.arms[arm]
@@ -148,6 +148,27 @@ def _hand_solids(world: World, arm: str) -> list[tuple[coal.CollisionGeometry, M
         if model.frames[go.parentFrame].name == a.hand_link:
             out.append((go.geometry, inv(T_joint_tcp) @ go.placement.homogeneous))
     return out
+
+
+def hand_points(world: World, arm: str) -> np.ndarray:
+    """(N, 3) points in the TCP frame whose convex hull holds the arm's hand shapes."""
+    pts = []
+    for geom, T in hand_solids(world, arm):
+        if isinstance(geom, coal.Box):
+            h = np.asarray(geom.halfSide)
+            local = np.array([(x, y, z) for x in (-h[0], h[0]) for y in (-h[1], h[1])
+                              for z in (-h[2], h[2])])
+        elif isinstance(geom, (coal.Cylinder, coal.Capsule)):
+            r, hl = geom.radius, geom.halfLength
+            if isinstance(geom, coal.Capsule):
+                hl += r
+            a = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+            ring = np.c_[r * np.cos(a), r * np.sin(a)]
+            local = np.vstack([np.c_[ring, np.full(16, z)] for z in (-hl, hl)])
+        else:
+            continue
+        pts.append((T[:3, :3] @ local.T).T + T[:3, 3])
+    return np.vstack(pts)
 
 
 def _collides(hand: list[tuple[coal.CollisionGeometry, Mat4]], tool: Tool, T_tool_tcp: Mat4,
@@ -177,7 +198,7 @@ def sample_grasps(world: World, arm: str, options: GraspOptions | None = None) -
     tool = world.tool
     a = world.kin.arms[arm]
     params = world.models[a.robot].ee_params
-    hand = _hand_solids(world, arm)
+    hand = hand_solids(world, arm)
     grasps: list[Grasp] = []
     for solid in tool.solids:
         if not solid.graspable:

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import inv
-from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.grasps import Grasp, hand_points
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import IKOptions, PoseTarget
@@ -119,25 +119,22 @@ class RegraspGraph:
         self.blocked_nodes: set[Node] = set()
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
+        self._hand_points = {arm: hand_points(world, arm) for arm in arms}
 
     def _wrist_reach(self, arm: str) -> tuple[NDArray[np.float64], float]:
         """Shoulder position and the largest shoulder -> wrist (hand link) distance [m]
         over a joint-space sample: a TCP whose wrist lies farther is unreachable."""
         kin = self.world.kin
         a = kin.arms[arm]
-        shoulder_frame = kin.model.frames[kin.frame_id(a.joints[0])]
         q = self.world.home
         rng = np.random.default_rng(0)
+        # the first joint turns about its own origin: the shoulder does not move
+        shoulder = kin.frame_pose(q, a.joints[0])[:3, 3]
         far = 0.0
-        p0 = kin.model.frames[kin.frame_id(a.joints[0])]
-        del p0
-        shoulder = None
         for _ in range(400):
             q[a.q_index] = rng.uniform(a.lower, a.upper)
-            T_s, T_w = kin.frame_poses(q, [a.joints[0], a.hand_link])
-            shoulder = T_s[:3, 3]
-            far = max(far, float(np.linalg.norm(T_w[:3, 3] - shoulder)))
-        del shoulder_frame
+            wrist = kin.frame_pose(q, a.hand_link)[:3, 3]
+            far = max(far, float(np.linalg.norm(wrist - shoulder)))
         return shoulder, far * 1.02
     # --- node evaluation ------------------------------------------------------
     def reach(self, node: Node) -> NodeReach | None:
@@ -164,8 +161,10 @@ class RegraspGraph:
         g = self.grasps[gi]
         T_tcp = tp.T_world_tool @ g.T_tool_tcp
         table = tp.kind == "table"
-        if table and T_tcp[2, 2] > 0.3:
-            return "approach from below the table"
+        if table:
+            low = float(np.min(T_tcp[:3, :3] @ self._hand_points[arm].T, axis=1)[2] + T_tcp[2, 3])
+            if low < w.table.top - 1e-3:
+                return "hand below the table top"
         shoulder, radius = self._reach_radius[arm]
         wrist = T_tcp[:3, 3] - self._tcp_offset(arm) * T_tcp[:3, 2]
         if np.linalg.norm(wrist - shoulder) > radius:
