@@ -50,12 +50,14 @@ class GraphOptions:
     pregrasp_distance: Back-off along the approach axis [m].
     lift_height: Vertical lift after a grasp on the table [m].
     ik_restarts: Random IK restarts per node.
+    ik_stall_iterations: Give up an IK attempt still far off after this many steps.
     max_expansions: Give up after this many node expansions.
     """
 
     pregrasp_distance: float = 0.08
     lift_height: float = 0.08
-    ik_restarts: int = 2
+    ik_restarts: int = 1
+    ik_stall_iterations: int = 12
     max_expansions: int = 4000
 
 
@@ -171,7 +173,8 @@ class RegraspGraph:
             return "no IK at grasp"
         frame = w.kin.arms[arm].tcp_frame
         res = w.ik.solve(w.home, [PoseTarget(frame, T_tcp)], [arm],
-                         IKOptions(restarts=opt.ik_restarts), self.rng)
+                         IKOptions(restarts=opt.ik_restarts,
+                                   stall_iterations=opt.ik_stall_iterations), self.rng)
         if not res.converged:
             return "no IK at grasp"
         held = Scene(tool=tp.T_world_tool, tool_holders=frozenset({arm}), tool_resting=table)
