@@ -95,3 +95,27 @@ def test_corrupt_cache_entry_is_recomputed(world, tmp_path, monkeypatch):
     (tmp_path / "grasps").mkdir()
     (tmp_path / "grasps" / f"{key}.json").write_text("{not json")
     assert len(cached_grasps(world, "master.rarm")) == len(sample_grasps(world, "master.rarm"))
+
+
+def test_mesh_tool_gets_antipodal_grasps_like_the_same_box(tmp_path):
+    h = (0.09, 0.025, 0.02)
+    v = [(x, y, z) for x in (-h[0], h[0]) for y in (-h[1], h[1]) for z in (-h[2], h[2])]
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7),
+             (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    lines = ["solid box"]
+    for f in faces:
+        lines += [" facet normal 0 0 0", "  outer loop"]
+        lines += ["   vertex {} {} {}".format(*v[i]) for i in f]
+        lines += ["  endloop", " endfacet"]
+    (tmp_path / "box.stl").write_text("\n".join([*lines, "endsolid box", ""]))
+    p = tmp_path / "mesh.yaml"
+    p.write_text(f"extends: {WORKCELL}\ntool:\n  shapes:\n"
+                 "    - {name: body, shape: mesh, file: box.stl}\n")
+    w = build_world(load_scenario(p))
+    grasps = sample_grasps(w, "master.rarm")
+    assert len(grasps) > 20
+    widths = sorted({round(g.width, 4) for g in grasps})
+    assert widths == [0.04, 0.05]  # across z and across y; x (0.18 m) exceeds the jaw
+    for g in grasps:  # the jaw axis is normal to the faces it squeezes
+        y = g.T_tool_tcp[:3, 1]
+        assert np.isclose(np.max(np.abs(y)), 1.0, atol=1e-6)

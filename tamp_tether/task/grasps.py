@@ -4,8 +4,10 @@ A grasp is ``T_tool_tcp``: the pose of the hand's TCP frame (z = approach, y =
 jaw closing axis) in the tool frame.
 
 - Parallel gripper: antipodal pairs on the tool's primitives (opposite box faces,
-  diameters of cylinders), rotated about the jaw axis, kept when the jaw opens
-  wide enough and the open gripper does not collide with any tool shape.
+  diameters of cylinders) or on a mesh (surface samples paired with the opposite
+  surface along the inward normal, within a friction cone), rotated about the
+  jaw axis, kept when the jaw opens wide enough and the open gripper does not
+  collide with any tool shape.
 - Suction cup: contact points on flat faces with the approach against the face
   normal, rotated about it.
 """
@@ -49,12 +51,16 @@ class GraspOptions:
         positions: Contact positions along the longest free extent of a face.
         jaw_clearance: Required jaw opening beyond the object width [m].
         edge_margin: Keep contacts this far inside a face edge [m].
+        mesh_samples: Surface samples on a mesh shape.
+        friction_cone: Half-angle of the friction cone for antipodal contacts [rad].
     """
 
     approach_steps: int = 12
     positions: int = 5
     jaw_clearance: float = 0.01
     edge_margin: float = 0.02
+    mesh_samples: int = 300
+    friction_cone: float = math.radians(15.0)
 
 
 def _frame(origin, y_axis, z_axis) -> Mat4:
@@ -105,6 +111,8 @@ def _antipodal_candidates(solid: Solid, jaw_max: float, opt: GraspOptions):
                     axis = np.zeros(3)
                     axis[a] = sign
                     yield c, axis, width
+    elif hasattr(g, "tri_indices"):
+        yield from _mesh_antipodal_candidates(solid, jaw_max, opt)
     elif isinstance(g, (coal.Cylinder, coal.Capsule)):
         width = 2 * g.radius
         if width + opt.jaw_clearance <= jaw_max:
@@ -112,6 +120,72 @@ def _antipodal_candidates(solid: Solid, jaw_max: float, opt: GraspOptions):
             for off in _grid(-half + opt.edge_margin, half - opt.edge_margin, opt.positions):
                 for axis in _rotations_about(np.array([0.0, 0.0, 1.0]), opt.approach_steps):
                     yield np.array([0.0, 0.0, off]), axis, width
+
+
+def _mesh_arrays(g) -> tuple[np.ndarray, np.ndarray]:
+    V = np.array(g.vertices(), dtype=float)
+    F = np.array([[g.tri_indices(i)[k] for k in range(3)] for i in range(g.num_tris)])
+    return V, F
+
+
+def _ray_hits(origin: np.ndarray, d: np.ndarray, V: np.ndarray, F: np.ndarray):
+    """Distances along ray (origin, unit d) to every triangle (inf where missed),
+    Moller-Trumbore, vectorised over triangles."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    e1, e2 = b - a, c - a
+    p = np.cross(d, e2)
+    det = np.einsum("ij,ij->i", e1, p)
+    ok = np.abs(det) > 1e-12
+    inv_det = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = origin - a
+    u = np.einsum("ij,ij->i", s, p) * inv_det
+    qv = np.cross(s, e1)
+    v = (qv @ d) * inv_det
+    t = np.einsum("ij,ij->i", e2, qv) * inv_det
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-6)
+    return np.where(hit, t, np.inf)
+
+
+def _mesh_antipodal_candidates(solid: Solid, jaw_max: float, opt: GraspOptions):
+    """(centre, jaw axis, width) on a triangle mesh: surface samples (area-weighted,
+    fixed seed) paired with the point where the inward ray leaves the mesh, kept
+    when both normals are antiparallel within the friction cone. Outward normals
+    are taken as pointing away from the mesh centroid (fine for convex or
+    star-shaped tools)."""
+    V, F = _mesh_arrays(solid.geometry)
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    area = np.linalg.norm(n, axis=1)
+    keep = area > 1e-12
+    n[keep] /= area[keep, None]
+    centroid = V.mean(axis=0)
+    centres = V[F].mean(axis=1)
+    flip = np.einsum("ij,ij->i", n, centres - centroid) < 0
+    n[flip] *= -1
+    rng = np.random.default_rng(0)
+    picks = rng.choice(len(F), size=opt.mesh_samples, p=area / area.sum())
+    cos_cone = math.cos(opt.friction_cone)
+    seen: set[tuple] = set()
+    for t in picks:
+        r1, r2 = rng.random(2)
+        if r1 + r2 > 1:
+            r1, r2 = 1 - r1, 1 - r2
+        a, b, c = V[F[t]]
+        p = a + r1 * (b - a) + r2 * (c - a)
+        d = -n[t]
+        hits = _ray_hits(p, d, V, F)
+        hits[t] = np.inf
+        k = int(np.argmin(hits))
+        width = float(hits[k])
+        if not np.isfinite(width) or width + opt.jaw_clearance > jaw_max or width < 2e-3:
+            continue
+        if float(n[k] @ n[t]) > -cos_cone:
+            continue
+        centre = p + 0.5 * width * d
+        key = (*np.round(centre / 0.01).astype(int), *np.round(d, 1))
+        if key in seen:
+            continue
+        seen.add(key)
+        yield centre, d, width
 
 
 def _face_candidates(solid: Solid, opt: GraspOptions):
