@@ -7,6 +7,7 @@ from tamp_tether.task.actions import (
     Handover,
     Pick,
     Place,
+    Release,
     SymbolicState,
     Transfer,
     apply_all,
@@ -18,7 +19,7 @@ R, L = "master.rarm", "master.larm"
 def test_pick_transfer_handover_place_is_consistent():
     s = apply_all(SymbolicState(tool_at="start"), [
         Pick(R, 3, "start"), Transfer(R, "handover/1", air=True), Handover(R, L, 7, "handover/1"),
-        Transfer(L, "goal4"), Place(L, "goal4")])
+        Transfer(L, "goal4"), Place(L, "goal4"), Release(L)])
     assert s.holders == frozenset() and s.tool_at == "goal4" and s.resting
 
 

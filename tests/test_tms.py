@@ -10,11 +10,17 @@ from conftest import TASKS, WORKCELL
 from tamp_tether.geometry import pose_error
 from tamp_tether.scenario import load_scenario
 from tamp_tether.solve import SolveOptions, solve
-from tamp_tether.task.actions import Handover, Pick, Place, Regrasp
+from tamp_tether.task.actions import Handover, Pick, Place, Regrasp, Release
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world import Scene
 
 pytestmark = pytest.mark.slow
+
+
+def _goal_places(actions):
+    """Places the hand lets go of (the others are intermediate regrasp placements)."""
+    return [a.at for a, b in zip(actions, actions[1:], strict=False)
+            if isinstance(a, Place) and isinstance(b, Release)]
 
 
 def _scenario(tmp_path, name, body):
@@ -37,8 +43,9 @@ def test_left_side_goal_forces_a_handover(tmp_path):
     assert "handover" in kinds
     h = next(a for a in sol.task.actions if isinstance(a, Handover))
     assert (h.from_arm, h.to_arm) == ("master.rarm", "master.larm")
-    last = sol.task.actions[-1]
-    assert isinstance(last, Place) and last.arm == "master.larm" and last.at == "goal4"
+    place, last = sol.task.actions[-2:]
+    assert isinstance(place, Place) and place.arm == "master.larm" and place.at == "goal4"
+    assert isinstance(last, Release) and last.arm == "master.larm"
     first = sol.task.actions[0]
     assert isinstance(first, Pick) and first.arm == "master.rarm"
 
@@ -66,8 +73,7 @@ def test_every_path_is_collision_free_at_fine_resolution(plan_i):
 
 def test_plan_reaches_every_goal_with_the_tool_on_it(plan_i):
     sc = plan_i.scenario
-    places = [a for a in plan_i.task.actions if isinstance(a, Place)]
-    assert [p.at for p in places] == list(sc.task.goals)
+    assert _goal_places(plan_i.task.actions) == list(sc.task.goals)
     # where the tool really is after each place: FK of the holding arm at the release
     samples = list(walk(plan_i.world, plan_i.task.actions, plan_i.task.q_start,
                         plan_i.task.T_tool_start, plan_i.task.grasps))
@@ -82,16 +88,15 @@ def test_plan_reaches_every_goal_with_the_tool_on_it(plan_i):
 def test_tms_is_judged_against_the_straight_cable(plan_i):
     v = plan_i.cable
     assert plan_i.status == v.status == "cable_collision"
-    places = [i for i, a in enumerate(plan_i.task.actions) if isinstance(a, (Place, Regrasp))]
-    assert list(v.releases_under_tension) == places  # the balancer pulls: no hold in TMS
+    opens = [i for i, a in enumerate(plan_i.task.actions) if isinstance(a, (Release, Regrasp))]
+    assert list(v.releases_under_tension) == opens  # the balancer pulls: no hold in TMS
     assert v.samples > 100
 
 
 @pytest.mark.parametrize("task", ["ii", "iii", "iv", "v"])
 def test_every_benchmark_task_gets_a_plan(task):
     sol = solve(load_scenario(TASKS[task]), SolveOptions(method="tms"))
-    places = [a.at for a in sol.task.actions if isinstance(a, Place)]
-    assert places == list(sol.scenario.task.goals)
+    assert _goal_places(sol.task.actions) == list(sol.scenario.task.goals)
     assert sol.status in ("success", "cable_collision")
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tamp_tether.gadgets.api import Gadget
-from tamp_tether.task.actions import Action, Place, Regrasp
+from tamp_tether.task.actions import Action, Regrasp, Release
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene
 from tamp_tether.world.world import World
@@ -91,6 +91,6 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
             hits.append(CableHit(s.index, s.action, tuple(bodies)))
     releases = ()
     if gadget.tension_on_release:
-        releases = tuple(i for i, a in enumerate(actions) if isinstance(a, (Place, Regrasp)))
+        releases = tuple(i for i, a in enumerate(actions) if isinstance(a, (Release, Regrasp)))
     status = "cable_collision" if hits or releases else "success"
     return CableVerdict(status, tuple(hits), releases, clearance, n)

@@ -90,8 +90,8 @@ class Pick(Action):
               f"pick: the tool must rest free (held by {set(s.holders)})")
         _need(s.tool_at == self.at, f"pick at {self.at}: the tool is at {s.tool_at}")
 
-    def effect(self, s):
-        return replace(s, holders=frozenset({self.arm}), resting=False)
+    def effect(self, s):  # grasped; it still rests until a transfer lifts it
+        return replace(s, holders=frozenset({self.arm}))
 
     def describe(self):
         return f"pick {self.at} with {self.arm} (grasp {self.grasp})"
@@ -108,7 +108,7 @@ class Transfer(Action):
         _need(s.holders == {self.arm}, f"transfer by {self.arm}: held by {set(s.holders)}")
 
     def effect(self, s):
-        return replace(s, tool_at=self.to, in_air=self.air)
+        return replace(s, tool_at=self.to, in_air=self.air, resting=False)
 
     def describe(self):
         return f"transfer to {self.to} with {self.arm}"
@@ -116,25 +116,46 @@ class Transfer(Action):
 
 @dataclass(frozen=True)
 class Place(Action):
+    """Lower the held tool onto a table pose (the hand still holds it)."""
+
     arm: str
     at: str
     kind = "place"
 
     def check(self, s):
         _need(s.holders == {self.arm}, f"place by {self.arm}: held by {set(s.holders)}")
-        _need(s.tool_at == self.at and not s.in_air,
+        _need(s.tool_at == self.at and not s.in_air and not s.resting,
               f"place at {self.at}: the tool is at {s.tool_at}{' (in the air)' * s.in_air}")
 
     def effect(self, s):
-        return replace(s, holders=frozenset(), resting=True)
+        return replace(s, resting=True)
 
     def describe(self):
         return f"place at {self.at} with {self.arm}"
 
 
 @dataclass(frozen=True)
+class Release(Action):
+    """Open the hand and move it away from the resting tool."""
+
+    arm: str
+    kind = "release"
+
+    def check(self, s):
+        _need(s.holders == {self.arm} and s.resting,
+              f"release by {self.arm}: the tool must rest in its hand "
+              f"(held by {set(s.holders)}, resting {s.resting})")
+
+    def effect(self, s):
+        return replace(s, holders=frozenset())
+
+    def describe(self):
+        return f"release with {self.arm}"
+
+
+@dataclass(frozen=True)
 class Regrasp(Action):
-    """Put the tool down at a table pose, release, and grasp it again."""
+    """Let go of the tool resting on the table and grasp it again (other grasp or arm)."""
 
     from_arm: str
     to_arm: str
@@ -143,12 +164,13 @@ class Regrasp(Action):
     kind = "regrasp"
 
     def check(self, s):
-        _need(s.holders == {self.from_arm}, f"regrasp: held by {set(s.holders)}")
-        _need(s.tool_at == self.at and not s.in_air,
-              f"regrasp at {self.at}: the tool is at {s.tool_at}")
+        _need(s.holders == {self.from_arm} and s.resting,
+              f"regrasp at {self.at}: the tool must rest in the hand of {self.from_arm} "
+              f"(held by {set(s.holders)}, resting {s.resting})")
+        _need(s.tool_at == self.at, f"regrasp at {self.at}: the tool is at {s.tool_at}")
 
     def effect(self, s):
-        return replace(s, holders=frozenset({self.to_arm}), resting=False)
+        return replace(s, holders=frozenset({self.to_arm}))
 
     def describe(self):
         return f"regrasp at {self.at}: {self.from_arm} -> {self.to_arm} (grasp {self.grasp})"

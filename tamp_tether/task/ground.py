@@ -3,12 +3,13 @@ joint-space motion segments.
 
 Per action (arm moves in order, the other arms wait):
 
-- Pick: free move to the pre-grasp, approach, (close), lift with the tool.
-- Transfer: carry the tool (OMPL, tool attached) to the next lift pose, or to
-  the grasp configuration of a handover pose.
-- Place: lower, (open), depart to the pre-grasp.
-- Regrasp: lower, (open), depart; the releasing arm goes home if another arm
-  takes over; the taking arm moves to its pre-grasp, approaches, lifts.
+- Pick: free move to the pre-grasp, approach, (close).
+- Transfer: lift the tool off the table (when it rests), carry it (OMPL, tool
+  attached) to the next lift pose, or to the grasp configuration of a handover pose.
+- Place: lower the tool onto the table (still held).
+- Release: (open), depart to the pre-grasp.
+- Regrasp: (open), depart; the releasing arm goes home if another arm takes
+  over; the taking arm moves to its pre-grasp and approaches, (close).
 - Handover: the taking arm moves to its pre-grasp and approaches (both hold),
   the giving arm departs and goes home.
 
@@ -26,7 +27,16 @@ from numpy.typing import NDArray
 from tamp_tether.geometry import inv
 from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
 from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
-from tamp_tether.task.actions import Action, Handover, Pick, Place, Regrasp, Segment, Transfer
+from tamp_tether.task.actions import (
+    Action,
+    Handover,
+    Pick,
+    Place,
+    Regrasp,
+    Release,
+    Segment,
+    Transfer,
+)
 from tamp_tether.task.regrasp import Node, RegraspGraph, Step
 from tamp_tether.world.collision import Attached, Scene
 
@@ -87,7 +97,7 @@ class Grounder:
     # --- actions -------------------------------------------------------------------
     def pick(self, cur: _Cursor, node: Node, edge) -> list[Segment]:
         r = self.g.reach(node)
-        assert r is not None and r.q_lift is not None
+        assert r is not None
         arm = node[2]
         where = f"pick at {node[0]} with {arm}"
         return [
@@ -95,24 +105,31 @@ class Grounder:
                        f"{where}: move to pre-grasp"),
             self._line(cur, arm, r.q_grasp, self._resting(node, frozenset({arm})), "approach",
                        frozenset(), edge, f"{where}: approach"),
-            self._line(cur, arm, r.q_lift, Scene(tool=Attached(arm, inv(
-                self.g.grasps[node[1]].T_tool_tcp)), tool_resting=True), "lift",
-                frozenset({arm}), edge, f"{where}: lift"),
         ]
 
-    def release(self, cur: _Cursor, node: Node, edge, what: str) -> list[Segment]:
-        """Lower the carried tool onto the table pose of ``node`` and depart."""
+    def lift(self, cur: _Cursor, node: Node, edge) -> Segment:
+        r = self.g.reach(node)
+        assert r is not None and r.q_lift is not None
+        arm = node[2]
+        scene = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
+                      tool_resting=True)
+        return self._line(cur, arm, r.q_lift, scene, "lift", frozenset({arm}), edge,
+                          f"lift at {node[0]} with {arm}")
+
+    def lower(self, cur: _Cursor, node: Node, edge, what: str) -> Segment:
         r = self.g.reach(node)
         assert r is not None
         arm = node[2]
-        scene_lower = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
-                            tool_resting=True)
-        return [
-            self._line(cur, arm, r.q_grasp, scene_lower, "lower", frozenset({arm}), edge,
-                       f"{what}: lower"),
-            self._line(cur, arm, r.q_pre, self._resting(node), "depart", frozenset(), edge,
-                       f"{what}: depart"),
-        ]
+        scene = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
+                      tool_resting=True)
+        return self._line(cur, arm, r.q_grasp, scene, "lower", frozenset({arm}), edge,
+                          f"{what}: lower")
+
+    def depart(self, cur: _Cursor, node: Node, edge, what: str) -> Segment:
+        r = self.g.reach(node)
+        assert r is not None
+        return self._line(cur, node[2], r.q_pre, self._resting(node), "depart", frozenset(),
+                          edge, f"{what}: depart")
 
     def ground(self, steps: list[Step], q0: NDArray[np.float64]) -> tuple[list[Action],
                                                                            NDArray[np.float64]]:
@@ -131,17 +148,25 @@ class Grounder:
             if step.edge == "transfer":
                 r = self.g.reach(node)
                 assert r is not None
+                segs = []
+                if self.g.poses[prev[0]].kind == "table":
+                    segs.append(self.lift(cur, prev, edge))
                 target = r.q_lift if pose.kind == "table" else r.q_grasp
-                seg = self._free(cur, node[2], target, self._carried(node), "carry",
-                                 frozenset({node[2]}), edge,
-                                 f"transfer to {node[0]} with {node[2]}")
-                actions.append(Transfer(node[2], node[0], pose.kind == "air", segments=(seg,)))
+                segs.append(self._free(cur, node[2], target, self._carried(node), "carry",
+                                       frozenset({node[2]}), edge,
+                                       f"transfer to {node[0]} with {node[2]}"))
+                actions.append(Transfer(node[2], node[0], pose.kind == "air",
+                                        segments=tuple(segs)))
+                if pose.kind == "table":
+                    where = f"place at {node[0]}"
+                    actions.append(Place(node[2], node[0], segments=(
+                        self.lower(cur, node, edge, where),)))
                 if k == last:
-                    segs = self.release(cur, node, edge, f"place at {node[0]}")
-                    actions.append(Place(node[2], node[0], segments=tuple(segs)))
+                    actions.append(Release(node[2], segments=(
+                        self.depart(cur, node, edge, f"release at {node[0]}"),)))
             elif step.edge == "regrasp":
                 what = f"regrasp at {node[0]}"
-                segs = self.release(cur, prev, edge, what)
+                segs = [self.depart(cur, prev, edge, what)]
                 if prev[2] != node[2]:
                     segs.append(self._free(cur, prev[2], home, self._resting(node), "free",
                                            frozenset(), edge, f"{what}: {prev[2]} home"))
