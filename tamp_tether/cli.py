@@ -40,13 +40,18 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     out = write_plan(sol, args.out or f"{scenario.name}.plan.json")
     t = sol.timings
     print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")
-    print(f"plan: {len(sol.task.actions)} actions, {sol.n_handovers} handovers, "
-          f"{sol.n_regrasps} regrasps on the table")
-    for i, a in enumerate(sol.task.actions):
+    print(f"plan: {len(sol.actions)} actions, {sol.n_handovers} handovers, "
+          f"{sol.n_regrasps} regrasps on the table, {sol.n_holds} cable holds")
+    for i, a in enumerate(sol.actions):
         print(f"  {i:2d} {a.describe()}")
     print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
           + f" (total {sum(t.values()):.2f} s)")
     print(f"cable: {sol.cable.summary()}")
+    if sol.assistant is not None:
+        a = sol.assistant
+        print(f"assistant: slider in {a.grasp.arm} (grasp {a.grasp.index}, {a.grasps_tried} "
+              f"tried), {len(a.steps)} slider steps, {a.reused} reused; min cable clearance "
+              f"{a.min_clearance * 1000:.1f} mm; master replanned {sol.feedback} times for it")
     print(f"status: {sol.status}; plan written to {out}")
     return EXIT_OK
 

@@ -7,19 +7,28 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tamp_tether.cable.ams import AMSOptions, AMSPlanner, AssistantFailed, AssistantPlan
+from tamp_tether.cable.hold import HoldMotion, held_flags, hold_windows, merge_holds, plan_holds
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
-from tamp_tether.errors import ScenarioError
+from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.motion.rrt import seed_ompl
 from tamp_tether.scenario.schema import Scenario
+from tamp_tether.task.actions import Action
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.placements import ToolPose, handover_poses, table_placements
-from tamp_tether.task.tms import TaskPlan, TMSOptions, plan_task
+from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
 
-IMPLEMENTED_METHODS = ("tms",)
+IMPLEMENTED_METHODS = ("tms+ams", "tms")
+#: Times the assistant's failure sends the master's planner back to avoid the
+#: action where the slider got stuck.
+MAX_AMS_FEEDBACK = 20
+#: Master joint step between two assistant samples [rad]: finer than the cable
+#: judge's, so the slider follows the tool in small moves.
+AMS_SAMPLE_STEP = 0.02
 
 
 @dataclass(frozen=True)
@@ -33,11 +42,20 @@ class SolveOptions:
     method: str | None = None
     seed: int | None = None
     tms: TMSOptions = field(default_factory=TMSOptions)
+    ams: AMSOptions = field(default_factory=AMSOptions)
 
 
 @dataclass(frozen=True)
 class Solution:
-    """Everything a plan file holds."""
+    """Everything a plan file holds.
+
+    Attributes:
+        task: The master's plan (TMS).
+        actions: The full action list (TMS actions with the gadget's inserted ones).
+        assistant: Slider motion per master sample (None for master-only methods).
+        holds: Tension holds (free-hand grab and let-go) of the assistant.
+        cable: The cable verdict (judged straight cable for TMS; AMS clearance otherwise).
+    """
 
     scenario: Scenario
     method: str
@@ -47,14 +65,22 @@ class Solution:
     cable: CableVerdict
     timings: dict[str, float]
     world: World
+    actions: tuple[Action, ...] = ()
+    assistant: AssistantPlan | None = None
+    holds: tuple[HoldMotion, ...] = ()
+    feedback: int = 0
 
     @property
     def n_handovers(self) -> int:
-        return sum(a.kind == "handover" for a in self.task.actions)
+        return sum(a.kind == "handover" for a in self.actions)
 
     @property
     def n_regrasps(self) -> int:
-        return sum(a.kind == "regrasp" for a in self.task.actions)
+        return sum(a.kind == "regrasp" for a in self.actions)
+
+    @property
+    def n_holds(self) -> int:
+        return sum(a.kind == "cable_hold" for a in self.actions)
 
 
 def _task_poses(sc: Scenario) -> list[ToolPose]:
@@ -90,11 +116,55 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     via = table_placements(world, spec) + handover_poses(spec)
     timings["grasps_placements"] = time.perf_counter() - t
 
-    task = plan_task(world, grasps, _task_poses(scenario), via, rng, opt.tms)
-    timings.update(task.timings)
+    graph = build_graph(world, grasps, _task_poses(scenario), via, rng, opt.tms)
+    if method == "tms":
+        task = plan_task(graph, opt.tms)
+        timings.update(task.timings)
+        t = time.perf_counter()
+        samples = walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps)
+        verdict = judge_straight_cable(world, gadget, list(task.actions), samples)
+        timings["cable_judge"] = time.perf_counter() - t
+        return Solution(scenario, method, seed, verdict.status, task, verdict, timings, world,
+                        task.actions)
+    return _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timings)
 
-    t = time.perf_counter()
-    samples = walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps)
-    verdict = judge_straight_cable(world, gadget, list(task.actions), samples)
-    timings["cable_judge"] = time.perf_counter() - t
-    return Solution(scenario, method, seed, verdict.status, task, verdict, timings, world)
+
+def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timings) -> Solution:
+    """TMS, then the assistant (Alg. 1) and the gadget's policies; when the assistant
+    gets stuck, the master replans around the action where it did."""
+    ams = AMSPlanner(world, gadget, rng, opt.ams)
+    timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
+    last: AssistantFailed | None = None
+    for feedback in range(MAX_AMS_FEEDBACK + 1):
+        task = plan_task(graph, opt.tms)
+        for k, v in task.timings.items():
+            timings[k] += v
+        t = time.perf_counter()
+        samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                            max_step=AMS_SAMPLE_STEP))
+        windows = hold_windows(task.actions) if gadget.tension_on_release else []
+        try:
+            plan = ams.plan(samples, task.q_start, held_flags(samples, windows))
+        except AssistantFailed as exc:
+            timings["ams"] += time.perf_counter() - t
+            last = exc
+            prev, node = task.edges[exc.action]
+            if graph.poses[node[0]].kind == "air":
+                graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
+            elif prev is None:
+                graph.blocked_nodes.add(node)
+            else:
+                graph.blocked.add((prev, node))
+            continue
+        timings["ams"] += time.perf_counter() - t
+        t = time.perf_counter()
+        holds = plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion)
+        timings["holds"] += time.perf_counter() - t
+        actions = tuple(merge_holds(task.actions, holds))
+        clearance = plan.min_clearance
+        status = "success" if clearance > 0.0 else "cable_collision"
+        verdict = CableVerdict(status, (), (), clearance, len(plan.steps))
+        return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
+                        plan, tuple(holds), feedback)
+    assert last is not None
+    raise PlanningFailed(f"{last} (after {MAX_AMS_FEEDBACK} replans of the master around it)")

@@ -41,7 +41,8 @@ def test_standing_on_an_end_is_rejected_by_the_tip_angle(world, scenario):
 
 def test_handover_poses_are_in_the_air(scenario):
     poses = handover_poses(scenario.planner.regrasp)
-    assert len(poses) == 2 * 16
+    spec = scenario.planner.regrasp
+    assert len(poses) == len(spec.handover_positions) * len(spec.handover_orientations)
     assert all(p.kind == "air" and p.T_world_tool[2, 3] > 1.0 for p in poses)
 
 

@@ -1,5 +1,6 @@
 """The master's task plan (TMS) on the benchmark workcell."""
 
+import itertools
 import json
 import subprocess
 import sys
@@ -19,7 +20,7 @@ pytestmark = pytest.mark.slow
 
 def _goal_places(actions):
     """Places the hand lets go of (the others are intermediate regrasp placements)."""
-    return [a.at for a, b in zip(actions, actions[1:], strict=False)
+    return [a.at for a, b in itertools.pairwise(actions)
             if isinstance(a, Place) and isinstance(b, Release)]
 
 
@@ -77,8 +78,9 @@ def test_plan_reaches_every_goal_with_the_tool_on_it(plan_i):
     # where the tool really is after each place: FK of the holding arm at the release
     samples = list(walk(plan_i.world, plan_i.task.actions, plan_i.task.q_start,
                         plan_i.task.T_tool_start, plan_i.task.grasps))
-    for idx, p in enumerate(plan_i.task.actions):
-        if not isinstance(p, Place):
+    acts = plan_i.task.actions
+    for idx, p in enumerate(acts[:-1]):
+        if not (isinstance(p, Place) and isinstance(acts[idx + 1], Release)):
             continue
         last_held = [s for s in samples if s.action == idx and s.holders][-1]
         dp, dr = pose_error(last_held.T_world_tool, sc.tool_pose(p.at))

@@ -37,18 +37,21 @@ cable:
   gamma: [0 deg, 60 deg, 120 deg, 180 deg, 240 deg, 300 deg]
 gadget:
   type: balancer
-  anchor: [0.55, 0.0, 1.75]
+  anchor: [0.70, 0.0, 1.80]
   tension: 10.0
 task:
   # T_world_tool of the tool resting on the table (body face down: z = top + 0.02).
+  # The bit points at the master or to the side, so the cable leaves towards the
+  # assistant (a cable leaving towards the master puts every slider candidate out
+  # of the assistant's reach).
   poses:
-    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 0]}        # right hand only
-    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
-    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
-    # bit towards the robot: no right-hand grasp feasible at the start works here
-    goal3: {xyz: [0.40, -0.30, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
-    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 0]}         # left hand only
-    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 90 deg]}    # left hand only
+    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 180 deg]}    # right hand only
+    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -135 deg]}   # right hand only
+    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 180 deg]}    # right hand only
+    # turned a quarter: no right-hand grasp feasible at the start works here
+    goal3: {xyz: [0.45, -0.35, 0.935], rpy: [0, 0, -90 deg]}    # right hand only
+    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 180 deg]}     # left hand only
+    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 135 deg]}     # left hand only
   start: start
   goals: [goal1, goal2, goal3, goal4, goal5]
 planner:
@@ -60,5 +63,5 @@ planner:
     # ones, the left hand the left ones, so moving the tool across needs a handover.
     spots_x: [0.40, 0.50]
     spots_y: [-0.35, 0.35]
-    yaws: [0 deg, 90 deg, 180 deg, 270 deg]
+    yaws: [135 deg, 180 deg, -135 deg, 90 deg, -90 deg]   # cable not towards the master
     handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20]]

@@ -12,6 +12,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from tamp_tether import __version__
 from tamp_tether.solve import Solution
 
@@ -21,7 +23,7 @@ FORMAT = "tamp-tether-plan/0"  # becomes /1 with the timed trajectory (issue: ti
 def plan_to_dict(sol: Solution) -> dict[str, Any]:
     kin = sol.world.kin
     actions = []
-    for i, a in enumerate(sol.task.actions):
+    for i, a in enumerate(sol.actions):
         fields = {k: v for k, v in vars(a).items() if k != "segments"}
         actions.append({
             "index": i,
@@ -60,9 +62,32 @@ def plan_to_dict(sol: Solution) -> dict[str, Any]:
                      for h in v.hits],
             "releases_under_tension": list(v.releases_under_tension),
         },
+        "assistant": None if sol.assistant is None else {
+            "slider_arm": sol.assistant.grasp.arm,
+            "slider_grasp": sol.assistant.grasp.index,
+            "T_slider_tcp": sol.assistant.grasp.T_slider_tcp.round(9).tolist(),
+            "free_arm": sol.assistant.free_arm,
+            "joints": list(kin.arms[sol.assistant.grasp.arm].joints),
+            "samples": [{
+                "master_sample": s.sample,
+                "transition": s.transition,
+                "q": [round(float(v), 6) for v in s.q_arm],
+                "slider": [round(float(v), 6) for v in s.slider],
+                "cable": np.round(s.cable, 6).tolist(),
+                "candidate": s.candidate,
+                "clearance": round(s.clearance, 6),
+            } for s in sol.assistant.steps],
+            "holds": [{"first_action": h.window.first, "last_action": h.window.last,
+                       "point": np.round(h.point, 6).tolist()} for h in sol.holds],
+            "reused": sol.assistant.reused,
+            "slider_grasps_tried": sol.assistant.grasps_tried,
+        },
         "metrics": {
             "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},
             "handovers": sol.n_handovers,
+            "holds": sol.n_holds,
+            "min_cable_clearance": v.min_clearance,
+            "master_replans_for_the_assistant": sol.feedback,
             "regrasps": sol.n_regrasps,
             "nodes_evaluated": sol.task.nodes_evaluated,
             "motion_repairs": sol.task.repairs,

@@ -131,15 +131,18 @@ class Grounder:
         return self._line(cur, node[2], r.q_pre, self._resting(node), "depart", frozenset(),
                           edge, f"{what}: depart")
 
-    def ground(self, steps: list[Step], q0: NDArray[np.float64]) -> tuple[list[Action],
-                                                                           NDArray[np.float64]]:
-        """Actions with segments for one goal's node path, starting at ``q0``."""
+    def ground(self, steps: list[Step], q0: NDArray[np.float64]
+               ) -> tuple[list[Action], list[tuple[Node | None, Node]], NDArray[np.float64]]:
+        """Actions with segments for one goal's node path, starting at ``q0``; also the
+        graph edge each action comes from (so a later stage can block it)."""
         cur = _Cursor(np.array(q0, dtype=float, copy=True))
         home = self.w.home
         actions: list[Action] = []
+        edges: list[tuple[Node | None, Node]] = []
         first = steps[0].node
         actions.append(Pick(first[2], first[1], first[0],
                             segments=tuple(self.pick(cur, first, (None, first)))))
+        edges.append((None, first))
         last = len(steps) - 1
         for k in range(1, len(steps)):
             prev, node, step = steps[k - 1].node, steps[k].node, steps[k]
@@ -157,13 +160,16 @@ class Grounder:
                                        f"transfer to {node[0]} with {node[2]}"))
                 actions.append(Transfer(node[2], node[0], pose.kind == "air",
                                         segments=tuple(segs)))
+                edges.append(edge)
                 if pose.kind == "table":
                     where = f"place at {node[0]}"
                     actions.append(Place(node[2], node[0], segments=(
                         self.lower(cur, node, edge, where),)))
+                    edges.append(edge)
                 if k == last:
                     actions.append(Release(node[2], segments=(
                         self.depart(cur, node, edge, f"release at {node[0]}"),)))
+                    edges.append(edge)
             elif step.edge == "regrasp":
                 what = f"regrasp at {node[0]}"
                 segs = [self.depart(cur, prev, edge, what)]
@@ -172,6 +178,7 @@ class Grounder:
                                            frozenset(), edge, f"{what}: {prev[2]} home"))
                 segs += self.pick(cur, node, edge)
                 actions.append(Regrasp(prev[2], node[2], node[1], node[0], segments=tuple(segs)))
+                edges.append(edge)
             else:  # handover
                 what = f"handover at {node[0]}"
                 r = self.g.reach(node)
@@ -193,4 +200,5 @@ class Grounder:
                 segs.append(self._free(cur, giver, home, taken, "free", frozenset({node[2]}),
                                        edge, f"{what}: {giver} home"))
                 actions.append(Handover(giver, node[2], node[1], node[0], segments=tuple(segs)))
-        return actions, cur.q
+                edges.append(edge)
+        return actions, edges, cur.q

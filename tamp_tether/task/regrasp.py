@@ -119,6 +119,7 @@ class RegraspGraph:
         self.stats = SearchStats()
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
+        self.blocked_poses: set[str] = set()
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
@@ -294,7 +295,7 @@ class RegraspGraph:
         expansions = 0
         while heap:
             _f, _, c, node, prev, edge, exact = heapq.heappop(heap)
-            if node in closed or node in self.blocked_nodes:
+            if node in closed or node in self.blocked_nodes or node[0] in self.blocked_poses:
                 continue
             if self.reach(node) is None:
                 continue

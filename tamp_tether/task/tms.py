@@ -18,7 +18,7 @@ from tamp_tether.task.actions import Action, SymbolicState, apply_all
 from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.ground import Grounder, GroundingFailed
 from tamp_tether.task.placements import ToolPose
-from tamp_tether.task.regrasp import GraphOptions, NoPath, RegraspGraph
+from tamp_tether.task.regrasp import GraphOptions, Node, NoPath, RegraspGraph
 from tamp_tether.world.world import World
 
 log = logging.getLogger(__name__)
@@ -42,6 +42,7 @@ class TaskPlan:
 
     Attributes:
         actions: Grounded actions in order.
+        edges: The regrasp-graph edge each action comes from.
         goal_starts: Index of the first action of each goal.
         q_start: Configuration at the start (home).
         T_tool_start: Tool pose at the start.
@@ -52,6 +53,7 @@ class TaskPlan:
     """
 
     actions: tuple[Action, ...]
+    edges: tuple[tuple[Node | None, Node], ...]
     goal_starts: tuple[int, ...]
     q_start: NDArray[np.float64]
     T_tool_start: Mat4
@@ -61,21 +63,29 @@ class TaskPlan:
     repairs: int
 
 
-def plan_task(world: World, grasps: list[Grasp], named: list[ToolPose], via: list[ToolPose],
-              rng: np.random.Generator, options: TMSOptions | None = None) -> TaskPlan:
-    """Plan the master's actions through the scenario's goals.
+def build_graph(world: World, grasps: list[Grasp], named: list[ToolPose],
+                via: list[ToolPose], rng: np.random.Generator,
+                options: TMSOptions | None = None) -> RegraspGraph:
+    """The master's regrasp graph over the task poses and the intermediate ones."""
+    opt = options or TMSOptions()
+    return RegraspGraph(world, grasps, [*named, *via], world.arms_of("master"), rng, opt.graph)
+
+
+def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPlan:
+    """Plan the master's actions through the scenario's goals on ``graph`` (edges and
+    nodes blocked in it, by failed motions or by a later stage, are avoided).
 
     Raises:
         PlanningFailed: naming the goal, the action and why.
     """
     opt = options or TMSOptions()
+    world = graph.world
     sc = world.scenario
-    arms = world.arms_of("master")
-    graph = RegraspGraph(world, grasps, [*named, *via], arms, rng, opt.graph)
     grounder = Grounder(graph, opt.motion)
-    via_names = [p.name for p in via]
+    via_names = [n for n in graph.poses if n not in sc.task.poses]
     q = world.home
     actions: list[Action] = []
+    edges: list = []
     starts: list[int] = []
     t_search = t_ground = 0.0
     repairs = 0
@@ -92,7 +102,7 @@ def plan_task(world: World, grasps: list[Grasp], named: list[ToolPose], via: lis
                 t_search += time.perf_counter() - t0
             t0 = time.perf_counter()
             try:
-                new, q_end = grounder.ground(steps, q)
+                new, new_edges, q_end = grounder.ground(steps, q)
             except GroundingFailed as exc:
                 prev, node = exc.edge
                 log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
@@ -107,6 +117,7 @@ def plan_task(world: World, grasps: list[Grasp], named: list[ToolPose], via: lis
                 t_ground += time.perf_counter() - t0
             starts.append(len(actions))
             actions.extend(new)
+            edges.extend(new_edges)
             q = q_end
             break
         else:
@@ -114,6 +125,7 @@ def plan_task(world: World, grasps: list[Grasp], named: list[ToolPose], via: lis
                                  f"last: {last_failure}")
         cur = goal
     apply_all(SymbolicState(tool_at=sc.task.start), actions)
-    return TaskPlan(tuple(actions), tuple(starts), world.home, sc.tool_pose(sc.task.start),
-                    tuple(grasps), {"tms_search": t_search, "tms_motion": t_ground},
+    return TaskPlan(tuple(actions), tuple(edges), tuple(starts), world.home,
+                    sc.tool_pose(sc.task.start), tuple(graph.grasps),
+                    {"tms_search": t_search, "tms_motion": t_ground},
                     graph.stats.evaluated, repairs)

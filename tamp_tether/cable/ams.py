@@ -1,0 +1,394 @@
+"""The assistant motion sequence (AMS): the paper's Algorithm 1.
+
+For every sample l of the master's plan (tool attach point t, attach frame
+rotation R), the slider candidates are ``s_i = t + omega R d_i`` for the 13
+directions d_i of the scenario (theta = 0 first). They are tried in the order
+i_last, i_last + 1, i_last - 1, i_last + 2, ... (:func:`nexti`) and the first
+that passes :meth:`AMSPlanner.check` is taken: assistant IK for the
+slider-holding hand with the current slider grasp, both cable segments
+collision-free against both robots, the tool, the table and the obstacles,
+bend at the tool and at the slider within the limit, tool-slider distance
+within omega +- tolerance, and the assistant free of collision. When no
+candidate passes, the previous assistant pose is kept if it still passes
+(isReusable); otherwise the whole sequence restarts with the next slider grasp
+(reasonGrasp). Between two chosen slider positions more than ``step`` apart the
+slider moves on a straight line in IK steps, each checked the same way.
+
+The slider frame is world-aligned: the cable enters at its bottom ``s`` and
+leaves at its top ``s + b z``. A slider grasp is (arm, horizontal approach
+azimuth): the jaw closes horizontally across the slider, so the fingers stay
+clear of the vertical cable.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.errors import PlanningFailed
+from tamp_tether.gadgets.api import Gadget
+from tamp_tether.geometry import Mat4, inv
+from tamp_tether.task.trajectory import Sample
+from tamp_tether.world.collision import Attached, Scene
+from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.world import World
+
+log = logging.getLogger(__name__)
+
+
+class AssistantFailed(PlanningFailed):
+    """No slider motion keeps the cable clear. Attributes: sample and action (indices
+    into the master's plan) where the best slider grasp got stuck; why."""
+
+    def __init__(self, message: str, sample: int, action: int, why: str) -> None:
+        super().__init__(message)
+        self.sample, self.action, self.why = sample, action, why
+
+#: Cable capsules stop this far from where the cable is fixed [m]: the tool
+#: attach point, the slider's ends, the gadget outlet.
+TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE = 0.01, 0.005, 0.01
+
+
+def nexti(i_last: int, n: int) -> Iterator[int]:
+    """Candidate order of Algorithm 1: i_last, i_last+1, i_last-1, i_last+2, ... (mod n)."""
+    yield i_last % n
+    for k in range(1, n // 2 + 1):
+        yield (i_last + k) % n
+        if (i_last - k) % n != (i_last + k) % n:
+            yield (i_last - k) % n
+
+
+@dataclass(frozen=True)
+class SliderGrasp:
+    """Attributes: index; arm holding the slider; T_slider_tcp: TCP in the slider frame."""
+
+    index: int
+    arm: str
+    T_slider_tcp: Mat4
+
+
+@dataclass(frozen=True)
+class AssistantSample:
+    """The assistant at one master sample (or a transition step between two).
+
+    Attributes:
+        sample: Index of the master sample.
+        transition: True for an inserted step (the master waits meanwhile).
+        q_arm: Joints of the slider arm [rad].
+        slider: Slider bottom point s [m].
+        cable: Cable polyline tool -> slider bottom, slider top -> source [m].
+        candidate: Candidate index (-1 when reused).
+        clearance: Cable clearance at this step [m].
+    """
+
+    sample: int
+    transition: bool
+    q_arm: NDArray[np.float64]
+    slider: NDArray[np.float64]
+    cable: NDArray[np.float64]
+    candidate: int
+    clearance: float
+
+
+@dataclass(frozen=True)
+class AssistantPlan:
+    grasp: SliderGrasp
+    free_arm: str
+    steps: tuple[AssistantSample, ...]
+    reused: int
+    grasps_tried: int
+    min_clearance: float
+
+
+@dataclass(frozen=True)
+class AMSOptions:
+    """Attributes:
+    step: Largest slider move between two checked steps [m].
+    max_joint_step: Largest joint change of the slider arm between steps [rad].
+    min_height: Lowest slider bottom above the table top [m].
+    azimuths: Approach azimuths of the slider grasps, world frame [rad].
+    """
+
+    step: float = 0.02
+    max_joint_step: float = 0.25
+    min_height: float = 0.05
+    azimuths: tuple[float, ...] = tuple(math.radians(a) for a in (180, 150, 210, 120, 240))
+
+
+@dataclass
+class _Check:
+    ok: bool
+    why: str = ""
+    q: NDArray[np.float64] | None = None
+    clearance: float = 0.0
+    cable: NDArray[np.float64] | None = None
+
+
+def slider_grasps(world: World, options: AMSOptions) -> list[SliderGrasp]:
+    """Slider grasps: each assistant arm x approach azimuths (deterministic order)."""
+    out = []
+    b = world.scenario.cable.slider.offset
+    for arm in world.arms_of("assistant"):
+        for az in options.azimuths:
+            z = np.array([math.cos(az), math.sin(az), 0.0])  # approach, horizontal
+            y = np.array([-math.sin(az), math.cos(az), 0.0])  # jaw axis, horizontal
+            T = np.eye(4)
+            T[:3, 0], T[:3, 1], T[:3, 2] = np.cross(y, z), y, z
+            T[:3, 3] = (0.0, 0.0, b / 2)
+            out.append(SliderGrasp(len(out), arm, T))
+    return out
+
+
+def _angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
+    c = float(u @ v) / (float(np.linalg.norm(u)) * float(np.linalg.norm(v)) + 1e-12)
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+def _trimmed(p0, p1, t0: float, t1: float):
+    d = p1 - p0
+    n = float(np.linalg.norm(d))
+    if n <= t0 + t1:
+        m = (p0 + p1) / 2
+        return m, m
+    u = d / n
+    return p0 + t0 * u, p1 - t1 * u
+
+
+class AMSPlanner:
+    """Algorithm 1 over the samples of a master plan."""
+
+    def __init__(self, world: World, gadget: Gadget, rng: np.random.Generator,
+                 options: AMSOptions | None = None) -> None:
+        self.w = world
+        self.rng = rng
+        self.gadget = gadget
+        self.opt = options or AMSOptions()
+        sc = world.scenario
+        self.omega = sc.cable.omega
+        self.tol = sc.cable.omega_tolerance
+        self.max_bend = sc.cable.max_bend
+        self.b = sc.cable.slider.offset
+        self.dirs = sc.candidate_directions()
+        self.T_attach = world.tool.T_tool_attach
+        self.failures: Counter = Counter()
+
+    # --- geometry ---------------------------------------------------------------
+    def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        T = s.T_world_tool @ self.T_attach
+        return T[:3, 3], T[:3, :3]
+
+    def source(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        hands = {a: self.w.kin.tcp_pose(q, a) for a in self.w.arms_of("assistant")}
+        return self.gadget.source(hands)
+
+    def cable_points(self, t, s, h) -> NDArray[np.float64]:
+        top = s + np.array([0.0, 0.0, self.b])
+        return self.gadget.predict(t, (s, top), h).points
+
+    def scene(self, s: Sample, g: SliderGrasp, pts: NDArray[np.float64],
+              touching: frozenset[str] = frozenset()) -> Scene:
+        seg1 = _trimmed(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER)
+        seg2 = _trimmed(pts[2], pts[-1], TRIM_SLIDER, TRIM_SOURCE)
+        T_tcp_box = inv(g.T_slider_tcp)
+        T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, self.b / 2])
+        return Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table,
+                     slider=Attached(g.arm, T_tcp_box), cable=(seg1, seg2),
+                     cable_touching=touching)
+
+    # --- constraints ----------------------------------------------------------------
+    def check(self, s_pt: NDArray[np.float64], sample: Sample, g: SliderGrasp,
+              q_warm: NDArray[np.float64], q_arm: NDArray[np.float64] | None = None,
+              touching: frozenset[str] = frozenset(), tol: float | None = None,
+              first: bool = False, coarse: bool = False) -> _Check:
+        """checkConstraints (with IK) or isReusable (``q_arm`` given: no IK).
+
+        ``tol`` overrides the tool-slider distance tolerance (transition steps lie
+        off the candidate sphere). ``first``: the first pose of a sequence (the
+        assistant gets there by a free move): IK with restarts, no joint-jump limit.
+        ``coarse``: only the geometric tests (height, distance, bends), no IK."""
+        w = self.w
+        t, R = self.attach(sample)
+        if s_pt[2] < w.table.top + self.opt.min_height:
+            return _Check(False, "slider too low")
+        mu_ts = s_pt - t
+        if abs(float(np.linalg.norm(mu_ts)) - self.omega) > (self.tol if tol is None else tol):
+            return _Check(False, "tool-slider distance")
+        if _angle(mu_ts, R[:, 2]) > self.max_bend:
+            return _Check(False, "bend at the tool")
+        arm = w.kin.arms[g.arm]
+        q = sample.q.copy()
+        q[arm.q_index] = q_warm[arm.q_index]
+        h = self.source(q)
+        top = s_pt + np.array([0.0, 0.0, self.b])
+        if _angle(mu_ts, h - top) > self.max_bend:
+            return _Check(False, "bend at the slider")
+        if coarse:
+            return _Check(True)
+        if q_arm is None:
+            T_world_slider = np.eye(4)
+            T_world_slider[:3, 3] = s_pt
+            res = w.ik.solve(q, [PoseTarget(arm.tcp_frame, T_world_slider @ g.T_slider_tcp)],
+                             [g.arm], IKOptions(max_iterations=40, restarts=3 if first else 0),
+                             self.rng)
+            if not res.converged:
+                return _Check(False, "no IK for the slider hand")
+            q = res.q
+        else:
+            q[arm.q_index] = q_arm
+        if not first and (np.max(np.abs(q[arm.q_index] - q_warm[arm.q_index]))
+                          > self.opt.max_joint_step):
+            return _Check(False, "slider arm joint jump")
+        h = self.source(q)
+        pts = self.cable_points(t, s_pt, h)
+        scene = self.scene(sample, g, pts, touching)
+        if w.collision.in_collision(q, scene):
+            return _Check(False, "collision")
+        return _Check(True, q=q, cable=pts)
+
+    def _clearance(self, q, sample: Sample, g: SliderGrasp, pts, touching) -> float:
+        scene = self.scene(sample, g, pts, touching)
+        c = float("inf")
+        for p0, p1 in scene.cable:
+            c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
+        return c
+
+    def _why_collision(self, q, sample, g, pts, touching) -> str:
+        contacts = self.w.collision.contacts(q, self.scene(sample, g, pts, touching))
+        return f"collision {contacts[0]}" if contacts else "collision"
+
+    # --- Algorithm 1 ------------------------------------------------------------------
+    def plan(self, samples: Sequence[Sample], q_start: NDArray[np.float64],
+             held: Sequence[bool] | None = None) -> AssistantPlan:
+        """Slider poses and assistant configurations for every sample.
+
+        Args:
+            samples: The master's samples.
+            q_start: Configuration whose assistant joints warm-start the first IK.
+            held: Per sample, True while the assistant's free hand holds the cable
+                (tension hold): the slider must not move and the free hand may
+                touch the cable.
+
+        Raises:
+            PlanningFailed: no slider grasp works; names the sample index and the
+                constraint that failed most there.
+        """
+        n = len(self.dirs)
+        frozen = list(held) if held is not None else [False] * len(samples)
+        grasps = slider_grasps(self.w, self.opt)
+        worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
+        for gi, g in enumerate(grasps):
+            free = next(a for a in self.w.arms_of("assistant") if a != g.arm)
+            touching = [frozenset({free}) if f else frozenset() for f in frozen]
+            steps, why_fail = self._run(g, samples, q_start, frozen, touching, n)
+            if steps is not None:
+                clear = min(s.clearance for s in steps)
+                reused = sum(s.candidate < 0 for s in steps)
+                return AssistantPlan(g, free, tuple(steps), reused, gi + 1, clear)
+            if why_fail[0] > worst[0]:
+                worst = (*why_fail, g)
+        at, why, g = worst
+        action = samples[at].action if 0 <= at < len(samples) else -1
+        raise AssistantFailed(
+            f"assistant: no slider grasp keeps the cable clear; the best ({g.arm if g else '?'}"
+            f", grasp {g.index if g else '?'}) failed at sample {at} (action {action}): {why}",
+            at, action, why)
+
+    def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
+             n: int):
+        w = self.w
+        idx = w.kin.arms[g.arm].q_index
+        steps: list[AssistantSample] = []
+        q_prev = np.array(q_start, dtype=float, copy=True)
+        s_prev: NDArray[np.float64] | None = None
+        i_last = 0
+        for k, sample in enumerate(samples):
+            t, R = self.attach(sample)
+            found: _Check | None = None
+            chosen = -1
+            tally: Counter = Counter()
+            if not frozen[k]:
+                for i in nexti(i_last, n):
+                    s_pt = t + self.omega * (R @ self.dirs[i])
+                    warm, trans = q_prev, []
+                    if s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step:
+                        # first move the slider there in IK steps (the master waits)
+                        pre = self.check(s_pt, sample, g, q_prev, touching=touching[k],
+                                         coarse=True)
+                        if not pre.ok:
+                            tally[pre.why] += 1
+                            continue
+                        trans = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k])
+                        if trans is None:
+                            tally["slider move between samples"] += 1
+                            continue
+                        if trans:
+                            warm = self._q_from(trans[-1], sample, g)
+                    c = self.check(s_pt, sample, g, warm, touching=touching[k],
+                                   first=s_prev is None)
+                    if c.ok:
+                        steps.extend(trans)
+                        found, chosen, i_last = c, i, i
+                        s_cur = s_pt
+                        break
+                    tally[c.why] += 1
+            if found is None:
+                if s_prev is None:
+                    return None, (k, self._summary(tally))
+                c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[idx], touching=touching[k])
+                if not c.ok:
+                    why = c.why
+                    if why == "collision":
+                        why = self._why_collision(q_prev, sample, g, self.cable_points(
+                            t, s_prev, self.source(q_prev)), touching[k])
+                    reason = ("cable held, the slider cannot move: " if frozen[k] else
+                              "no candidate and the previous pose is not reusable: ")
+                    return None, (k, reason + (self._summary(tally) + "; reuse: " if tally
+                                               else "") + why)
+                found, s_cur = c, s_prev
+            q_prev = found.q
+            clear = self._clearance(found.q, sample, g, found.cable, touching[k])
+            steps.append(AssistantSample(k, False, found.q[idx].copy(), s_cur.copy(),
+                                         found.cable, chosen, clear))
+            s_prev = s_cur
+        return steps, (len(samples), "")
+
+    def _q_from(self, step: AssistantSample, sample: Sample, g: SliderGrasp):
+        q = sample.q.copy()
+        q[self.w.kin.arms[g.arm].q_index] = step.q_arm
+        return q
+
+    def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching):
+        """Straight slider move s0 -> s1 in IK steps with the master at ``sample``."""
+        d = float(np.linalg.norm(s1 - s0))
+        n_steps = math.ceil(d / self.opt.step)
+        out = []
+        q = q_prev
+        idx = self.w.kin.arms[g.arm].q_index
+        t, _ = self.attach(sample)
+        for j in range(1, n_steps):
+            s_pt = s0 + (s1 - s0) * (j / n_steps)
+            # a transition point is off the candidate sphere: check it with a wider margin
+            c = self._check_free(s_pt, t, sample, g, q, touching)
+            if c is None:
+                return None
+            q = c.q
+            out.append(AssistantSample(sample.index, True, q[idx].copy(), s_pt.copy(), c.cable,
+                                       -1, self._clearance(q, sample, g, c.cable, touching)))
+        return out
+
+    def _check_free(self, s_pt, t, sample, g, q_warm, touching):
+        # a point on the straight move between two candidates may sit inside the
+        # candidate sphere: only the candidates themselves are bound to omega
+        c = self.check(s_pt, sample, g, q_warm, touching=touching, tol=self.omega)
+        return c if c.ok else None
+
+    @staticmethod
+    def _summary(tally: Counter) -> str:
+        return ", ".join(f"{k}: {v}" for k, v in tally.most_common()) or "no candidate"
+

@@ -1,0 +1,217 @@
+"""Tension hold: the assistant's free hand holds the cable while the master has let
+go of the tool (for gadgets that pull an unheld tool, e.g. the balancer).
+
+A hold window runs from the master opening its hand (a Release or a Regrasp)
+until it holds the tool again (the end of the next Pick or of that Regrasp),
+or to the end of the plan. Before the window the free hand moves (OMPL) to a
+pre-hold pose beside the slider -> source segment and closes on it
+(`CableHold`); after it, the hand opens, backs off and goes home
+(`CableRelease`). During the window the slider stays where it is.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.errors import PlanningFailed
+from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
+from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
+from tamp_tether.task.actions import (
+    Action,
+    CableHold,
+    CableRelease,
+    Pick,
+    Regrasp,
+    Release,
+    Segment,
+)
+from tamp_tether.task.trajectory import Sample
+from tamp_tether.world.ik import IKOptions, PoseTarget
+
+#: Where on the slider -> source segment the hand grabs (fraction of its length).
+HOLD_FRACTIONS = (0.3, 0.45, 0.6, 0.2, 0.75, 0.1)
+PRE_HOLD = 0.06  # back-off along the approach [m]
+
+
+@dataclass(frozen=True)
+class HoldWindow:
+    """Actions [first, last] during which the cable must be held."""
+
+    first: int
+    last: int
+
+
+def hold_windows(actions: Sequence[Action]) -> list[HoldWindow]:
+    """The windows in which no master hand holds the tool."""
+    out = []
+    i = 0
+    while i < len(actions):
+        if isinstance(actions[i], (Release, Regrasp)):
+            j = i
+            if isinstance(actions[i], Release):
+                j = next((k for k in range(i + 1, len(actions)) if isinstance(actions[k], Pick)),
+                         len(actions) - 1)
+            out.append(HoldWindow(i, j))
+            i = j + 1
+        else:
+            i += 1
+    return out
+
+
+def held_flags(samples: Sequence[Sample], windows: Sequence[HoldWindow]) -> list[bool]:
+    inside = set()
+    for w in windows:
+        inside.update(range(w.first, w.last + 1))
+    return [s.action in inside for s in samples]
+
+
+@dataclass(frozen=True)
+class HoldMotion:
+    """The free hand's motions for one window (inserted before / after it)."""
+
+    window: HoldWindow
+    hold: CableHold
+    release: CableRelease | None
+    point: NDArray[np.float64]
+
+
+def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+               actions: Sequence[Action], windows: Sequence[HoldWindow],
+               motion: MotionOptions | None = None) -> list[HoldMotion]:
+    """Plan the free hand's grab and let-go for every hold window.
+
+    Raises:
+        PlanningFailed: a window whose cable cannot be reached (says which action).
+    """
+    w = ams.w
+    kin = w.kin
+    free = plan.free_arm
+    fa = kin.arms[free]
+    by_sample = {s.sample: s for s in plan.steps if not s.transition}
+    out = []
+    for win in windows:
+        before = [s for s in samples if s.action < win.first]
+        start = before[-1] if before else samples[0]
+        inside = [s for s in samples if win.first <= s.action <= win.last]
+        step = by_sample[start.index]
+        q = start.q.copy()
+        q[kin.arms[plan.grasp.arm].q_index] = step.q_arm
+        q[fa.q_index] = w.home[fa.q_index]
+        top, source = step.cable[2], step.cable[-1]
+        free_scene = ams.scene(start, plan.grasp, step.cable)
+        touch_scene = ams.scene(start, plan.grasp, step.cable, frozenset({free}))
+        why = "no hold point"
+        hold = None
+        for f in HOLD_FRACTIONS:
+            p = top + f * (source - top)
+            for T in _hold_poses(p, source - top):
+                res = w.ik.solve(q, [PoseTarget(fa.tcp_frame, T)], [free],
+                                 IKOptions(restarts=3), ams.rng)
+                if not res.converged:
+                    why = "no IK for the free hand at the cable"
+                    continue
+                if w.collision.in_collision(res.q, touch_scene):
+                    why = "free hand collides at the cable"
+                    continue
+                if not all(not w.collision.in_collision(_with(s.q, res.q, fa.q_index,
+                                                              kin.arms[plan.grasp.arm].q_index,
+                                                              step.q_arm),
+                                                        ams.scene(s, plan.grasp, step.cable,
+                                                                  frozenset({free})))
+                           for s in inside):
+                    why = "the master's motion hits the holding hand"
+                    continue
+                T_pre = T.copy()
+                T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
+                pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
+                if not pre.converged or w.collision.in_collision(pre.q, free_scene):
+                    why = "no collision-free pre-hold pose"
+                    continue
+                try:
+                    go = plan_free_move(w, q, free, pre.q[fa.q_index], free_scene, motion)
+                    q_pre = q.copy()
+                    q_pre[fa.q_index] = go[-1]
+                    approach = cartesian_line(w, q_pre, free, T, touch_scene)
+                except (MotionFailed, CartesianFailed) as exc:
+                    why = f"reaching the cable: {exc}"
+                    continue
+                holding = start.holders
+                hold = CableHold(free, segments=(Segment("free", free, go, holding),
+                                                 Segment("approach", free, approach, holding)))
+                q_hold = q.copy()
+                q_hold[fa.q_index] = approach[-1]
+                break
+            if hold is not None:
+                break
+        if hold is None:
+            raise PlanningFailed(f"tension hold before action {win.first} "
+                                 f"({actions[win.first].describe()}): {why}")
+        release = None
+        if win.last < len(actions) - 1 or not isinstance(actions[win.last], Release):
+            end = inside[-1]
+            qe = end.q.copy()
+            qe[kin.arms[plan.grasp.arm].q_index] = step.q_arm
+            qe[fa.q_index] = q_hold[fa.q_index]
+            T_h = kin.tcp_pose(qe, free)
+            T_back = T_h.copy()
+            T_back[:3, 3] -= PRE_HOLD * T_h[:3, 2]
+            end_scene = ams.scene(end, plan.grasp, step.cable, frozenset({free}))
+            try:
+                back = cartesian_line(w, qe, free, T_back, end_scene)
+                qb = qe.copy()
+                qb[fa.q_index] = back[-1]
+                home = plan_free_move(w, qb, free, w.home[fa.q_index],
+                                      ams.scene(end, plan.grasp, step.cable), motion)
+            except (MotionFailed, CartesianFailed) as exc:
+                raise PlanningFailed(f"letting go of the cable after action {win.last}: "
+                                     f"{exc}") from None
+            release = CableRelease(free, segments=(Segment("depart", free, back, end.holders),
+                                                   Segment("free", free, home, end.holders)))
+        out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy()))
+    return out
+
+
+def _with(q_master, q_free_full, free_idx, slider_idx, q_slider):
+    q = q_master.copy()
+    q[free_idx] = q_free_full[free_idx]
+    q[slider_idx] = q_slider
+    return q
+
+
+def _hold_poses(p: NDArray[np.float64], cable_dir: NDArray[np.float64]) -> list:
+    """TCP poses grabbing the cable at p: approach and jaw axis across the cable."""
+    c = cable_dir / np.linalg.norm(cable_dir)
+    a = np.array([1.0, 0.0, 0.0]) if abs(c[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(c, a)
+    u /= np.linalg.norm(u)
+    v = np.cross(c, u)
+    out = []
+    for ang in np.linspace(0.0, 2 * math.pi, 8, endpoint=False):
+        z = math.cos(ang) * u + math.sin(ang) * v  # approach, across the cable
+        y = np.cross(c, z)  # jaw closes across the cable
+        T = np.eye(4)
+        T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, p
+        out.append(T)
+    # the assistant faces -x (towards the master): try approaches along -x first
+    out.sort(key=lambda T: T[0, 2])
+    return out
+
+
+def merge_holds(actions: Sequence[Action], holds: Sequence[HoldMotion]) -> list[Action]:
+    """The action list with each CableHold before its window and CableRelease after it."""
+    before = {h.window.first: h.hold for h in holds}
+    after = {h.window.last: h.release for h in holds if h.release is not None}
+    out: list[Action] = []
+    for i, a in enumerate(actions):
+        if i in before:
+            out.append(before[i])
+        out.append(a)
+        if i in after:
+            out.append(after[i])
+    return out
