@@ -22,6 +22,7 @@ class CartesianOptions:
 
     step: float = 0.01
     max_joint_step: float = 0.15
+    recheck_step: float = 0.005
 
 
 class CartesianFailed(Exception):
@@ -62,4 +63,10 @@ def cartesian_line(world: World, q_start: NDArray[np.float64], arm: str, T_end: 
             c = world.collision.contacts(q, scene)
             raise CartesianFailed(f"collision {c[0] if c else ''}".strip(), k)
         path.append(q[a.q_index].copy())
-    return np.array(path)
+    out = np.array(path)
+    if check_last:
+        # between IK steps the joints move up to max_joint_step: re-check densely
+        bad = first_collision(world, q_start, arm, out, scene, opt.recheck_step)
+        if bad is not None:
+            raise CartesianFailed("collision between IK steps", bad)
+    return out

@@ -32,7 +32,7 @@ class MotionOptions:
 
     time_limit: float = 2.0
     resolution: float = 0.005
-    recheck_step: float = 0.01
+    recheck_step: float = 0.005
     simplify_time: float = 0.2
 
 
