@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4
+from tamp_tether.motion.paths import first_collision
 from tamp_tether.world.collision import Scene
 from tamp_tether.world.ik import IKOptions, PoseTarget
 from tamp_tether.world.world import World
@@ -18,6 +19,7 @@ class CartesianOptions:
     """Attributes:
     step: TCP step along the line [m].
     max_joint_step: Largest joint change allowed between two steps [rad].
+    recheck_step: Joint resolution of the dense re-check of the whole line [rad].
     """
 
     step: float = 0.01
