@@ -1,0 +1,94 @@
+"""Algorithm 1's control flow: candidate order, reuse, restart with another grasp."""
+
+import numpy as np
+import pytest
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check, nexti
+from tamp_tether.gadgets import load_gadget
+from tamp_tether.task.trajectory import Sample
+
+
+def test_nexti_stays_close_to_the_last_candidate():
+    assert list(nexti(0, 13)) == [0, 1, 12, 2, 11, 3, 10, 4, 9, 5, 8, 6, 7]
+    assert list(nexti(5, 13))[:5] == [5, 6, 4, 7, 3]
+    for last in range(13):
+        assert sorted(nexti(last, 13)) == list(range(13))
+    assert sorted(nexti(1, 4)) == [0, 1, 2, 3]
+
+
+@pytest.fixture
+def ams(world, scenario):
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    return AMSPlanner(world, gadget, np.random.default_rng(0))
+
+
+def _resting_samples(world, scenario, n):
+    T = scenario.tool_pose("start")
+    return [Sample(k, 0, 0, world.home, T, frozenset(), "free") for k in range(n)]
+
+
+def test_slider_candidates_are_found_for_a_resting_tool(ams, world, scenario):
+    samples = _resting_samples(world, scenario, 4)
+    plan = ams.plan(samples, world.home)
+    assert len([s for s in plan.steps if not s.transition]) == 4
+    first = plan.steps[0]
+    t, _ = ams.attach(samples[0])
+    assert np.linalg.norm(first.slider - t) == pytest.approx(scenario.cable.omega)
+    assert all(s.clearance > 0 for s in plan.steps)
+    # the arm really holds the slider where the plan says
+    q = world.home
+    q[world.kin.arms[plan.grasp.arm].q_index] = first.q_arm
+    T_tcp = world.kin.tcp_pose(q, plan.grasp.arm)
+    np.testing.assert_allclose(T_tcp[:3, 3], first.slider + [0, 0, scenario.cable.slider.offset
+                                                             / 2], atol=1e-4)
+
+
+class _NoNewCandidates(AMSPlanner):
+    """Every fresh candidate fails from sample ``k`` on (reuse checks still run)."""
+
+    k = 2
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if q_arm is None and sample.index >= self.k:
+            return _Check(False, "forced")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+def test_no_candidate_falls_back_to_reusing_the_previous_pose(world, scenario):
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    ams = _NoNewCandidates(world, gadget, np.random.default_rng(0))
+    plan = ams.plan(_resting_samples(world, scenario, 5), world.home)
+    cands = [s.candidate for s in plan.steps if not s.transition]
+    assert cands[2:] == [-1, -1, -1] and cands[0] >= 0
+    assert plan.reused == 3
+
+
+class _FirstGraspStuck(AMSPlanner):
+    """The first slider grasp can neither find nor reuse a pose at sample 2."""
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if g.index == 0 and sample.index >= 2:
+            return _Check(False, "forced")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+def test_stuck_grasp_restarts_with_the_next_slider_grasp(world, scenario):
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    ams = _FirstGraspStuck(world, gadget, np.random.default_rng(0))
+    plan = ams.plan(_resting_samples(world, scenario, 4), world.home)
+    assert plan.grasp.index != 0 and plan.grasps_tried >= 2
+
+
+class _AllStuck(AMSPlanner):
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if sample.index >= 1:
+            return _Check(False, "bend at the slider")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+def test_failure_names_the_sample_and_the_constraint(world, scenario):
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    ams = _AllStuck(world, gadget, np.random.default_rng(0))
+    with pytest.raises(AssistantFailed) as err:
+        ams.plan(_resting_samples(world, scenario, 3), world.home)
+    assert err.value.sample == 1 and "bend at the slider" in str(err.value)
