@@ -135,7 +135,9 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
     ams = AMSPlanner(world, gadget, rng, opt.ams)
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: AssistantFailed | None = None
+    replans = 0
     for feedback in range(MAX_AMS_FEEDBACK + 1):
+        replans = feedback
         task = plan_task(graph, opt.tms)
         for k, v in task.timings.items():
             timings[k] += v
@@ -148,6 +150,8 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
         except AssistantFailed as exc:
             timings["ams"] += time.perf_counter() - t
             last = exc
+            if exc.sample <= 0:
+                break  # stuck before the master moved: no other master plan helps
             prev, node = task.edges[exc.action]
             if graph.poses[node[0]].kind == "air":
                 graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
@@ -167,4 +171,4 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
                         plan, tuple(holds), feedback)
     assert last is not None
-    raise PlanningFailed(f"{last} (after {MAX_AMS_FEEDBACK} replans of the master around it)")
+    raise PlanningFailed(f"{last} (after {replans} replans of the master around it)")

@@ -60,7 +60,7 @@ def test_no_candidate_falls_back_to_reusing_the_previous_pose(world, scenario):
     plan = ams.plan(_resting_samples(world, scenario, 5), world.home)
     cands = [s.candidate for s in plan.steps if not s.transition]
     assert cands[2:] == [-1, -1, -1] and cands[0] >= 0
-    assert plan.reused == 3
+    assert plan.reused >= 3  # (sample 1 may reuse too: new candidates need a margin)
 
 
 class _FirstGraspStuck(AMSPlanner):

@@ -28,7 +28,7 @@ tool:
        pose: {xyz: [0.125, 0, 0], rpy: [0, 90 deg, 0]}}
   mass: 1.0
   com: [0.01, 0.0, 0.0]
-  cable_attach: {xyz: [-0.09, 0, 0], rpy: [0, -90 deg, 0]}
+  cable_attach: {xyz: [-0.07, 0, 0.02], rpy: [0, 0, 0]}
 cable:
   radius: 0.004
   slider: {size: [0.03, 0.03, 0.03], offset: 0.03}
@@ -41,17 +41,14 @@ gadget:
   tension: 10.0
 task:
   # T_world_tool of the tool resting on the table (body face down: z = top + 0.02).
-  # The bit points at the master or to the side, so the cable leaves towards the
-  # assistant (a cable leaving towards the master puts every slider candidate out
-  # of the assistant's reach).
   poses:
-    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 180 deg]}    # right hand only
-    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -135 deg]}   # right hand only
-    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 180 deg]}    # right hand only
-    # turned a quarter: no right-hand grasp feasible at the start works here
-    goal3: {xyz: [0.45, -0.35, 0.935], rpy: [0, 0, -90 deg]}    # right hand only
-    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 180 deg]}     # left hand only
-    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 135 deg]}     # left hand only
+    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 0]}        # right hand only
+    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
+    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
+    # bit towards the robot: no right-hand grasp feasible at the start works here
+    goal3: {xyz: [0.40, -0.30, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
+    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 0]}         # left hand only
+    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 90 deg]}    # left hand only
   start: start
   goals: [goal1, goal2, goal3, goal4, goal5]
 planner:
@@ -63,5 +60,5 @@ planner:
     # ones, the left hand the left ones, so moving the tool across needs a handover.
     spots_x: [0.40, 0.50]
     spots_y: [-0.35, 0.35]
-    yaws: [135 deg, 180 deg, -135 deg, 90 deg, -90 deg]   # cable not towards the master
+    yaws: [0 deg, 90 deg, 180 deg, -90 deg]
     handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20]]

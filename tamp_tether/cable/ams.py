@@ -110,6 +110,9 @@ class AssistantPlan:
 class AMSOptions:
     """Attributes:
     step: Largest slider move between two checked steps [m].
+    margin: Cable clearance a newly chosen candidate must have [m] (a reused pose
+        only needs to be collision-free): the slider then changes side while
+        there is still room to move, before a hand closes in on the cable.
     max_joint_step: Largest joint change of the slider arm between steps [rad].
     min_height: Lowest slider bottom above the table top [m].
     azimuths: Approach azimuths of the slider grasps, world frame [rad].
@@ -117,6 +120,7 @@ class AMSOptions:
 
     step: float = 0.02
     max_joint_step: float = 0.25
+    margin: float = 0.015
     min_height: float = 0.05
     azimuths: tuple[float, ...] = tuple(math.radians(a) for a in (180, 150, 210, 120, 240))
 
@@ -249,6 +253,9 @@ class AMSPlanner:
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")
+        if (q_arm is None and not first and self.opt.margin > 0
+                and self._clearance(q, sample, g, pts, touching) < self.opt.margin):
+            return _Check(False, "cable clearance below the margin")
         return _Check(True, q=q, cable=pts)
 
     def _clearance(self, q, sample: Sample, g: SliderGrasp, pts, touching) -> float:
@@ -288,7 +295,7 @@ class AMSPlanner:
             steps, why_fail = self._run(g, samples, q_start, frozen, touching, n)
             if steps is not None:
                 clear = min(s.clearance for s in steps)
-                reused = sum(s.candidate < 0 for s in steps)
+                reused = sum(s.candidate < 0 and not s.transition for s in steps)
                 return AssistantPlan(g, free, tuple(steps), reused, gi + 1, clear)
             if why_fail[0] > worst[0]:
                 worst = (*why_fail, g)
@@ -364,15 +371,26 @@ class AMSPlanner:
         return q
 
     def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching):
-        """Straight slider move s0 -> s1 in IK steps with the master at ``sample``."""
-        d = float(np.linalg.norm(s1 - s0))
-        n_steps = math.ceil(d / self.opt.step)
+        """Slider move s0 -> s1 in IK steps with the master at ``sample``: around the
+        tool's attach point t on the sphere (direction by SLERP, radius linear), so
+        the slider keeps its distance from the tool instead of cutting past it."""
+        t, _ = self.attach(sample)
+        a, b = s0 - t, s1 - t
+        ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        ua, ub = a / ra, b / rb
+        ang = math.acos(max(-1.0, min(1.0, float(ua @ ub))))
+        length = max(ang * max(ra, rb), abs(rb - ra), float(np.linalg.norm(s1 - s0)))
+        n_steps = math.ceil(length / self.opt.step)
         out = []
         q = q_prev
         idx = self.w.kin.arms[g.arm].q_index
-        t, _ = self.attach(sample)
         for j in range(1, n_steps):
-            s_pt = s0 + (s1 - s0) * (j / n_steps)
+            tau = j / n_steps
+            if ang > 1e-6:
+                u = (math.sin((1 - tau) * ang) * ua + math.sin(tau * ang) * ub) / math.sin(ang)
+            else:
+                u = ua
+            s_pt = t + ((1 - tau) * ra + tau * rb) * u
             # a transition point is off the candidate sphere: check it with a wider margin
             c = self._check_free(s_pt, t, sample, g, q, touching)
             if c is None:
