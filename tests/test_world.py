@@ -13,11 +13,12 @@ def test_two_robots_with_15_joints_each(world):
     assert sum(n.startswith("assistant/") for n in names) == 15
 
 
-def test_assistant_faces_the_master_across_the_table(world):
+def test_assistant_faces_the_master_across_the_table(world, scenario):
     q = world.home
     m = world.kin.frame_pose(q, "master/WAIST")
     a = world.kin.frame_pose(q, "assistant/WAIST")
-    assert a[0, 3] - m[0, 3] == pytest.approx(1.2)
+    np.testing.assert_allclose(a[:3, 3], scenario.robots.assistant.base.xyz, atol=1e-12)
+    assert 1.0 <= a[0, 3] - m[0, 3] <= 1.4  # WAIST to WAIST across the table
     # the assistant's forward axis points back at the master
     np.testing.assert_allclose(a[:3, 0], [-1.0, 0.0, 0.0], atol=1e-9)
     # its left arm is therefore on the master's right (negative y)

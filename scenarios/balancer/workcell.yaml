@@ -13,12 +13,12 @@ robots:
   assistant:
     model: nextage
     end_effector: gripper
-    base: {xyz: [1.2, 0.0, 0.97], rpy: [0, 0, 180 deg]}
+    base: {xyz: [1.02, 0.0, 0.97], rpy: [0, 0, 180 deg]}
 workcell:
   table:
     top: 0.915
-    center: [0.55, 0.0]
-    size: [0.8, 1.2, 0.05]
+    center: [0.525, 0.0]
+    size: [0.75, 1.2, 0.05]
 tool:
   name: screwdriver
   # Tool frame: centre of the body; x towards the bit; the cable leaves the back (-x).
