@@ -123,6 +123,7 @@ class RegraspGraph:
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
+        self._tcp_offsets = {arm: self._tcp_offset(arm) for arm in arms}
 
     def _wrist_reach(self, arm: str) -> tuple[NDArray[np.float64], float]:
         """Shoulder position and the largest shoulder -> wrist (hand link) distance [m]
@@ -169,7 +170,7 @@ class RegraspGraph:
             if low < w.table.top - 1e-3:
                 return "hand below the table top"
         shoulder, radius = self._reach_radius[arm]
-        wrist = T_tcp[:3, 3] - self._tcp_offset(arm) * T_tcp[:3, 2]
+        wrist = T_tcp[:3, 3] - self._tcp_offsets[arm] * T_tcp[:3, 2]
         if np.linalg.norm(wrist - shoulder) > radius:
             return "no IK at grasp"
         frame = w.kin.arms[arm].tcp_frame

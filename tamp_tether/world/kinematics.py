@@ -186,9 +186,3 @@ class Kinematics:
     def tcp_pose(self, q: Q, arm: str) -> Mat4:
         """T_world_tcp of an arm (``master.rarm``)."""
         return self.frame_pose(q, self.arms[arm].tcp_frame)
-
-    def with_arm(self, q: Q, arm: str, q_arm: Q) -> Q:
-        """Copy of q with the joints of one arm replaced."""
-        out = np.array(q, dtype=float, copy=True)
-        out[self.arms[arm].q_index] = q_arm
-        return out

@@ -85,10 +85,6 @@ class World:
     def arms_of(self, robot: str) -> list[str]:
         return [a for a, arm in self.kin.arms.items() if arm.robot == robot]
 
-    def held_tool_pose(self, q: NDArray[np.float64], arm: str, T_tool_tcp: Mat4) -> Mat4:
-        """T_world_tool for a tool held by ``arm`` with grasp ``T_tool_tcp``."""
-        return self.kin.tcp_pose(q, arm) @ np.linalg.inv(T_tool_tcp)
-
 
 def _table_solid(sc: Scenario) -> Solid:
     t = sc.workcell.table
