@@ -92,3 +92,32 @@ def test_failure_names_the_sample_and_the_constraint(world, scenario):
     with pytest.raises(AssistantFailed) as err:
         ams.plan(_resting_samples(world, scenario, 3), world.home)
     assert err.value.sample == 1 and "bend at the slider" in str(err.value)
+
+
+def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):
+    """The candidate taken first is blocked three samples later: with look-ahead the
+    planner takes another one from the start instead of waiting to be cornered."""
+    from dataclasses import replace
+
+    from tamp_tether.cable.ams import AMSOptions
+
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    samples = _resting_samples(world, scenario, 6)
+    plain = AMSPlanner(world, gadget, np.random.default_rng(0),
+                       replace(AMSOptions(), lookahead=0)).plan(samples, world.home)
+    i0 = plain.steps[0].candidate
+    assert i0 >= 0
+
+    class _BlockedLater(AMSPlanner):
+        def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+            t, R = self.attach(sample)
+            if sample.index >= 3 and np.allclose(s_pt, t + self.omega * (R @ self.dirs[i0])):
+                return _Check(False, "forced")
+            return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+    ahead = _BlockedLater(world, gadget, np.random.default_rng(0),
+                          replace(AMSOptions(), lookahead=3)).plan(samples, world.home)
+    assert ahead.grasp == plain.grasp or ahead.grasps_tried > 1
+    firsts = [s for s in ahead.steps if not s.transition]
+    assert firsts[0].candidate not in (i0, -1)
+    assert all(not np.allclose(s.slider, plain.steps[0].slider) for s in firsts[3:])

@@ -110,6 +110,8 @@ class AssistantPlan:
 class AMSOptions:
     """Attributes:
     step: Largest slider move between two checked steps [m].
+    lookahead: Samples ahead at which a candidate, kept still, must also pass; one
+        that does not is taken only when nothing else (not even reuse) works.
     margin: Cable clearance a newly chosen candidate must have [m] (a reused pose
         only needs to be collision-free): the slider then changes side while
         there is still room to move, before a hand closes in on the cable.
@@ -121,6 +123,7 @@ class AMSOptions:
     step: float = 0.02
     max_joint_step: float = 0.25
     margin: float = 0.015
+    lookahead: int = 25
     min_height: float = 0.05
     azimuths: tuple[float, ...] = tuple(math.radians(a) for a in (180, 150, 210, 120, 240))
 
@@ -209,13 +212,14 @@ class AMSPlanner:
     def check(self, s_pt: NDArray[np.float64], sample: Sample, g: SliderGrasp,
               q_warm: NDArray[np.float64], q_arm: NDArray[np.float64] | None = None,
               touching: frozenset[str] = frozenset(), tol: float | None = None,
-              first: bool = False, coarse: bool = False) -> _Check:
+              first: bool = False, coarse: bool = False, margin: bool = True) -> _Check:
         """checkConstraints (with IK) or isReusable (``q_arm`` given: no IK).
 
         ``tol`` overrides the tool-slider distance tolerance (transition steps lie
         off the candidate sphere). ``first``: the first pose of a sequence (the
         assistant gets there by a free move): IK with restarts, no joint-jump limit.
-        ``coarse``: only the geometric tests (height, distance, bends), no IK."""
+        ``coarse``: only the geometric tests (height, distance, bends), no IK.
+        ``margin``: require the clearance margin of a newly chosen candidate."""
         w = self.w
         t, R = self.attach(sample)
         if s_pt[2] < w.table.top + self.opt.min_height:
@@ -253,7 +257,7 @@ class AMSPlanner:
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")
-        if (q_arm is None and not first and self.opt.margin > 0
+        if (margin and q_arm is None and not first and self.opt.margin > 0
                 and self._clearance(q, sample, g, pts, touching) < self.opt.margin):
             return _Check(False, "cable clearance below the margin")
         return _Check(True, q=q, cable=pts)
@@ -317,6 +321,7 @@ class AMSPlanner:
         for k, sample in enumerate(samples):
             t, R = self.attach(sample)
             found: _Check | None = None
+            fallback = None
             chosen = -1
             tally: Counter = Counter()
             if not frozen[k]:
@@ -338,12 +343,23 @@ class AMSPlanner:
                             warm = self._q_from(trans[-1], sample, g)
                     c = self.check(s_pt, sample, g, warm, touching=touching[k],
                                    first=s_prev is None)
+                    if c.ok and not self._holds_ahead(s_pt, samples, k, g, c.q, touching):
+                        # valid now but not a little later: keep it only as a fallback,
+                        # so the slider changes side while there is room to move
+                        fallback = fallback or (c, i, s_pt, trans)
+                        tally["fails ahead"] += 1
+                        continue
                     if c.ok:
                         steps.extend(trans)
                         found, chosen, i_last = c, i, i
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
+                if found is None and fallback is not None and not self._reusable(
+                        s_prev, sample, g, q_prev, touching[k]):
+                    c, i, s_cur, trans = fallback
+                    steps.extend(trans)
+                    found, chosen, i_last = c, i, i
             if found is None:
                 if s_prev is None:
                     return None, (k, self._summary(tally))
@@ -364,6 +380,22 @@ class AMSPlanner:
                                          found.cable, chosen, clear))
             s_prev = s_cur
         return steps, (len(samples), "")
+
+    def _holds_ahead(self, s_pt, samples, k, g, q, touching) -> bool:
+        """The slider kept at s_pt (assistant at q) still passes ``lookahead`` samples on."""
+        if self.opt.lookahead <= 0:
+            return True
+        j = min(k + self.opt.lookahead, len(samples) - 1)
+        if j == k:
+            return True
+        qa = q[self.w.kin.arms[g.arm].q_index]
+        return self.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
+
+    def _reusable(self, s_prev, sample, g, q_prev, touching) -> bool:
+        if s_prev is None:
+            return False
+        qa = q_prev[self.w.kin.arms[g.arm].q_index]
+        return self.check(s_prev, sample, g, q_prev, q_arm=qa, touching=touching).ok
 
     def _q_from(self, step: AssistantSample, sample: Sample, g: SliderGrasp):
         q = sample.q.copy()
@@ -403,7 +435,7 @@ class AMSPlanner:
     def _check_free(self, s_pt, t, sample, g, q_warm, touching):
         # a point on the straight move between two candidates may sit inside the
         # candidate sphere: only the candidates themselves are bound to omega
-        c = self.check(s_pt, sample, g, q_warm, touching=touching, tol=self.omega)
+        c = self.check(s_pt, sample, g, q_warm, touching=touching, tol=self.omega, margin=False)
         return c if c.ok else None
 
     @staticmethod
