@@ -136,8 +136,13 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: AssistantFailed | None = None
     replans = 0
+    t_start = time.perf_counter()
+    limit = scenario.planner.time_limit
     for feedback in range(MAX_AMS_FEEDBACK + 1):
         replans = feedback
+        if feedback and time.perf_counter() - t_start > limit:
+            raise PlanningFailed(f"{last} (time limit planner.time_limit = {limit:g} s reached "
+                                 f"after {feedback} replans of the master)")
         task = plan_task(graph, opt.tms)
         for k, v in task.timings.items():
             timings[k] += v
