@@ -23,3 +23,17 @@ def scenario():
 @pytest.fixture(scope="session")
 def world(scenario):
     return build_world(scenario)
+
+
+def write_box_stl(path, half):
+    """An ASCII STL of a box with half extents ``half`` centred at the origin."""
+    v = [(x, y, z) for x in (-half[0], half[0]) for y in (-half[1], half[1])
+         for z in (-half[2], half[2])]
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7),
+             (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    lines = ["solid box"]
+    for f in faces:
+        lines += [" facet normal 0 0 0", "  outer loop"]
+        lines += ["   vertex {} {} {}".format(*v[i]) for i in f]
+        lines += ["  endloop", " endfacet"]
+    path.write_text("\n".join([*lines, "endsolid box", ""]))

@@ -4,7 +4,7 @@ import coal
 import numpy as np
 import pytest
 
-from conftest import WORKCELL
+from conftest import WORKCELL, write_box_stl
 from tamp_tether.scenario import load_scenario
 from tamp_tether.task.grasp_cache import cached_grasps, grasp_key
 from tamp_tether.task.grasps import GraspOptions, hand_solids, sample_grasps
@@ -100,15 +100,7 @@ def test_corrupt_cache_entry_is_recomputed(world, tmp_path, monkeypatch):
 
 def test_mesh_tool_gets_antipodal_grasps_like_the_same_box(tmp_path):
     h = (0.09, 0.025, 0.02)
-    v = [(x, y, z) for x in (-h[0], h[0]) for y in (-h[1], h[1]) for z in (-h[2], h[2])]
-    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7),
-             (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
-    lines = ["solid box"]
-    for f in faces:
-        lines += [" facet normal 0 0 0", "  outer loop"]
-        lines += ["   vertex {} {} {}".format(*v[i]) for i in f]
-        lines += ["  endloop", " endfacet"]
-    (tmp_path / "box.stl").write_text("\n".join([*lines, "endsolid box", ""]))
+    write_box_stl(tmp_path / "box.stl", h)
     p = tmp_path / "mesh.yaml"
     p.write_text(f"extends: {WORKCELL}\ntool:\n  shapes:\n"
                  "    - {name: body, shape: mesh, file: box.stl}\n")

@@ -141,20 +141,12 @@ def test_overlap_is_found_whatever_the_previous_query_was(world, scenario):
 
 
 def test_mesh_tool_shape_loads_with_its_hull(tmp_path):
-    from conftest import WORKCELL
+    from conftest import WORKCELL, write_box_stl
     from tamp_tether.scenario import load_scenario
     from tamp_tether.world import build_world
 
     h = (0.1, 0.025, 0.02)
-    v = [(x, y, z) for x in (-h[0], h[0]) for y in (-h[1], h[1]) for z in (-h[2], h[2])]
-    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7),
-             (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
-    lines = ["solid box"]
-    for f in faces:
-        lines += [" facet normal 0 0 0", "  outer loop"]
-        lines += ["   vertex {} {} {}".format(*v[i]) for i in f]
-        lines += ["  endloop", " endfacet"]
-    (tmp_path / "box.stl").write_text("\n".join([*lines, "endsolid box", ""]))
+    write_box_stl(tmp_path / "box.stl", h)
     sc_path = tmp_path / "mesh.yaml"
     sc_path.write_text(f"extends: {WORKCELL}\ntool:\n  shapes:\n"
                        "    - {name: body, shape: mesh, file: box.stl}\n")

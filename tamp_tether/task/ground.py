@@ -107,23 +107,24 @@ class Grounder:
                        frozenset(), edge, f"{where}: approach"),
         ]
 
-    def lift(self, cur: _Cursor, node: Node, edge) -> Segment:
-        r = self.g.reach(node)
-        assert r is not None and r.q_lift is not None
+    def _held_line(self, cur: _Cursor, node: Node, q_target: NDArray[np.float64], kind: str,
+                   edge, what: str) -> Segment:
+        """Straight TCP line with the tool in the hand, near the table (contact allowed)."""
         arm = node[2]
         scene = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
                       tool_resting=True)
-        return self._line(cur, arm, r.q_lift, scene, "lift", frozenset({arm}), edge,
-                          f"lift at {node[0]} with {arm}")
+        return self._line(cur, arm, q_target, scene, kind, frozenset({arm}), edge, what)
+
+    def lift(self, cur: _Cursor, node: Node, edge) -> Segment:
+        r = self.g.reach(node)
+        assert r is not None and r.q_lift is not None
+        return self._held_line(cur, node, r.q_lift, "lift", edge,
+                               f"lift at {node[0]} with {node[2]}")
 
     def lower(self, cur: _Cursor, node: Node, edge, what: str) -> Segment:
         r = self.g.reach(node)
         assert r is not None
-        arm = node[2]
-        scene = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
-                      tool_resting=True)
-        return self._line(cur, arm, r.q_grasp, scene, "lower", frozenset({arm}), edge,
-                          f"{what}: lower")
+        return self._held_line(cur, node, r.q_grasp, "lower", edge, f"{what}: lower")
 
     def depart(self, cur: _Cursor, node: Node, edge, what: str) -> Segment:
         r = self.g.reach(node)
