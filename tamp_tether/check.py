@@ -17,7 +17,7 @@ import numpy as np
 from tamp_tether.geometry import Mat4
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.placements import ToolPose
+from tamp_tether.task.placements import task_poses
 from tamp_tether.task.regrasp import GraphOptions, NodeReach, RegraspGraph
 from tamp_tether.world.collision import Contact, Scene
 from tamp_tether.world.world import World
@@ -116,8 +116,7 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
     rng = np.random.default_rng(sc.planner.seed)
     arms = world.arms_of("master")
     grasps = cached_grasps(world, arms[0])
-    poses = [ToolPose(n, sc.tool_pose(n), "table") for n in sc.task.poses]
-    graph = RegraspGraph(world, grasps, poses, arms, rng, GraphOptions(
+    graph = RegraspGraph(world, grasps, task_poses(sc), arms, rng, GraphOptions(
         pregrasp_distance=opt.pregrasp_distance, ik_restarts=opt.ik_restarts))
     roles: dict[str, str] = {sc.task.start: "start"}
     for i, g in enumerate(sc.task.goals):

@@ -48,10 +48,6 @@ def inv(T: Mat4) -> Mat4:
     return Ti
 
 
-def rot_z(a: float) -> Mat4:
-    return pose(rpy=(0.0, 0.0, a))
-
-
 def rotation_angle(R: NDArray[np.float64]) -> float:
     """Angle [rad] of a rotation matrix."""
     c = (np.trace(R) - 1.0) / 2.0
@@ -89,3 +85,16 @@ def segment_pose(p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[Mat4
                  (ay, zz * ax - zx * az, zy),
                  (az, zx * ay - zy * ax, zz))
     return T, n / 2.0
+
+
+def trim_segment(p0: NDArray[np.float64], p1: NDArray[np.float64], t0: float,
+                 t1: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The segment p0 -> p1 shortened by t0 at p0 and t1 at p1 [m] (collapsed to its
+    midpoint when shorter than t0 + t1)."""
+    d = p1 - p0
+    n = float(np.linalg.norm(d))
+    if n <= t0 + t1:
+        m = (p0 + p1) / 2
+        return m, m
+    u = d / n
+    return p0 + t0 * u, p1 - t1 * u

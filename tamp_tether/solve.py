@@ -17,7 +17,7 @@ from tamp_tether.motion.rrt import seed_ompl
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action
 from tamp_tether.task.grasp_cache import cached_grasps
-from tamp_tether.task.placements import ToolPose, handover_poses, table_placements
+from tamp_tether.task.placements import handover_poses, table_placements, task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
@@ -83,10 +83,6 @@ class Solution:
         return sum(a.kind == "cable_hold" for a in self.actions)
 
 
-def _task_poses(sc: Scenario) -> list[ToolPose]:
-    return [ToolPose(n, sc.tool_pose(n), "table") for n in sc.task.poses]
-
-
 def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     """Plan a scenario.
 
@@ -116,7 +112,7 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     via = table_placements(world, spec) + handover_poses(spec)
     timings["grasps_placements"] = time.perf_counter() - t
 
-    graph = build_graph(world, grasps, _task_poses(scenario), via, rng, opt.tms)
+    graph = build_graph(world, grasps, task_poses(scenario), via, rng, opt.tms)
     if method == "tms":
         task = plan_task(graph, opt.tms)
         timings.update(task.timings)
@@ -135,11 +131,9 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
     ams = AMSPlanner(world, gadget, rng, opt.ams)
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: AssistantFailed | None = None
-    replans = 0
     t_start = time.perf_counter()
     limit = scenario.planner.time_limit
     for feedback in range(MAX_AMS_FEEDBACK + 1):
-        replans = feedback
         if feedback and time.perf_counter() - t_start > limit:
             raise PlanningFailed(f"{last} (time limit planner.time_limit = {limit:g} s reached "
                                  f"after {feedback} replans of the master)")
@@ -176,4 +170,4 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
                         plan, tuple(holds), feedback)
     assert last is not None
-    raise PlanningFailed(f"{last} (after {replans} replans of the master around it)")
+    raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.gadgets.api import Gadget
-from tamp_tether.geometry import Mat4, inv
+from tamp_tether.geometry import Mat4, inv, trim_segment
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import IKOptions, PoseTarget
@@ -133,7 +133,7 @@ class _Check:
     ok: bool
     why: str = ""
     q: NDArray[np.float64] | None = None
-    clearance: float = 0.0
+    clearance: float | None = None  # cable clearance [m], when the check computed it
     cable: NDArray[np.float64] | None = None
 
 
@@ -155,16 +155,6 @@ def slider_grasps(world: World, options: AMSOptions) -> list[SliderGrasp]:
 def _angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
     c = float(u @ v) / (float(np.linalg.norm(u)) * float(np.linalg.norm(v)) + 1e-12)
     return math.acos(max(-1.0, min(1.0, c)))
-
-
-def _trimmed(p0, p1, t0: float, t1: float):
-    d = p1 - p0
-    n = float(np.linalg.norm(d))
-    if n <= t0 + t1:
-        m = (p0 + p1) / 2
-        return m, m
-    u = d / n
-    return p0 + t0 * u, p1 - t1 * u
 
 
 class AMSPlanner:
@@ -200,8 +190,8 @@ class AMSPlanner:
 
     def scene(self, s: Sample, g: SliderGrasp, pts: NDArray[np.float64],
               touching: frozenset[str] = frozenset()) -> Scene:
-        seg1 = _trimmed(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER)
-        seg2 = _trimmed(pts[2], pts[-1], TRIM_SLIDER, TRIM_SOURCE)
+        seg1 = trim_segment(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER)
+        seg2 = trim_segment(pts[2], pts[-1], TRIM_SLIDER, TRIM_SOURCE)
         T_tcp_box = inv(g.T_slider_tcp)
         T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, self.b / 2])
         return Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table,
@@ -257,13 +247,20 @@ class AMSPlanner:
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")
-        if (margin and q_arm is None and not first and self.opt.margin > 0
-                and self._clearance(q, sample, g, pts, touching) < self.opt.margin):
-            return _Check(False, "cable clearance below the margin")
-        return _Check(True, q=q, cable=pts)
+        clearance = None
+        if margin and q_arm is None and not first and self.opt.margin > 0:
+            clearance = self._clearance(q, scene)
+            if clearance < self.opt.margin:
+                return _Check(False, "cable clearance below the margin")
+        return _Check(True, q=q, cable=pts, clearance=clearance)
 
-    def _clearance(self, q, sample: Sample, g: SliderGrasp, pts, touching) -> float:
-        scene = self.scene(sample, g, pts, touching)
+    def _clearance_of(self, c: _Check, sample: Sample, g: SliderGrasp, touching) -> float:
+        """Cable clearance of a passed check (reusing it when the check computed it)."""
+        if c.clearance is not None:
+            return c.clearance
+        return self._clearance(c.q, self.scene(sample, g, c.cable, touching))
+
+    def _clearance(self, q, scene: Scene) -> float:
         c = float("inf")
         for p0, p1 in scene.cable:
             c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
@@ -375,7 +372,7 @@ class AMSPlanner:
                                                else "") + why)
                 found, s_cur = c, s_prev
             q_prev = found.q
-            clear = self._clearance(found.q, sample, g, found.cable, touching[k])
+            clear = self._clearance_of(found, sample, g, touching[k])
             steps.append(AssistantSample(k, False, found.q[idx].copy(), s_cur.copy(),
                                          found.cable, chosen, clear))
             s_prev = s_cur
@@ -423,20 +420,15 @@ class AMSPlanner:
             else:
                 u = ua
             s_pt = t + ((1 - tau) * ra + tau * rb) * u
-            # a transition point is off the candidate sphere: check it with a wider margin
-            c = self._check_free(s_pt, t, sample, g, q, touching)
-            if c is None:
+            # a point of the move may sit inside the candidate sphere: only the
+            # candidates themselves are bound to omega; no clearance margin either
+            c = self.check(s_pt, sample, g, q, touching=touching, tol=self.omega, margin=False)
+            if not c.ok:
                 return None
             q = c.q
             out.append(AssistantSample(sample.index, True, q[idx].copy(), s_pt.copy(), c.cable,
-                                       -1, self._clearance(q, sample, g, c.cable, touching)))
+                                       -1, self._clearance_of(c, sample, g, touching)))
         return out
-
-    def _check_free(self, s_pt, t, sample, g, q_warm, touching):
-        # a point on the straight move between two candidates may sit inside the
-        # candidate sphere: only the candidates themselves are bound to omega
-        c = self.check(s_pt, sample, g, q_warm, touching=touching, tol=self.omega, margin=False)
-        return c if c.ok else None
 
     @staticmethod
     def _summary(tally: Counter) -> str:

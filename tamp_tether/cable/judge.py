@@ -12,9 +12,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from tamp_tether.gadgets.api import Gadget
+from tamp_tether.geometry import trim_segment
 from tamp_tether.task.actions import Action, Regrasp, Release
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene
@@ -63,15 +62,6 @@ class CableVerdict:
         return "cable_collision: " + "; ".join(parts)
 
 
-def straight_segment(p_attach: np.ndarray, source: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    d = source - p_attach
-    n = float(np.linalg.norm(d))
-    if n <= 2 * END_TRIM:
-        return p_attach, p_attach
-    u = d / n
-    return p_attach + END_TRIM * u, source - END_TRIM * u
-
-
 def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
                          samples: Iterable[Sample]) -> CableVerdict:
     """Check the straight cable at every sample and the releases under tension."""
@@ -82,7 +72,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
         hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
         source = gadget.source(hands)
         attach = (s.T_world_tool @ T_attach)[:3, 3]
-        p0, p1 = straight_segment(attach, source)
+        p0, p1 = trim_segment(attach, source, END_TRIM, END_TRIM)
         scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=not s.holders)
         c = world.collision.segment_clearance(s.q, scene, p0, p1)
         clearance = min(clearance, c.distance)

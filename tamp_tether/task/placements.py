@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4, pose, rpy_matrix
-from tamp_tether.scenario.schema import RegraspSpec
+from tamp_tether.scenario.schema import RegraspSpec, Scenario
 from tamp_tether.world.world import Tool, World
 
 
@@ -119,6 +119,11 @@ def stable_faces(tool: Tool, spec: RegraspSpec) -> list[StableFace]:
         faces.append(StableFace(n, _rotation_to_down(n), d, margin))
     faces.sort(key=lambda f: -f.margin / max(f.height, 1e-9))
     return faces
+
+
+def task_poses(sc: Scenario) -> list[ToolPose]:
+    """The scenario's named poses (start and goals) as table poses of the graph."""
+    return [ToolPose(n, sc.tool_pose(n), "table") for n in sc.task.poses]
 
 
 def table_placements(world: World, spec: RegraspSpec) -> list[ToolPose]:
