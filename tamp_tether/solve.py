@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from tamp_tether.cable.ams import AMSOptions, AMSPlanner, AssistantFailed, AssistantPlan
-from tamp_tether.cable.hold import HoldMotion, held_flags, hold_windows, merge_holds, plan_holds
+from tamp_tether.cable.hold import (
+    HoldFailed,
+    HoldMotion,
+    held_flags,
+    hold_windows,
+    merge_holds,
+    plan_holds,
+)
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
+from tamp_tether.cable.room import roomy_grasps, upright_poses
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import load_gadget
@@ -17,6 +26,7 @@ from tamp_tether.motion.rrt import seed_ompl
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action
 from tamp_tether.task.grasp_cache import cached_grasps
+from tamp_tether.task.ground import CarryLimits
 from tamp_tether.task.placements import handover_poses, table_placements, task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
@@ -29,6 +39,10 @@ MAX_AMS_FEEDBACK = 20
 #: Master joint step between two assistant samples [rad]: finer than the cable
 #: judge's, so the slider follows the tool in small moves.
 AMS_SAMPLE_STEP = 0.02
+#: For the four-arm method: the largest tilt [rad] of the tool's cable exit axis
+#: from the vertical in intermediate poses and carries of the master, and how far
+#: inside the table's edges the carried tool stays [m] (where the assistant reaches).
+CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10)
 
 
 @dataclass(frozen=True)
@@ -110,9 +124,16 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     grasps = cached_grasps(world, "master.rarm")
     spec = scenario.planner.regrasp
     via = table_placements(world, spec) + handover_poses(spec)
+    tms_opt = opt.tms
+    if method == "tms+ams":
+        # leave the cable room: grasps off the cable's cone, its exit kept upwards
+        if tms_opt.carry is None:
+            tms_opt = replace(tms_opt, carry=CABLE_CARRY)
+        grasps = roomy_grasps(world, "master.rarm", grasps)
+        via = upright_poses(world, via, tms_opt.carry.max_exit_tilt)
     timings["grasps_placements"] = time.perf_counter() - t
 
-    graph = build_graph(world, grasps, task_poses(scenario), via, rng, opt.tms)
+    graph = build_graph(world, grasps, task_poses(scenario), via, rng, tms_opt)
     if method == "tms":
         task = plan_task(graph, opt.tms)
         timings.update(task.timings)
@@ -122,7 +143,8 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
         timings["cable_judge"] = time.perf_counter() - t
         return Solution(scenario, method, seed, verdict.status, task, verdict, timings, world,
                         task.actions)
-    return _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timings)
+    return _solve_tms_ams(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt), method,
+                          seed, timings)
 
 
 def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timings) -> Solution:
@@ -130,7 +152,7 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
     gets stuck, the master replans around the action where it did."""
     ams = AMSPlanner(world, gadget, rng, opt.ams)
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
-    last: AssistantFailed | None = None
+    last: PlanningFailed | None = None
     t_start = time.perf_counter()
     limit = scenario.planner.time_limit
     for feedback in range(MAX_AMS_FEEDBACK + 1):
@@ -140,29 +162,18 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
         task = plan_task(graph, opt.tms)
         for k, v in task.timings.items():
             timings[k] += v
-        t = time.perf_counter()
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                             max_step=AMS_SAMPLE_STEP))
         windows = hold_windows(task.actions) if gadget.tension_on_release else []
+        held = held_flags(samples, windows)
         try:
-            plan = ams.plan(samples, task.q_start, held_flags(samples, windows))
-        except AssistantFailed as exc:
-            timings["ams"] += time.perf_counter() - t
+            plan, holds = _assistant(ams, samples, task, windows, held, opt, timings)
+        except (AssistantFailed, HoldFailed) as exc:
             last = exc
-            if exc.sample <= 0:
+            if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
-            prev, node = task.edges[exc.action]
-            if graph.poses[node[0]].kind == "air":
-                graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
-            elif prev is None:
-                graph.blocked_nodes.add(node)
-            else:
-                graph.blocked.add((prev, node))
+            _block(graph, task.edges[exc.action])
             continue
-        timings["ams"] += time.perf_counter() - t
-        t = time.perf_counter()
-        holds = plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion)
-        timings["holds"] += time.perf_counter() - t
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"
@@ -171,3 +182,44 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
                         plan, tuple(holds), feedback)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
+
+
+def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: SolveOptions,
+               timings: dict[str, float]) -> tuple[AssistantPlan, list[HoldMotion]]:
+    """The slider motion (Alg. 1) and the tension holds; when the holds cannot be
+    planned with one slider grasp, Alg. 1 goes on with the next grasp.
+
+    Raises:
+        AssistantFailed: no slider grasp works (HoldFailed when the last one whose
+            slider motion worked could not hold the cable)."""
+    first = 0
+    hold_failure: HoldFailed | None = None
+    while True:
+        t = time.perf_counter()
+        try:
+            plan = ams.plan(samples, task.q_start, held, first_grasp=first)
+        except AssistantFailed:
+            if hold_failure is not None:
+                raise hold_failure from None
+            raise
+        finally:
+            timings["ams"] += time.perf_counter() - t
+        t = time.perf_counter()
+        try:
+            return plan, plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion)
+        except HoldFailed as exc:
+            hold_failure = exc
+            first = plan.grasp.index + 1
+        finally:
+            timings["holds"] += time.perf_counter() - t
+
+
+def _block(graph, edge) -> None:
+    """Keep the master's next plan away from the graph edge where the assistant failed."""
+    prev, node = edge
+    if graph.poses[node[0]].kind == "air":
+        graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
+    elif prev is None:
+        graph.blocked_nodes.add(node)
+    else:
+        graph.blocked.add((prev, node))

@@ -1,7 +1,7 @@
 # The benchmark workcell of the paper's Table I (Sanchez, Wan, Koyama, Harada 2020):
 # a master NEXTAGE behind the table, an assistant NEXTAGE facing it across the
 # table, a tool balancer above, an electric screwdriver with its cable leaving
-# its back end. World frame on the floor under the master; SI units.
+# the top of its body near the back end. World frame on the floor under the master; SI units.
 schema_version: 1
 name: balancer-workcell
 description: Shared workcell of the Table I benchmark tasks.
@@ -14,6 +14,8 @@ robots:
     model: nextage
     end_effector: gripper
     base: {xyz: [1.02, 0.0, 0.97], rpy: [0, 0, 180 deg]}
+    # both arms turned out to the sides: a hand that waits is off the table
+    home: {LARM_JOINT0: 86 deg, RARM_JOINT0: -86 deg}
 workcell:
   table:
     top: 0.915
@@ -21,7 +23,8 @@ workcell:
     size: [0.75, 1.2, 0.05]
 tool:
   name: screwdriver
-  # Tool frame: centre of the body; x towards the bit; the cable leaves the back (-x).
+  # Tool frame: centre of the body; x towards the bit; z up. The cable leaves the
+  # top face 7 cm behind the centre, upwards (attach frame z = cable exit axis).
   shapes:
     - {name: body, shape: box, size: [0.18, 0.05, 0.04]}
     - {name: bit, shape: cylinder, radius: 0.006, length: 0.07, graspable: false,
@@ -41,14 +44,17 @@ gadget:
   tension: 10.0
 task:
   # T_world_tool of the tool resting on the table (body face down: z = top + 0.02).
+  # The cable leaves the top of the body near its back end, so the poses turn the
+  # back towards the assistant (yaw near 180 deg) or sideways: a back turned to the
+  # master puts the cable under the master's own wrist.
   poses:
-    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 0]}        # right hand only
-    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
-    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
-    # bit towards the robot: no right-hand grasp feasible at the start works here
-    goal3: {xyz: [0.40, -0.30, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
-    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 0]}         # left hand only
-    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, 90 deg]}    # left hand only
+    start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
+    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
+    goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
+    # no grasp that works at the start works here: needs a regrasp on the table
+    goal3: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, 60 deg]}   # right hand only
+    goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 180 deg]}   # left hand only
+    goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, -90 deg]}   # left hand only
   start: start
   goals: [goal1, goal2, goal3, goal4, goal5]
 planner:
@@ -56,9 +62,10 @@ planner:
   time_limit: 60
   method: tms+ams
   regrasp:
-    # Regrasp spots on each side of the table: the right hand reaches the right
-    # ones, the left hand the left ones, so moving the tool across needs a handover.
+    # Regrasp spots on each side of the table (the right hand reaches the right
+    # ones, the left hand the left ones) and in the middle, where both hands reach:
+    # the tool crosses by a handover in the air or a regrasp in the middle.
     spots_x: [0.40, 0.50]
-    spots_y: [-0.35, 0.35]
+    spots_y: [-0.35, 0.0, 0.35]
     yaws: [0 deg, 90 deg, 180 deg, -90 deg]
     handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20]]

@@ -14,10 +14,12 @@ candidate passes, the previous assistant pose is kept if it still passes
 (reasonGrasp). Between two chosen slider positions more than ``step`` apart the
 slider moves on a straight line in IK steps, each checked the same way.
 
-The slider frame is world-aligned: the cable enters at its bottom ``s`` and
-leaves at its top ``s + b z``. A slider grasp is (arm, horizontal approach
-azimuth): the jaw closes horizontally across the slider, so the fingers stay
-clear of the vertical cable.
+The slider is held upright: the cable enters at its bottom ``s`` and leaves at
+its top ``s + b z``. It is symmetric about the vertical, so a slider grasp is
+(arm, which way the hand is turned): the TCP sits at the slider centre with its
+x axis vertical (up or down), approach and jaw horizontal, so the fingers stay
+clear of the vertical cable; the rotation about the vertical is left to the IK,
+which keeps it close to the previous step.
 """
 
 from __future__ import annotations
@@ -31,12 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.geometry import Mat4, inv, trim_segment
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
-from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.ik import AxisTarget, IKOptions
 from tamp_tether.world.world import World
 
 log = logging.getLogger(__name__)
@@ -50,9 +53,8 @@ class AssistantFailed(PlanningFailed):
         super().__init__(message)
         self.sample, self.action, self.why = sample, action, why
 
-#: Cable capsules stop this far from where the cable is fixed [m]: the tool
-#: attach point, the slider's ends, the gadget outlet.
-TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE = 0.01, 0.005, 0.01
+
+_X = np.array([1.0, 0.0, 0.0])
 
 
 def nexti(i_last: int, n: int) -> Iterator[int]:
@@ -66,11 +68,23 @@ def nexti(i_last: int, n: int) -> Iterator[int]:
 
 @dataclass(frozen=True)
 class SliderGrasp:
-    """Attributes: index; arm holding the slider; T_slider_tcp: TCP in the slider frame."""
+    """Attributes: index; arm holding the slider; up: +1 when the TCP x axis points
+    up, -1 down; T_slider_tcp: the TCP in the slider frame at zero rotation about
+    the vertical (the slider box turns with the hand about the vertical)."""
 
     index: int
     arm: str
-    T_slider_tcp: Mat4
+    up: float
+    b: float  # slider height [m]
+
+    @property
+    def T_slider_tcp(self) -> Mat4:
+        T = np.eye(4)
+        x = np.array([0.0, 0.0, self.up])
+        z = np.array([-1.0, 0.0, 0.0])  # approach, horizontal
+        T[:3, 0], T[:3, 1], T[:3, 2] = x, np.cross(z, x), z
+        T[:3, 3] = (0.0, 0.0, self.b / 2)
+        return T
 
 
 @dataclass(frozen=True)
@@ -117,7 +131,6 @@ class AMSOptions:
         there is still room to move, before a hand closes in on the cable.
     max_joint_step: Largest joint change of the slider arm between steps [rad].
     min_height: Lowest slider bottom above the table top [m].
-    azimuths: Approach azimuths of the slider grasps, world frame [rad].
     """
 
     step: float = 0.02
@@ -125,7 +138,6 @@ class AMSOptions:
     margin: float = 0.015
     lookahead: int = 25
     min_height: float = 0.05
-    azimuths: tuple[float, ...] = tuple(math.radians(a) for a in (180, 150, 210, 120, 240))
 
 
 @dataclass
@@ -137,18 +149,13 @@ class _Check:
     cable: NDArray[np.float64] | None = None
 
 
-def slider_grasps(world: World, options: AMSOptions) -> list[SliderGrasp]:
-    """Slider grasps: each assistant arm x approach azimuths (deterministic order)."""
+def slider_grasps(world: World) -> list[SliderGrasp]:
+    """Slider grasps: each assistant arm x hand turned up / down (deterministic order)."""
     out = []
     b = world.scenario.cable.slider.offset
     for arm in world.arms_of("assistant"):
-        for az in options.azimuths:
-            z = np.array([math.cos(az), math.sin(az), 0.0])  # approach, horizontal
-            y = np.array([-math.sin(az), math.cos(az), 0.0])  # jaw axis, horizontal
-            T = np.eye(4)
-            T[:3, 0], T[:3, 1], T[:3, 2] = np.cross(y, z), y, z
-            T[:3, 3] = (0.0, 0.0, b / 2)
-            out.append(SliderGrasp(len(out), arm, T))
+        for up in (1.0, -1.0):
+            out.append(SliderGrasp(len(out), arm, up, b))
     return out
 
 
@@ -229,11 +236,10 @@ class AMSPlanner:
         if coarse:
             return _Check(True)
         if q_arm is None:
-            T_world_slider = np.eye(4)
-            T_world_slider[:3, 3] = s_pt
-            res = w.ik.solve(q, [PoseTarget(arm.tcp_frame, T_world_slider @ g.T_slider_tcp)],
-                             [g.arm], IKOptions(max_iterations=40, restarts=3 if first else 0),
-                             self.rng)
+            target = AxisTarget(arm.tcp_frame, s_pt + np.array([0.0, 0.0, self.b / 2]), _X,
+                                np.array([0.0, 0.0, g.up]))
+            res = w.ik.solve(q, [target], [g.arm],
+                             IKOptions(max_iterations=40, restarts=3 if first else 0), self.rng)
             if not res.converged:
                 return _Check(False, "no IK for the slider hand")
             q = res.q
@@ -249,8 +255,11 @@ class AMSPlanner:
             return _Check(False, "collision")
         clearance = None
         if margin and q_arm is None and not first and self.opt.margin > 0:
-            clearance = self._clearance(q, scene)
-            if clearance < self.opt.margin:
+            c1, c2 = (self.w.collision.segment_clearance(q, scene, p0, p1).distance
+                      for p0, p1 in scene.cable)
+            clearance = min(c1, c2)
+            if c2 < self.opt.margin or (c1 < self.opt.margin
+                                         and self._exit_clearance(q, scene) < self.opt.margin):
                 return _Check(False, "cable clearance below the margin")
         return _Check(True, q=q, cable=pts, clearance=clearance)
 
@@ -266,13 +275,24 @@ class AMSPlanner:
             c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
         return c
 
+    def _exit_clearance(self, q, scene: Scene) -> float:
+        """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):
+        the clearance margin is not asked of the cable where it leaves the tool."""
+        p0, p1 = scene.cable[0]
+        d = p1 - p0
+        length = float(np.linalg.norm(d))
+        skip = MARGIN_EXIT - TRIM_TOOL
+        if length <= skip + 1e-3:
+            return float("inf")
+        return self.w.collision.segment_clearance(q, scene, p0 + d * (skip / length), p1).distance
+
     def _why_collision(self, q, sample, g, pts, touching) -> str:
         contacts = self.w.collision.contacts(q, self.scene(sample, g, pts, touching))
         return f"collision {contacts[0]}" if contacts else "collision"
 
     # --- Algorithm 1 ------------------------------------------------------------------
     def plan(self, samples: Sequence[Sample], q_start: NDArray[np.float64],
-             held: Sequence[bool] | None = None) -> AssistantPlan:
+             held: Sequence[bool] | None = None, first_grasp: int = 0) -> AssistantPlan:
         """Slider poses and assistant configurations for every sample.
 
         Args:
@@ -281,6 +301,8 @@ class AMSPlanner:
             held: Per sample, True while the assistant's free hand holds the cable
                 (tension hold): the slider must not move and the free hand may
                 touch the cable.
+            first_grasp: Index of the first slider grasp to try (a later stage that
+                cannot use a plan asks for one with a later grasp).
 
         Raises:
             PlanningFailed: no slider grasp works; names the sample index and the
@@ -288,9 +310,11 @@ class AMSPlanner:
         """
         n = len(self.dirs)
         frozen = list(held) if held is not None else [False] * len(samples)
-        grasps = slider_grasps(self.w, self.opt)
+        grasps = slider_grasps(self.w)
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
         for gi, g in enumerate(grasps):
+            if gi < first_grasp:
+                continue
             free = next(a for a in self.w.arms_of("assistant") if a != g.arm)
             touching = [frozenset({free}) if f else frozenset() for f in frozen]
             steps, why_fail = self._run(g, samples, q_start, frozen, touching, n)

@@ -11,7 +11,7 @@ pre-hold pose beside the slider -> source segment and closes on it
 
 from __future__ import annotations
 
-import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -32,11 +32,21 @@ from tamp_tether.task.actions import (
     Segment,
 )
 from tamp_tether.task.trajectory import Sample
-from tamp_tether.world.ik import IKOptions, PoseTarget
+from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
 
 #: Where on the slider -> source segment the hand grabs (fraction of its length).
-HOLD_FRACTIONS = (0.3, 0.45, 0.6, 0.2, 0.75, 0.1)
+HOLD_FRACTIONS = (0.3, 0.45, 0.6, 0.75, 0.9, 0.2, 0.1)
 PRE_HOLD = 0.06  # back-off along the approach [m]
+_X = np.array([1.0, 0.0, 0.0])
+
+
+class HoldFailed(PlanningFailed):
+    """A tension hold (or its let-go) cannot be planned; ``action`` is the index of
+    the master action where it was needed."""
+
+    def __init__(self, message: str, action: int) -> None:
+        super().__init__(message)
+        self.action = action
 
 
 @dataclass(frozen=True)
@@ -87,7 +97,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
     """Plan the free hand's grab and let-go for every hold window.
 
     Raises:
-        PlanningFailed: a window whose cable cannot be reached (says which action).
+        HoldFailed: a window whose cable cannot be reached (says which action).
     """
     w = ams.w
     kin = w.kin
@@ -106,18 +116,13 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
         top, source = step.cable[2], step.cable[-1]
         free_scene = ams.scene(start, plan.grasp, step.cable)
         touch_scene = ams.scene(start, plan.grasp, step.cable, frozenset({free}))
-        why = "no hold point"
+        why: Counter = Counter()
         hold = None
         for f in HOLD_FRACTIONS:
             p = top + f * (source - top)
-            for T in _hold_poses(p, source - top):
-                res = w.ik.solve(q, [PoseTarget(fa.tcp_frame, T)], [free],
-                                 IKOptions(restarts=3), ams.rng)
-                if not res.converged:
-                    why = "no IK for the free hand at the cable"
-                    continue
-                if w.collision.in_collision(res.q, touch_scene):
-                    why = "free hand collides at the cable"
+            for target in _hold_targets(fa.tcp_frame, p, source - top):
+                res = _collision_free_ik(w, q, target, free, touch_scene, ams.rng, why)
+                if res is None:
                     continue
                 if not all(not w.collision.in_collision(_with(s.q, res.q, fa.q_index,
                                                               kin.arms[plan.grasp.arm].q_index,
@@ -125,13 +130,14 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
                                                         ams.scene(s, plan.grasp, step.cable,
                                                                   frozenset({free})))
                            for s in inside):
-                    why = "the master's motion hits the holding hand"
+                    why["the master's motion hits the holding hand"] += 1
                     continue
+                T = kin.tcp_pose(res.q, free)
                 T_pre = T.copy()
                 T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
                 pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
                 if not pre.converged or w.collision.in_collision(pre.q, free_scene):
-                    why = "no collision-free pre-hold pose"
+                    why["no collision-free pre-hold pose"] += 1
                     continue
                 try:
                     go = plan_free_move(w, q, free, pre.q[fa.q_index], free_scene, motion)
@@ -139,7 +145,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
                     q_pre[fa.q_index] = go[-1]
                     approach = cartesian_line(w, q_pre, free, T, touch_scene)
                 except (MotionFailed, CartesianFailed) as exc:
-                    why = f"reaching the cable: {exc}"
+                    why[f"reaching the cable: {exc}"] += 1
                     continue
                 holding = start.holders
                 hold = CableHold(free, segments=(Segment("free", free, go, holding),
@@ -150,8 +156,10 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             if hold is not None:
                 break
         if hold is None:
-            raise PlanningFailed(f"tension hold before action {win.first} "
-                                 f"({actions[win.first].describe()}): {why}")
+            raise HoldFailed(f"tension hold before action {win.first} "
+                                 f"({actions[win.first].describe()}): "
+                                 + (", ".join(f"{k}: {v}" for k, v in why.most_common())
+                                    or "no hold point"), win.first)
         release = None
         if win.last < len(actions) - 1 or not isinstance(actions[win.last], Release):
             end = inside[-1]
@@ -169,12 +177,34 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
                 home = plan_free_move(w, qb, free, w.home[fa.q_index],
                                       ams.scene(end, plan.grasp, step.cable), motion)
             except (MotionFailed, CartesianFailed) as exc:
-                raise PlanningFailed(f"letting go of the cable after action {win.last}: "
-                                     f"{exc}") from None
+                raise HoldFailed(f"letting go of the cable after action {win.last}: {exc}",
+                                 win.last) from None
             release = CableRelease(free, segments=(Segment("depart", free, back, end.holders),
                                                    Segment("free", free, home, end.holders)))
         out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy()))
     return out
+
+
+def _collision_free_ik(w, q, target, arm: str, scene, rng, why: Counter, tries: int = 8):
+    """An IK solution of ``arm`` for ``target`` that is collision-free in ``scene``:
+    from ``q``, then from random configurations of the arm. None (reasons counted
+    in ``why``) when none of ``tries`` attempts gives one."""
+    a = w.kin.arms[arm]
+    for k in range(tries):
+        q0 = q
+        if k:
+            q0 = q.copy()
+            q0[a.q_index] = rng.uniform(a.lower, a.upper)
+        res = w.ik.solve(q0, [target], [arm], IKOptions(), rng)
+        if not res.converged:
+            why["no IK for the free hand at the cable"] += 1
+            continue
+        if w.collision.in_collision(res.q, scene):
+            c = w.collision.contacts(res.q, scene)
+            why[f"free hand at the cable: collision {c[0] if c else ''}".strip()] += 1
+            continue
+        return res
+    return None
 
 
 def _with(q_master, q_free_full, free_idx, slider_idx, q_slider):
@@ -184,23 +214,13 @@ def _with(q_master, q_free_full, free_idx, slider_idx, q_slider):
     return q
 
 
-def _hold_poses(p: NDArray[np.float64], cable_dir: NDArray[np.float64]) -> list:
-    """TCP poses grabbing the cable at p: approach and jaw axis across the cable."""
+def _hold_targets(frame: str, p: NDArray[np.float64], cable_dir: NDArray[np.float64]
+                  ) -> list[AxisTarget]:
+    """IK targets grabbing the cable at p: the TCP x axis along the cable (so the
+    approach and the jaw are across it), turned either way; the rotation about the
+    cable is left to the IK."""
     c = cable_dir / np.linalg.norm(cable_dir)
-    a = np.array([1.0, 0.0, 0.0]) if abs(c[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    u = np.cross(c, a)
-    u /= np.linalg.norm(u)
-    v = np.cross(c, u)
-    out = []
-    for ang in np.linspace(0.0, 2 * math.pi, 8, endpoint=False):
-        z = math.cos(ang) * u + math.sin(ang) * v  # approach, across the cable
-        y = np.cross(c, z)  # jaw closes across the cable
-        T = np.eye(4)
-        T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, p
-        out.append(T)
-    # the assistant faces -x (towards the master): try approaches along -x first
-    out.sort(key=lambda T: T[0, 2])
-    return out
+    return [AxisTarget(frame, p, _X, c), AxisTarget(frame, p, _X, -c)]
 
 
 def merge_holds(actions: Sequence[Action], holds: Sequence[HoldMotion]) -> list[Action]:

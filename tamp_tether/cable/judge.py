@@ -12,16 +12,13 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
+from tamp_tether.cable.ends import TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.geometry import trim_segment
 from tamp_tether.task.actions import Action, Regrasp, Release
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene
 from tamp_tether.world.world import World
-
-#: The cable capsule starts this far from where the cable is fixed [m], so the
-#: tool it leaves (and the gadget outlet) do not count as contacts.
-END_TRIM = 0.01
 
 
 @dataclass(frozen=True)
@@ -72,7 +69,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
         hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
         source = gadget.source(hands)
         attach = (s.T_world_tool @ T_attach)[:3, 3]
-        p0, p1 = trim_segment(attach, source, END_TRIM, END_TRIM)
+        p0, p1 = trim_segment(attach, source, TRIM_TOOL, TRIM_SOURCE)
         scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=not s.holders)
         c = world.collision.segment_clearance(s.q, scene, p0, p1)
         clearance = min(clearance, c.distance)

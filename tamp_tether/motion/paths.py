@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,19 +24,24 @@ def densify(path: NDArray[np.float64], max_step: float) -> NDArray[np.float64]:
 
 def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
                     path: NDArray[np.float64], scene: Scene,
-                    max_step: float = 0.01) -> int | None:
-    """Index (in the densified path) of the first colliding configuration, or None.
+                    max_step: float = 0.01,
+                    constraint: Callable[[NDArray[np.float64]], bool] | None = None,
+                    ) -> int | None:
+    """Index (in the densified path) of the first colliding configuration (or the
+    first one violating ``constraint``), or None.
 
     Args:
         q_base: Full configuration; the arm's joints are taken from ``path``.
         path: (K, 6) joint path of ``arm``.
         max_step: Re-check resolution [rad].
+        constraint: Path constraint on the full configuration (True: allowed).
     """
     idx = world.kin.arms[arm].q_index
     q = np.array(q_base, dtype=float, copy=True)
     for k, qa in enumerate(densify(path, max_step)):
         q[idx] = qa
-        if world.collision.in_collision(q, scene):
+        if world.collision.in_collision(q, scene) or (constraint is not None
+                                                       and not constraint(q)):
             return k
     return None
 

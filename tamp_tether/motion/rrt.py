@@ -8,6 +8,7 @@ finer resolution than OMPL's, independently of OMPL's motion validator.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,8 +57,14 @@ def seed_ompl(seed: int) -> None:
 
 def plan_free_move(world: World, q_start: NDArray[np.float64], arm: str,
                    q_goal_arm: NDArray[np.float64], scene: Scene,
-                   options: MotionOptions | None = None) -> NDArray[np.float64]:
+                   options: MotionOptions | None = None,
+                   constraint: Callable[[NDArray[np.float64]], bool] | None = None,
+                   ) -> NDArray[np.float64]:
     """Collision-free joint path (K, 6) of ``arm`` from q_start to q_goal_arm.
+
+    ``constraint`` is a path constraint on the full configuration (True: allowed),
+    e.g. a limit on the held tool's orientation; it is part of state validity and
+    of the re-check.
 
     Raises:
         MotionFailed: the start or goal collides, or no path within the time limit.
@@ -76,11 +83,14 @@ def plan_free_move(world: World, q_start: NDArray[np.float64], arm: str,
         if world.collision.in_collision(q, scene):
             c = world.collision.contacts(q, scene)
             raise MotionFailed(f"{name} configuration collides ({c[0] if c else '?'})")
+        if constraint is not None and not constraint(q):
+            raise MotionFailed(f"{name} configuration violates the path constraint")
     if np.max(np.abs(qa1 - qa0)) < 1e-9:
         return np.array([qa0, qa1])
     # straight line first: most short moves need no search
     straight = np.array([qa0, qa1])
-    if first_collision(world, q_start, arm, straight, scene, opt.recheck_step) is None:
+    if first_collision(world, q_start, arm, straight, scene, opt.recheck_step,
+                       constraint) is None:
         return straight
 
     n = len(idx)
@@ -97,7 +107,8 @@ def plan_free_move(world: World, q_start: NDArray[np.float64], arm: str,
     def valid(s) -> bool:
         for i in range(n):
             buf[idx[i]] = s[i]
-        return not collision.in_collision(buf, scene)
+        return not collision.in_collision(buf, scene) and (constraint is None
+                                                            or bool(constraint(buf)))
 
     si.setStateValidityChecker(valid)
     si.setStateValidityCheckingResolution(opt.resolution)
@@ -112,10 +123,19 @@ def plan_free_move(world: World, q_start: NDArray[np.float64], arm: str,
     solved = ss.solve(opt.time_limit)
     if not ss.haveExactSolutionPath():
         raise MotionFailed(f"RRT-Connect found no path in {opt.time_limit:.1f} s ({solved})")
+
+    def states(p) -> NDArray[np.float64]:
+        return np.array([[p.getState(k)[i] for i in range(n)] for k in range(p.getStateCount())])
+
+    raw = states(ss.getSolutionPath())
     ss.simplifySolution(opt.simplify_time)
-    p = ss.getSolutionPath()
-    path = np.array([[p.getState(k)[i] for i in range(n)] for k in range(p.getStateCount())])
-    bad = first_collision(world, q_start, arm, path, scene, opt.recheck_step)
-    if bad is not None:
-        raise MotionFailed(f"simplified path collides at re-check sample {bad}")
-    return path
+    path = states(ss.getSolutionPath())
+    bad = first_collision(world, q_start, arm, path, scene, opt.recheck_step, constraint)
+    if bad is None:
+        return path
+    # the shortcuts passed OMPL's coarser check only: fall back to the raw path
+    bad_raw = first_collision(world, q_start, arm, raw, scene, opt.recheck_step, constraint)
+    if bad_raw is None:
+        return raw
+    raise MotionFailed(f"path collides or violates the path constraint at re-check sample "
+                       f"{bad_raw} (simplified: {bad})")

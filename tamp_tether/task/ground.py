@@ -19,13 +19,15 @@ so the search can drop it and try again (lazy repair).
 
 from __future__ import annotations
 
+import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import inv
-from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
+from tamp_tether.motion.cartesian import CartesianFailed, CartesianOptions, cartesian_line
 from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
 from tamp_tether.task.actions import (
     Action,
@@ -56,18 +58,68 @@ class _Cursor:
     q: NDArray[np.float64]
 
 
+log = logging.getLogger(__name__)
+
+#: Cartesian carries: coarser steps than the approach lines (the tool is in the air).
+CARRY_LINE = CartesianOptions(step=0.02, rot_step=0.05, max_joint_step=0.3)
+
+
+@dataclass(frozen=True)
+class CarryLimits:
+    """Limits on the tool while the master carries it (path constraints of OMPL).
+
+    Attributes:
+        max_exit_tilt: Largest angle [rad] between the cable exit axis and the vertical.
+        table_margin: The tool origin stays over the table top, this far inside its
+            edges [m] (None: anywhere).
+    """
+
+    max_exit_tilt: float
+    table_margin: float | None = None
+
+
 class Grounder:
-    def __init__(self, graph: RegraspGraph, motion: MotionOptions | None = None) -> None:
+    def __init__(self, graph: RegraspGraph, motion: MotionOptions | None = None,
+                 carry: CarryLimits | None = None) -> None:
         self.g = graph
         self.w = graph.world
         self.motion = motion or MotionOptions()
+        self.carry = carry
+
+    def _carry_constraint(self, node: Node):
+        """Path constraint of a carry with ``node``'s grasp (None: no limits)."""
+        lim = self.carry
+        if lim is None:
+            return None
+        arm = node[2]
+        T_tcp_tool = inv(self.g.grasps[node[1]].T_tool_tcp)
+        z_tcp = (T_tcp_tool @ self.w.tool.T_tool_attach)[:3, 2]  # exit axis, TCP frame
+        p_tcp = T_tcp_tool[:3, 3]  # tool origin, TCP frame
+        min_up = math.cos(lim.max_exit_tilt)
+        t = self.w.table
+        m = lim.table_margin
+        kin = self.w.kin
+
+        def ok(q: NDArray[np.float64]) -> bool:
+            T = kin.tcp_pose(q, arm)
+            if float(T[2, :3] @ z_tcp) < min_up:
+                return False
+            if m is None:
+                return True
+            p = T[:3, :3] @ p_tcp + T[:3, 3]
+            return bool(t.x_range[0] + m <= p[0] <= t.x_range[1] - m
+                        and t.y_range[0] + m <= p[1] <= t.y_range[1] - m)
+
+        return ok
 
     # --- segment helpers --------------------------------------------------------
     def _free(self, cur: _Cursor, arm: str, q_target: NDArray[np.float64], scene: Scene,
-              kind: str, holding: frozenset[str], edge, what: str) -> Segment:
+              kind: str, holding: frozenset[str], edge, what: str,
+              constraint=None) -> Segment:
         idx = self.w.kin.arms[arm].q_index
         try:
-            path = plan_free_move(self.w, cur.q, arm, q_target[idx], scene, self.motion)
+            path = plan_free_move(self.w, cur.q, arm, q_target[idx], scene, self.motion,
+                                  constraint)
         except MotionFailed as exc:
             raise GroundingFailed(edge, what, exc.why) from None
         cur.q = cur.q.copy()
@@ -85,6 +137,29 @@ class Grounder:
         cur.q = cur.q.copy()
         cur.q[idx] = path[-1]
         return Segment(kind, arm, path, holding)
+
+    def _carry(self, cur: _Cursor, node: Node, target: NDArray[np.float64], edge) -> Segment:
+        """Carry the tool to ``target``. With carry limits, first as one Cartesian move
+        (the tool turns about a fixed axis: upright stays upright), then by OMPL under
+        the limits; without, by OMPL."""
+        arm = node[2]
+        what = f"transfer to {node[0]} with {arm}"
+        scene = self._carried(node)
+        constraint = self._carry_constraint(node)
+        if constraint is not None:
+            T_end = self.w.kin.tcp_pose(target, arm)
+            try:
+                path = cartesian_line(self.w, cur.q, arm, T_end, scene, CARRY_LINE,
+                                      constraint=constraint)
+            except CartesianFailed as exc:
+                log.info("%s: Cartesian carry failed (%s); trying OMPL", what, exc)
+            else:
+                idx = self.w.kin.arms[arm].q_index
+                cur.q = cur.q.copy()
+                cur.q[idx] = path[-1]
+                return Segment("carry", arm, path, frozenset({arm}))
+        return self._free(cur, arm, target, scene, "carry", frozenset({arm}), edge, what,
+                          constraint)
 
     def _carried(self, node: Node) -> Scene:
         g = self.g.grasps[node[1]]
@@ -156,9 +231,7 @@ class Grounder:
                 if self.g.poses[prev[0]].kind == "table":
                     segs.append(self.lift(cur, prev, edge))
                 target = r.q_lift if pose.kind == "table" else r.q_grasp
-                segs.append(self._free(cur, node[2], target, self._carried(node), "carry",
-                                       frozenset({node[2]}), edge,
-                                       f"transfer to {node[0]} with {node[2]}"))
+                segs.append(self._carry(cur, node, target, edge))
                 actions.append(Transfer(node[2], node[0], pose.kind == "air",
                                         segments=tuple(segs)))
                 edges.append(edge)

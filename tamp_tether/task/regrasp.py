@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.geometry import inv
+from tamp_tether.geometry import inv, rotation_angle
 from tamp_tether.task.grasps import Grasp, hand_points
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.collision import Attached, Scene
@@ -52,6 +52,9 @@ class GraphOptions:
     ik_restarts: Random IK restarts per node.
     ik_stall_iterations: Give up an IK attempt still far off after this many steps.
     max_expansions: Give up after this many node expansions.
+    max_transfer_turn: Largest rotation [rad] of the tool between the two ends of one
+        transfer (None: any). With a cable, a large turn twists it and sweeps the
+        arm through it; the tool is then turned in steps, by regrasps.
     """
 
     pregrasp_distance: float = 0.08
@@ -59,6 +62,7 @@ class GraphOptions:
     ik_restarts: int = 1
     ik_stall_iterations: int = 12
     max_expansions: int = 4000
+    max_transfer_turn: float | None = None
 
 
 @dataclass(frozen=True)
@@ -319,7 +323,7 @@ class RegraspGraph:
             pose_name, gi, arm = node
             kind = self.poses[pose_name].kind
             for other in targets:
-                if other in (pose_name, start):
+                if other in (pose_name, start) or not self._turn_ok(pose_name, other):
                     continue
                 n2 = (other, gi, arm)
                 if n2 in closed or (node, n2) in self.blocked:
@@ -345,6 +349,13 @@ class RegraspGraph:
         self.stats.expansions += expansions
         raise NoPath(f"no sequence of transfers, regrasps and handovers from {start} to {goal} "
                      f"({expansions} expansions, {self.stats.evaluated} nodes evaluated)")
+
+    def _turn_ok(self, a: str, b: str) -> bool:
+        limit = self.opt.max_transfer_turn
+        if limit is None:
+            return True
+        Ra, Rb = self.poses[a].T_world_tool[:3, :3], self.poses[b].T_world_tool[:3, :3]
+        return rotation_angle(Ra.T @ Rb) <= limit + 1e-9
 
     def _estimate(self, prev: Node, node: Node, edge: str) -> float:
         """Optimistic cost before the node is evaluated (never above the real one)."""

@@ -16,7 +16,7 @@ from tamp_tether.geometry import Mat4
 from tamp_tether.motion.rrt import MotionOptions
 from tamp_tether.task.actions import Action, SymbolicState, apply_all
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.ground import Grounder, GroundingFailed
+from tamp_tether.task.ground import CarryLimits, Grounder, GroundingFailed
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.task.regrasp import GraphOptions, Node, NoPath, RegraspGraph
 from tamp_tether.world.world import World
@@ -28,10 +28,14 @@ log = logging.getLogger(__name__)
 class TMSOptions:
     """Attributes:
     max_repairs: Failed motions tolerated per goal before giving up.
+    carry: Limits on the carried tool (None: the cable is ignored, as in the
+        paper's TMS baseline); the four-arm method sets them so the cable can go
+        up and the assistant can follow.
     graph: Regrasp graph options; motion: free-move options.
     """
 
     max_repairs: int = 30
+    carry: CarryLimits | None = None
     graph: GraphOptions = field(default_factory=GraphOptions)
     motion: MotionOptions = field(default_factory=MotionOptions)
 
@@ -81,7 +85,7 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
     opt = options or TMSOptions()
     world = graph.world
     sc = world.scenario
-    grounder = Grounder(graph, opt.motion)
+    grounder = Grounder(graph, opt.motion, opt.carry)
     via_names = [n for n in graph.poses if n not in sc.task.poses]
     q = world.home
     actions: list[Action] = []

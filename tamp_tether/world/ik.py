@@ -11,6 +11,7 @@ placo's own bookkeeping.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -40,7 +41,19 @@ class PositionTarget:
     p_world: NDArray[np.float64]
 
 
-Target = PoseTarget | PositionTarget
+@dataclass(frozen=True)
+class AxisTarget:
+    """Put the origin of ``frame`` at ``p_world`` [m] with its local unit ``axis``
+    along the world unit ``axis_world``; the rotation about that axis is free
+    (e.g. a hand holding a part that is symmetric about the vertical)."""
+
+    frame: str
+    p_world: NDArray[np.float64]
+    axis: NDArray[np.float64]
+    axis_world: NDArray[np.float64]
+
+
+Target = PoseTarget | PositionTarget | AxisTarget
 
 
 @dataclass(frozen=True)
@@ -94,7 +107,7 @@ class _Problem:
         for j in joints:
             if j not in moving:
                 self.solver.mask_dof(j)
-        self.tasks = []
+        self.tasks: list = []  # placo tasks; an AxisTarget adds two
         for t in targets:
             if isinstance(t, PoseTarget):
                 task = self.solver.add_frame_task(t.frame, t.T_world_frame)
@@ -103,6 +116,11 @@ class _Problem:
                 task = self.solver.add_position_task(t.frame, t.p_world)
                 task.configure(t.frame, "soft", 1.0)
             self.tasks.append(task)
+            if isinstance(t, AxisTarget):
+                axis = self.solver.add_axisalign_task(t.frame, np.asarray(t.axis, float),
+                                                      np.asarray(t.axis_world, float))
+                axis.configure(t.frame + "/axis", "soft", 1.0)
+                self.tasks.append(axis)
         reg = self.solver.add_regularization_task(1e-6)
         reg.configure("regularization", "soft", 1.0)
 
@@ -112,6 +130,9 @@ class _Problem:
             if isinstance(task, placo.FrameTask):
                 if (task.position().error_norm() > 0.5 * opt.position_tolerance
                         or task.orientation().error_norm() > 0.5 * opt.orientation_tolerance):
+                    return False
+            elif isinstance(task, placo.AxisAlignTask):
+                if task.error_norm() > 0.5 * opt.orientation_tolerance:
                     return False
             elif task.error_norm() > 0.5 * opt.position_tolerance:
                 return False
@@ -123,16 +144,23 @@ class _Problem:
             if isinstance(task, placo.FrameTask):
                 if task.position().error_norm() > 1e-2 or task.orientation().error_norm() > 0.1:
                     return True
+            elif isinstance(task, placo.AxisAlignTask):
+                if task.error_norm() > 0.1:
+                    return True
             elif task.error_norm() > 1e-2:
                 return True
         return False
 
     def set_targets(self, targets: Sequence[Target]) -> None:
-        for task, t in zip(self.tasks, targets, strict=True):
+        tasks = iter(self.tasks)
+        for t in targets:
+            task = next(tasks)
             if isinstance(t, PoseTarget):
                 task.T_world_frame = t.T_world_frame
             else:
                 task.target_world = t.p_world
+            if isinstance(t, AxisTarget):
+                next(tasks).targetAxis_world = np.asarray(t.axis_world, float)
 
 
 class IKSolver:
@@ -169,6 +197,9 @@ class IKSolver:
                 ep, eo = max(ep, dp), max(eo, do)
             else:
                 ep = max(ep, float(np.linalg.norm(T[:3, 3] - t.p_world)))
+            if isinstance(t, AxisTarget):
+                c = float(T[:3, :3] @ np.asarray(t.axis, float) @ np.asarray(t.axis_world, float))
+                eo = max(eo, math.acos(max(-1.0, min(1.0, c))))
         return ep, eo
 
     def solve(self, q0: NDArray[np.float64], targets: Sequence[Target], arms: Sequence[str],

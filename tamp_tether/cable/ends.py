@@ -1,0 +1,20 @@
+"""Where the collision-checked cable stops short of the points it is fixed to.
+
+A straight cable touches what it is fixed to: the tool at its exit, the
+slider, the gadget's outlet. The capsules used in collision and clearance
+queries therefore start and end a little away from those points. At the tool
+the exit zone is longer: there the bend limit (cable within ``max_bend`` of the
+exit axis) keeps the cable off the tool, and a clearance measured there would
+only be the distance to the surface the cable leaves from.
+
+One set of numbers for every stage (the assistant planner, the cable judge,
+the holds), so they agree on what "the cable touches something" means.
+"""
+
+#: Lengths [m] of the cable not collision-checked at the tool exit, at each end
+#: of the slider and at the source.
+TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE = 0.03, 0.005, 0.01
+#: Length [m] at the tool exit left out when a new slider pose must keep a
+#: clearance margin: at the largest candidate angle (60 deg from the exit axis) the
+#: cable is 3 cm off a flat exit face there.
+MARGIN_EXIT = 0.06

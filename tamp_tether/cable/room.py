@@ -1,0 +1,115 @@
+"""What the master may use so that the cable has room: grasps and tool poses.
+
+For the four-arm method the master's planner only sees grasps and intermediate
+tool poses that leave the assistant a chance; the paper's TMS baseline sees
+them all.
+
+Grasps. The slider candidates of Algorithm 1 lie on a cone about the cable exit (the
+tool's attach frame z axis). A grasp whose hand, or the wrist and forearm
+behind it, covers that cone forces the cable through the master's own arm for
+as long as it holds the tool, and no slider pose can help. For the four-arm
+method the master therefore only uses grasps that keep a share of the
+candidate directions free, measured once per grasp in the tool frame.
+
+The arm behind the hand is approximated by a capsule along the approach axis,
+from the back of the palm to :data:`FOREARM_REACH` behind the TCP.
+
+Poses. A tool resting or held with its cable exit pointing sideways or down
+sends the cable into the table or around the tool; intermediate placements and
+handover poses are kept only when the exit axis is within ``max_tilt`` of the
+vertical (the same limit the master's carries keep, ``TMSOptions.max_exit_tilt``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import coal
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.geometry import Mat4, segment_pose
+from tamp_tether.task.grasps import Grasp, hand_solids
+from tamp_tether.task.placements import ToolPose
+from tamp_tether.world.world import World
+
+#: The forearm capsule: from the back of the palm to this far behind the TCP [m].
+FOREARM_REACH = 0.40
+FOREARM_RADIUS = 0.05
+
+
+@dataclass(frozen=True)
+class GraspRoom:
+    """Attributes:
+    grasp: The grasp (index into the original list).
+    free: Per candidate direction, True when the hand and forearm stay ``margin`` clear
+        of the cable segment attach -> candidate.
+    """
+
+    grasp: Grasp
+    free: tuple[bool, ...]
+
+    @property
+    def share(self) -> float:
+        return sum(self.free) / len(self.free)
+
+
+def _capsule(p0: NDArray[np.float64], p1: NDArray[np.float64], radius: float):
+    T, half = segment_pose(p0, p1)
+    return coal.Capsule(radius, 2.0 * half), coal.Transform3s(T[:3, :3], T[:3, 3])
+
+
+def grasp_room(world: World, arm: str, grasps: list[Grasp], margin: float = 0.02,
+               trim: float = 0.02) -> list[GraspRoom]:
+    """The free candidate directions of every grasp of ``arm`` (tool frame)."""
+    sc = world.scenario
+    T_att = world.tool.T_tool_attach
+    dirs = (T_att[:3, :3] @ sc.candidate_directions().T).T
+    t = T_att[:3, 3]
+    cables = [_capsule(t + trim * d, t + sc.cable.omega * d, sc.cable.radius) for d in dirs]
+    hand = hand_solids(world, arm)
+    back = max(float(-(T[:3, 3] @ np.array([0, 0, 1.0]))) for _, T in hand) if hand else 0.1
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    out = []
+    for g in grasps:
+        T_tool_tcp: Mat4 = g.T_tool_tcp
+        bodies = []
+        for geom, T_tcp_g in hand:
+            T = T_tool_tcp @ T_tcp_g
+            bodies.append((geom, coal.Transform3s(T[:3, :3], T[:3, 3])))
+        o, z = T_tool_tcp[:3, 3], T_tool_tcp[:3, 2]
+        bodies.append(_capsule(o - (back + FOREARM_RADIUS) * z, o - FOREARM_REACH * z,
+                               FOREARM_RADIUS))
+        free = []
+        for cg, ct in cables:
+            d = np.inf
+            for bg, bt in bodies:
+                res.clear()
+                d = min(d, coal.distance(cg, ct, bg, bt, req, res))
+            free.append(bool(d > margin))
+        out.append(GraspRoom(g, tuple(free)))
+    return out
+
+
+def roomy_grasps(world: World, arm: str, grasps: list[Grasp], min_share: float = 0.5,
+                 ) -> list[Grasp]:
+    """The grasps that keep the straight-up direction (theta = 0) and at least
+    ``min_share`` of the candidate directions free, re-indexed from 0 in order.
+    All grasps when none qualifies (the planner then reports the cable trouble)."""
+    rooms = grasp_room(world, arm, grasps)
+    keep = [r.grasp for r in rooms if r.free[0] and r.share >= min_share]
+    if not keep:
+        return list(grasps)
+    return [replace(g, index=i) for i, g in enumerate(keep)]
+
+
+def exit_tilt(world: World, T_world_tool: Mat4) -> float:
+    """Angle [rad] between the tool's cable exit axis and the vertical."""
+    z = (T_world_tool @ world.tool.T_tool_attach)[:3, 2]
+    return math.acos(max(-1.0, min(1.0, float(z[2]))))
+
+
+def upright_poses(world: World, poses: list[ToolPose], max_tilt: float) -> list[ToolPose]:
+    """The poses whose cable exit axis is within ``max_tilt`` of the vertical."""
+    return [p for p in poses if exit_tilt(world, p.T_world_tool) <= max_tilt + 1e-9]
