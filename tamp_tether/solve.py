@@ -12,6 +12,7 @@ from tamp_tether.cable.ams import AMSOptions, AMSPlanner, AssistantFailed, Assis
 from tamp_tether.cable.hold import (
     HoldFailed,
     HoldMotion,
+    HoldTest,
     held_flags,
     hold_windows,
     merge_holds,
@@ -192,12 +193,13 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: Sol
     Raises:
         AssistantFailed: no slider grasp works (HoldFailed when the last one whose
             slider motion worked could not hold the cable)."""
-    first = 0
+    tried: frozenset[int] = frozenset()
     hold_failure: HoldFailed | None = None
+    test = HoldTest(ams, samples, windows) if windows else None
     while True:
         t = time.perf_counter()
         try:
-            plan = ams.plan(samples, task.q_start, held, first_grasp=first)
+            plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
         except AssistantFailed:
             if hold_failure is not None:
                 raise hold_failure from None
@@ -206,10 +208,11 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: Sol
             timings["ams"] += time.perf_counter() - t
         t = time.perf_counter()
         try:
-            return plan, plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion)
+            return plan, plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion,
+                                    test)
         except HoldFailed as exc:
             hold_failure = exc
-            first = plan.grasp.index + 1
+            tried |= {plan.grasp.index}
         finally:
             timings["holds"] += time.perf_counter() - t
 

@@ -24,10 +24,11 @@ which keeps it close to the previous step.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +57,9 @@ class AssistantFailed(PlanningFailed):
 
 _X = np.array([1.0, 0.0, 0.0])
 
+#: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
+HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
+
 
 def nexti(i_last: int, n: int) -> Iterator[int]:
     """Candidate order of Algorithm 1: i_last, i_last+1, i_last-1, i_last+2, ... (mod n)."""
@@ -77,7 +81,7 @@ class SliderGrasp:
     up: float
     b: float  # slider height [m]
 
-    @property
+    @functools.cached_property
     def T_slider_tcp(self) -> Mat4:
         T = np.eye(4)
         x = np.array([0.0, 0.0, self.up])
@@ -181,6 +185,7 @@ class AMSPlanner:
         self.dirs = sc.candidate_directions()
         self.T_attach = world.tool.T_tool_attach
         self.failures: Counter = Counter()
+        self._tcp_box: dict[int, Mat4] = {}
 
     # --- geometry ---------------------------------------------------------------
     def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -199,8 +204,11 @@ class AMSPlanner:
               touching: frozenset[str] = frozenset()) -> Scene:
         seg1 = trim_segment(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER)
         seg2 = trim_segment(pts[2], pts[-1], TRIM_SLIDER, TRIM_SOURCE)
-        T_tcp_box = inv(g.T_slider_tcp)
-        T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, self.b / 2])
+        T_tcp_box = self._tcp_box.get(g.index)
+        if T_tcp_box is None:
+            T_tcp_box = inv(g.T_slider_tcp)
+            T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, self.b / 2])
+            self._tcp_box[g.index] = T_tcp_box
         return Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table,
                      slider=Attached(g.arm, T_tcp_box), cable=(seg1, seg2),
                      cable_touching=touching)
@@ -209,14 +217,16 @@ class AMSPlanner:
     def check(self, s_pt: NDArray[np.float64], sample: Sample, g: SliderGrasp,
               q_warm: NDArray[np.float64], q_arm: NDArray[np.float64] | None = None,
               touching: frozenset[str] = frozenset(), tol: float | None = None,
-              first: bool = False, coarse: bool = False, margin: bool = True) -> _Check:
+              first: bool = False, coarse: bool = False, margin: bool = True,
+              jump: bool = True) -> _Check:
         """checkConstraints (with IK) or isReusable (``q_arm`` given: no IK).
 
         ``tol`` overrides the tool-slider distance tolerance (transition steps lie
         off the candidate sphere). ``first``: the first pose of a sequence (the
         assistant gets there by a free move): IK with restarts, no joint-jump limit.
         ``coarse``: only the geometric tests (height, distance, bends), no IK.
-        ``margin``: require the clearance margin of a newly chosen candidate."""
+        ``margin``: require the clearance margin of a newly chosen candidate.
+        ``jump``: limit the slider arm's joint change from ``q_warm``."""
         w = self.w
         t, R = self.attach(sample)
         if s_pt[2] < w.table.top + self.opt.min_height:
@@ -245,8 +255,8 @@ class AMSPlanner:
             q = res.q
         else:
             q[arm.q_index] = q_arm
-        if not first and (np.max(np.abs(q[arm.q_index] - q_warm[arm.q_index]))
-                          > self.opt.max_joint_step):
+        if jump and not first and (np.max(np.abs(q[arm.q_index] - q_warm[arm.q_index]))
+                                   > self.opt.max_joint_step):
             return _Check(False, "slider arm joint jump")
         h = self.source(q)
         pts = self.cable_points(t, s_pt, h)
@@ -292,7 +302,8 @@ class AMSPlanner:
 
     # --- Algorithm 1 ------------------------------------------------------------------
     def plan(self, samples: Sequence[Sample], q_start: NDArray[np.float64],
-             held: Sequence[bool] | None = None, first_grasp: int = 0) -> AssistantPlan:
+             held: Sequence[bool] | None = None, exclude: frozenset[int] = frozenset(),
+             hold_ok: HoldCheck | None = None) -> AssistantPlan:
         """Slider poses and assistant configurations for every sample.
 
         Args:
@@ -301,8 +312,11 @@ class AMSPlanner:
             held: Per sample, True while the assistant's free hand holds the cable
                 (tension hold): the slider must not move and the free hand may
                 touch the cable.
-            first_grasp: Index of the first slider grasp to try (a later stage that
-                cannot use a plan asks for one with a later grasp).
+            exclude: Indices of slider grasps not to try (a later stage that cannot
+                use a plan asks for one with another grasp).
+            hold_ok: Asked at the last sample before each hold window (the slider
+                stays put through it) whether the free hand can grab the cable from
+                there; candidates it refuses are taken only when nothing else works.
 
         Raises:
             PlanningFailed: no slider grasp works; names the sample index and the
@@ -310,18 +324,20 @@ class AMSPlanner:
         """
         n = len(self.dirs)
         frozen = list(held) if held is not None else [False] * len(samples)
-        grasps = slider_grasps(self.w)
+        grasps = self.grasp_order(samples)
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
-        for gi, g in enumerate(grasps):
-            if gi < first_grasp:
+        tried = 0
+        for g in grasps:
+            if g.index in exclude:
                 continue
+            tried += 1
             free = next(a for a in self.w.arms_of("assistant") if a != g.arm)
             touching = [frozenset({free}) if f else frozenset() for f in frozen]
-            steps, why_fail = self._run(g, samples, q_start, frozen, touching, n)
+            steps, why_fail = self._run(g, samples, q_start, frozen, touching, n, hold_ok)
             if steps is not None:
                 clear = min(s.clearance for s in steps)
                 reused = sum(s.candidate < 0 and not s.transition for s in steps)
-                return AssistantPlan(g, free, tuple(steps), reused, gi + 1, clear)
+                return AssistantPlan(g, free, tuple(steps), reused, tried, clear)
             if why_fail[0] > worst[0]:
                 worst = (*why_fail, g)
         at, why, g = worst
@@ -331,8 +347,21 @@ class AMSPlanner:
             f", grasp {g.index if g else '?'}) failed at sample {at} (action {action}): {why}",
             at, action, why)
 
+    def grasp_order(self, samples: Sequence[Sample]) -> list[SliderGrasp]:
+        """The slider grasps, the arm whose shoulder is nearer the tool on average
+        first (it reaches over the tool without crossing its other arm); stable."""
+        kin = self.w.kin
+        q = self.w.home
+        pts = np.array([self.attach(s)[0] for s in samples[::10]])
+
+        def far(g: SliderGrasp) -> float:
+            shoulder = kin.frame_pose(q, kin.arms[g.arm].joints[0])[:3, 3]
+            return float(np.mean(np.linalg.norm(pts - shoulder, axis=1)))
+
+        return sorted(slider_grasps(self.w), key=far)
+
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
-             n: int):
+             n: int, hold_ok: HoldCheck | None = None):
         w = self.w
         idx = w.kin.arms[g.arm].q_index
         steps: list[AssistantSample] = []
@@ -345,26 +374,32 @@ class AMSPlanner:
             fallback = None
             chosen = -1
             tally: Counter = Counter()
+            entering = hold_ok is not None and k + 1 < len(samples) and frozen[k + 1]
             if not frozen[k]:
                 for i in nexti(i_last, n):
                     s_pt = t + self.omega * (R @ self.dirs[i])
-                    warm, trans = q_prev, []
-                    if s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step:
-                        # first move the slider there in IK steps (the master waits)
-                        pre = self.check(s_pt, sample, g, q_prev, touching=touching[k],
-                                         coarse=True)
-                        if not pre.ok:
-                            tally[pre.why] += 1
-                            continue
-                        trans = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k])
-                        if trans is None:
+                    trans: list[AssistantSample] = []
+                    far = s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step
+                    # the candidate itself first (cheap); for a far one, the joint jump
+                    # is left to the transition below
+                    c = self.check(s_pt, sample, g, q_prev, touching=touching[k],
+                                   first=s_prev is None, jump=not far)
+                    if c.ok and far:
+                        # move the slider there in IK steps (the master waits)
+                        tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k])
+                        if tr is None:
                             tally["slider move between samples"] += 1
                             continue
+                        trans = tr
                         if trans:
-                            warm = self._q_from(trans[-1], sample, g)
-                    c = self.check(s_pt, sample, g, warm, touching=touching[k],
-                                   first=s_prev is None)
-                    if c.ok and not self._holds_ahead(s_pt, samples, k, g, c.q, touching):
+                            c = self.check(s_pt, sample, g, self._q_from(trans[-1], sample, g),
+                                           touching=touching[k])
+                    if c.ok and entering:
+                        if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
+                            fallback = fallback or (c, i, s_pt, trans)
+                            tally["no tension hold from there"] += 1
+                            continue
+                    elif c.ok and not self._holds_ahead(s_pt, samples, k, g, c.q, touching):
                         # valid now but not a little later: keep it only as a fallback,
                         # so the slider changes side while there is room to move
                         fallback = fallback or (c, i, s_pt, trans)

@@ -11,15 +11,17 @@ pre-hold pose beside the slider -> source segment and closes on it
 
 from __future__ import annotations
 
+import itertools
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.cable.ams import AMSPlanner, AssistantPlan, SliderGrasp
 from tamp_tether.errors import PlanningFailed
+from tamp_tether.geometry import Mat4
 from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
 from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
 from tamp_tether.task.actions import (
@@ -93,8 +95,10 @@ class HoldMotion:
 
 def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
                actions: Sequence[Action], windows: Sequence[HoldWindow],
-               motion: MotionOptions | None = None) -> list[HoldMotion]:
-    """Plan the free hand's grab and let-go for every hold window.
+               motion: MotionOptions | None = None,
+               known: HoldTest | None = None) -> list[HoldMotion]:
+    """Plan the free hand's grab and let-go for every hold window (first with the
+    grips ``known`` found while the AMS ran).
 
     Raises:
         HoldFailed: a window whose cable cannot be reached (says which action).
@@ -113,48 +117,28 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
         q = start.q.copy()
         q[kin.arms[plan.grasp.arm].q_index] = step.q_arm
         q[fa.q_index] = w.home[fa.q_index]
-        top, source = step.cable[2], step.cable[-1]
         free_scene = ams.scene(start, plan.grasp, step.cable)
         touch_scene = ams.scene(start, plan.grasp, step.cable, frozenset({free}))
         why: Counter = Counter()
         hold = None
-        for f in HOLD_FRACTIONS:
-            p = top + f * (source - top)
-            for target in _hold_targets(fa.tcp_frame, p, source - top):
-                res = _collision_free_ik(w, q, target, free, touch_scene, ams.rng, why)
-                if res is None:
-                    continue
-                if not all(not w.collision.in_collision(_with(s.q, res.q, fa.q_index,
-                                                              kin.arms[plan.grasp.arm].q_index,
-                                                              step.q_arm),
-                                                        ams.scene(s, plan.grasp, step.cable,
-                                                                  frozenset({free})))
-                           for s in inside):
-                    why["the master's motion hits the holding hand"] += 1
-                    continue
-                T = kin.tcp_pose(res.q, free)
-                T_pre = T.copy()
-                T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
-                pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
-                if not pre.converged or w.collision.in_collision(pre.q, free_scene):
-                    why["no collision-free pre-hold pose"] += 1
-                    continue
-                try:
-                    go = plan_free_move(w, q, free, pre.q[fa.q_index], free_scene, motion)
-                    q_pre = q.copy()
-                    q_pre[fa.q_index] = go[-1]
-                    approach = cartesian_line(w, q_pre, free, T, touch_scene)
-                except (MotionFailed, CartesianFailed) as exc:
-                    why[f"reaching the cable: {exc}"] += 1
-                    continue
-                holding = start.holders
-                hold = CableHold(free, segments=(Segment("free", free, go, holding),
-                                                 Segment("approach", free, approach, holding)))
-                q_hold = q.copy()
-                q_hold[fa.q_index] = approach[-1]
-                break
-            if hold is not None:
-                break
+        cached = known.grips.get(HoldTest.key(start.index, plan.grasp, step.cable)) if known \
+            else None
+        grips = hold_grips(ams, plan.grasp, free, start, q, step.cable, inside, why)
+        for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
+            try:
+                go = plan_free_move(w, q, free, q_pre[fa.q_index], free_scene, motion)
+                q_go = q.copy()
+                q_go[fa.q_index] = go[-1]
+                approach = cartesian_line(w, q_go, free, T, touch_scene)
+            except (MotionFailed, CartesianFailed) as exc:
+                why[f"reaching the cable: {exc}"] += 1
+                continue
+            holding = start.holders
+            hold = CableHold(free, segments=(Segment("free", free, go, holding),
+                                             Segment("approach", free, approach, holding)))
+            q_hold = q.copy()
+            q_hold[fa.q_index] = approach[-1]
+            break
         if hold is None:
             raise HoldFailed(f"tension hold before action {win.first} "
                                  f"({actions[win.first].describe()}): "
@@ -183,6 +167,83 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
                                                    Segment("free", free, home, end.holders)))
         out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy()))
     return out
+
+
+class HoldTest:
+    """The AMS's hold_ok: from the slider pose at the last sample before a window,
+    can the free hand grab the cable? The grip it finds is kept, and
+    :func:`plan_holds` starts from it (the IK behind it is randomised)."""
+
+    def __init__(self, ams: AMSPlanner, samples: Sequence[Sample],
+                 windows: Sequence[HoldWindow]) -> None:
+        self.ams = ams
+        self.samples = samples
+        self.inside_after: dict[int, list[Sample]] = {}
+        for win in windows:
+            before = [s for s in samples if s.action < win.first]
+            if before:
+                self.inside_after[before[-1].index] = [s for s in samples
+                                                       if win.first <= s.action <= win.last]
+        self.grips: dict[tuple, tuple] = {}
+
+    @staticmethod
+    def key(sample: int, grasp: SliderGrasp, cable: NDArray[np.float64]) -> tuple:
+        return (sample, grasp.index, tuple(np.round(cable[1], 6)))
+
+    def __call__(self, k: int, grasp: SliderGrasp, q: NDArray[np.float64],
+                 cable: NDArray[np.float64]) -> bool:
+        start = self.samples[k]
+        inside = self.inside_after.get(start.index)
+        if inside is None:
+            return True
+        ams = self.ams
+        free = next(a for a in ams.w.arms_of("assistant") if a != grasp.arm)
+        qf = q.copy()
+        idx = ams.w.kin.arms[free].q_index
+        qf[idx] = ams.w.home[idx]
+        grip = next(hold_grips(ams, grasp, free, start, qf, cable, inside, Counter()), None)
+        if grip is not None:
+            self.grips[self.key(start.index, grasp, cable)] = grip
+        return grip is not None
+
+
+def hold_grips(ams: AMSPlanner, grasp: SliderGrasp, free: str, start: Sample,
+               q: NDArray[np.float64], cable: NDArray[np.float64], inside: Sequence[Sample],
+               why: Counter) -> Iterator[tuple[NDArray[np.float64], Mat4,
+                                               NDArray[np.float64]]]:
+    """Ways for the free hand to grab the slider -> source segment of ``cable``.
+
+    The master is at ``start`` (the last sample before the window) and then moves
+    through ``inside``; the slider hand stays where ``q`` has it. Yields (full
+    configuration holding the cable, TCP pose there, pre-hold configuration), each
+    collision-free at the start of the window and all through it; counts in ``why``
+    what failed."""
+    w, kin = ams.w, ams.w.kin
+    fa = kin.arms[free]
+    slider_idx = kin.arms[grasp.arm].q_index
+    top, source = cable[2], cable[-1]
+    free_scene = ams.scene(start, grasp, cable)
+    touch_scene = ams.scene(start, grasp, cable, frozenset({free}))
+    for f in HOLD_FRACTIONS:
+        p = top + f * (source - top)
+        for target in _hold_targets(fa.tcp_frame, p, source - top):
+            res = _collision_free_ik(w, q, target, free, touch_scene, ams.rng, why)
+            if res is None:
+                continue
+            if any(w.collision.in_collision(_with(s.q, res.q, fa.q_index, slider_idx,
+                                                  q[slider_idx]),
+                                            ams.scene(s, grasp, cable, frozenset({free})))
+                   for s in inside):
+                why["the master's motion hits the holding hand"] += 1
+                continue
+            T = kin.tcp_pose(res.q, free)
+            T_pre = T.copy()
+            T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
+            pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
+            if not pre.converged or w.collision.in_collision(pre.q, free_scene):
+                why["no collision-free pre-hold pose"] += 1
+                continue
+            yield res.q, T, pre.q
 
 
 def _collision_free_ik(w, q, target, arm: str, scene, rng, why: Counter, tries: int = 8):
