@@ -64,10 +64,12 @@ def test_no_candidate_falls_back_to_reusing_the_previous_pose(world, scenario):
 
 
 class _FirstGraspStuck(AMSPlanner):
-    """The first slider grasp can neither find nor reuse a pose at sample 2."""
+    """The first slider grasp tried can neither find nor reuse a pose at sample 2."""
+
+    stuck = -1
 
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
-        if g.index == 0 and sample.index >= 2:
+        if g.index == self.stuck and sample.index >= 2:
             return _Check(False, "forced")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
@@ -75,8 +77,10 @@ class _FirstGraspStuck(AMSPlanner):
 def test_stuck_grasp_restarts_with_the_next_slider_grasp(world, scenario):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
     ams = _FirstGraspStuck(world, gadget, np.random.default_rng(0))
-    plan = ams.plan(_resting_samples(world, scenario, 4), world.home)
-    assert plan.grasp.index != 0 and plan.grasps_tried >= 2
+    samples = _resting_samples(world, scenario, 4)
+    ams.stuck = ams.grasp_order(samples)[0].index
+    plan = ams.plan(samples, world.home)
+    assert plan.grasp.index != ams.stuck and plan.grasps_tried >= 2
 
 
 class _AllStuck(AMSPlanner):
