@@ -50,8 +50,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if sol.assistant is not None:
         a = sol.assistant
         print(f"assistant: slider in {a.grasp.arm} (grasp {a.grasp.index}, {a.grasps_tried} "
-              f"tried), {len(a.steps)} slider steps, {a.reused} reused; min cable clearance "
-              f"{a.min_clearance * 1000:.1f} mm; master replanned {sol.feedback} times for it")
+              f"tried), {len(a.steps)} slider steps, {a.reused} reused; free hand "
+              f"{a.free_arm}: {sol.n_holds} cable holds; master replanned {sol.feedback} "
+              f"times for it")
     print(f"status: {sol.status}; plan written to {out}")
     return EXIT_OK
 

@@ -25,6 +25,7 @@ which keeps it close to the previous step.
 from __future__ import annotations
 
 import functools
+import itertools
 import logging
 import math
 from collections import Counter
@@ -59,6 +60,22 @@ _X = np.array([1.0, 0.0, 0.0])
 
 #: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
+
+
+def _hold_directions(dirs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Extra slider directions tried at the last sample before a hold window, when
+    none of the scenario's candidates lets the free hand grab the cable: theta in
+    15 deg steps up to the largest candidate theta, gamma in 30 deg steps, without
+    the candidates themselves."""
+    top = max(math.acos(max(-1.0, min(1.0, float(d[2])))) for d in dirs)
+    out = []
+    for th in np.arange(math.radians(15), top + 1e-9, math.radians(15)):
+        for ga in np.arange(0.0, 2 * math.pi - 1e-9, math.radians(30)):
+            d = np.array([math.sin(th) * math.cos(ga), math.sin(th) * math.sin(ga),
+                          math.cos(th)])
+            if min(float(np.linalg.norm(d - e)) for e in dirs) > 1e-6:
+                out.append(d)
+    return np.array(out).reshape(-1, 3)
 
 
 def nexti(i_last: int, n: int) -> Iterator[int]:
@@ -183,6 +200,7 @@ class AMSPlanner:
         self.max_bend = sc.cable.max_bend
         self.b = sc.cable.slider.offset
         self.dirs = sc.candidate_directions()
+        self.hold_dirs = _hold_directions(self.dirs)
         self.T_attach = world.tool.T_tool_attach
         self.failures: Counter = Counter()
         self._tcp_box: dict[int, Mat4] = {}
@@ -376,8 +394,12 @@ class AMSPlanner:
             tally: Counter = Counter()
             entering = hold_ok is not None and k + 1 < len(samples) and frozen[k + 1]
             if not frozen[k]:
-                for i in nexti(i_last, n):
-                    s_pt = t + self.omega * (R @ self.dirs[i])
+                order = nexti(i_last, n)
+                if entering:  # the slider stays through the window: more places to try
+                    order = itertools.chain(order, range(n, n + len(self.hold_dirs)))
+                for i in order:
+                    d = self.dirs[i] if i < n else self.hold_dirs[i - n]
+                    s_pt = t + self.omega * (R @ d)
                     trans: list[AssistantSample] = []
                     far = s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step
                     # the candidate itself first (cheap); for a far one, the joint jump
@@ -407,7 +429,8 @@ class AMSPlanner:
                         continue
                     if c.ok:
                         steps.extend(trans)
-                        found, chosen, i_last = c, i, i
+                        found, chosen = c, i
+                        i_last = i if i < n else i_last
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
@@ -415,7 +438,8 @@ class AMSPlanner:
                         s_prev, sample, g, q_prev, touching[k]):
                     c, i, s_cur, trans = fallback
                     steps.extend(trans)
-                    found, chosen, i_last = c, i, i
+                    found, chosen = c, i
+                    i_last = i if i < n else i_last
             if found is None:
                 if s_prev is None:
                     return None, (k, self._summary(tally))

@@ -46,7 +46,7 @@ class CableVerdict:
 
     def summary(self) -> str:
         if self.status == "success":
-            return f"success (min clearance {self.min_clearance * 1000:.1f} mm)"
+            return f"success (min cable clearance {self.min_clearance:.4f} m)"
         parts = []
         if self.hits:
             bodies = sorted({b for h in self.hits for b in h.bodies})

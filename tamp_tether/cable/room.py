@@ -17,7 +17,7 @@ from the back of the palm to :data:`FOREARM_REACH` behind the TCP.
 Poses. A tool resting or held with its cable exit pointing sideways or down
 sends the cable into the table or around the tool; intermediate placements and
 handover poses are kept only when the exit axis is within ``max_tilt`` of the
-vertical (the same limit the master's carries keep, ``TMSOptions.max_exit_tilt``).
+vertical (the limit the master's carries keep, ``CarryLimits.max_exit_tilt``).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
-"""Planning time of the master's TMS per benchmark task (median of N runs).
+"""Planning time per benchmark task (median of N runs) of one method.
 
-Run: .venv/bin/python benchmarks/bench_tms.py [--runs 5]
+Run: .venv/bin/python benchmarks/bench_solve.py [--method tms+ams] [--runs 5]
 Each run is a fresh process (OMPL can be seeded once per process) with seed =
 run index; the grasp cache is warm after the first run of the first task.
-Prints figures; asserts nothing.
+Prints figures (a failed run is counted and its message shown); asserts nothing.
 """
 
 from __future__ import annotations
@@ -20,9 +20,15 @@ ROOT = Path(__file__).resolve().parents[1]
 TASKS = ("i", "ii", "iii", "iv", "v")
 
 
-def run(task: str, seed: int, out: Path) -> dict:
+PHASES = {
+    "tms": ("world", "grasps_placements", "tms_search", "tms_motion", "cable_judge"),
+    "tms+ams": ("world", "grasps_placements", "tms_search", "tms_motion", "ams", "holds"),
+}
+
+
+def run(task: str, method: str, seed: int, out: Path) -> dict:
     r = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve",
-                        str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", "tms",
+                        str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", method,
                         "--seed", str(seed), "--out", str(out)], capture_output=True, text=True)
     if r.returncode != 0:
         return {"error": r.stderr.strip().splitlines()[-1] if r.stderr else f"exit {r.returncode}"}
@@ -31,28 +37,37 @@ def run(task: str, seed: int, out: Path) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--method", choices=sorted(PHASES), default="tms+ams")
     ap.add_argument("--runs", type=int, default=5)
     args = ap.parse_args()
-    phases = ("world", "grasps_placements", "tms_search", "tms_motion", "cable_judge")
-    print(f"TMS planning time, median of {args.runs} runs (seeds 0..{args.runs - 1}) [s]")
+    phases = PHASES[args.method]
+    print(f"{args.method} planning time, median of {args.runs} runs "
+          f"(seeds 0..{args.runs - 1}) [s]")
     print(f"{'task':5} {'total':>6} " + " ".join(f"{p:>17}" for p in phases)
-          + "  handovers regrasps  status")
+          + "  handovers regrasps holds replans  min clearance [mm]  status")
     with tempfile.TemporaryDirectory() as d:
         for task in TASKS:
-            results = [run(task, s, Path(d) / f"{task}_{s}.json") for s in range(args.runs)]
+            results = [run(task, args.method, s, Path(d) / f"{task}_{s}.json")
+                       for s in range(args.runs)]
             ok = [r for r in results if "error" not in r]
+            for s, r in enumerate(results):
+                if "error" in r:
+                    print(f"{task:5} seed {s} failed: {r['error'][:300]}")
             if not ok:
-                print(f"{task:5} failed: {results[0]['error']}")
                 continue
             times = [r["metrics"]["planning_time"] for r in ok]
             total = statistics.median(sum(t.values()) for t in times)
             per = [statistics.median(t[p] for t in times) for p in phases]
             ho = statistics.median(r["metrics"]["handovers"] for r in ok)
             rg = statistics.median(r["metrics"]["regrasps"] for r in ok)
+            hd = statistics.median(r["metrics"]["holds"] for r in ok)
+            rp = statistics.median(r["metrics"]["master_replans_for_the_assistant"] for r in ok)
+            cl = min(r["metrics"]["min_cable_clearance"] for r in ok)
             status = ",".join(sorted({r["status"] for r in ok}))
             fails = len(results) - len(ok)
             print(f"{task:5} {total:6.2f} " + " ".join(f"{v:17.3f}" for v in per)
-                  + f"  {ho:9.0f} {rg:8.0f}  {status}" + (f" ({fails} failed)" if fails else ""))
+                  + f"  {ho:9.0f} {rg:8.0f} {hd:5.0f} {rp:7.0f}  {cl * 1000:18.1f}  {status}"
+                  + (f" ({fails} of {len(results)} failed)" if fails else ""))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,108 @@
+"""The four-arm method (tms+ams) on the benchmark tasks i-v, re-checked with the
+world model only: the planner's own clearance figures are not trusted."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import TASKS
+from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
+from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.geometry import trim_segment
+from tamp_tether.scenario import load_scenario
+from tamp_tether.solve import AMS_SAMPLE_STEP, solve
+from tamp_tether.task.actions import CableHold, Regrasp, Release, SymbolicState
+from tamp_tether.task.trajectory import walk
+from tamp_tether.world.collision import Attached, Scene
+
+
+@pytest.fixture(scope="module")
+def solutions():
+    out = {}
+    for name, path in TASKS.items():
+        sc = load_scenario(path)
+        # no wall-clock limit in the test: the outcome must not depend on the machine
+        sc = replace(sc, planner=replace(sc.planner, time_limit=3600.0))
+        out[name] = solve(sc)
+    return out
+
+
+def _held_free_arm(sol):
+    """Per master action index inside a hold window: the free arm's joints there."""
+    out = {}
+    for h in sol.holds:
+        q = h.hold.segments[-1].path[-1]
+        for a in range(h.window.first, h.window.last + 1):
+            out[a] = q
+    return out
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_cable_is_clear_at_every_sample(solutions, task):
+    sol = solutions[task]
+    assert sol.status == "success", sol.cable.summary()
+    w, plan = sol.world, sol.assistant
+    gadget = load_gadget(sol.scenario.gadget.type, dict(sol.scenario.gadget.params), "")
+    samples = list(walk(w, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
+                        sol.task.grasps, max_step=AMS_SAMPLE_STEP))
+    slider_idx = w.kin.arms[plan.grasp.arm].q_index
+    free_idx = w.kin.arms[plan.free_arm].q_index
+    held = _held_free_arm(sol)
+    b = sol.scenario.cable.slider.offset
+    T_box = np.eye(4)  # the slider box centre is the TCP; it turns with the hand
+    worst = np.inf
+    assert len({s.sample for s in plan.steps}) == len(samples)
+    for step in plan.steps:
+        s = samples[step.sample]
+        q = s.q.copy()
+        q[slider_idx] = step.q_arm
+        touching = frozenset()
+        if s.action in held:
+            q[free_idx] = held[s.action]
+            touching = frozenset({plan.free_arm})
+        # the slider really is in the hand, upright
+        T_tcp = w.kin.tcp_pose(q, plan.grasp.arm)
+        assert np.linalg.norm(T_tcp[:3, 3] - (step.slider + [0, 0, b / 2])) < 1e-3
+        assert abs(T_tcp[2, 0]) > 0.999
+        # the cable runs tool attach -> slider -> gadget source
+        attach = (s.T_world_tool @ w.tool.T_tool_attach)[:3, 3]
+        hands = {a: w.kin.tcp_pose(q, a) for a in w.arms_of("assistant")}
+        assert np.allclose(step.cable[0], attach, atol=1e-6)
+        assert np.allclose(step.cable[1], step.slider, atol=1e-6)
+        assert np.allclose(step.cable[-1], gadget.source(hands), atol=1e-6)
+        seg1 = trim_segment(step.cable[0], step.cable[1], TRIM_TOOL, TRIM_SLIDER)
+        seg2 = trim_segment(step.cable[2], step.cable[-1], TRIM_SLIDER, TRIM_SOURCE)
+        scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table,
+                      slider=Attached(plan.grasp.arm, T_box), cable=(seg1, seg2),
+                      cable_touching=touching)
+        assert not w.collision.in_collision(q, scene), (step.sample, w.collision.contacts(q, scene))
+        for p0, p1 in (seg1, seg2):
+            worst = min(worst, w.collision.segment_clearance(q, scene, p0, p1).distance)
+    assert worst > 0.0
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_every_release_is_under_a_tension_hold(solutions, task):
+    sol = solutions[task]
+    releases = [i for i, a in enumerate(sol.actions) if isinstance(a, (Release, Regrasp))]
+    assert releases, "the task has no release: the test would prove nothing"
+    state = SymbolicState(tool_at=sol.scenario.task.start)
+    for i, a in enumerate(sol.actions):
+        if i in releases:
+            assert state.cable_held, f"action {i} ({a.describe()}) without a cable hold"
+        a.check(state)
+        state = a.effect(state)
+    # and the holding hand really is on the slider -> source segment
+    samples = list(walk(sol.world, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
+                        sol.task.grasps, max_step=AMS_SAMPLE_STEP))
+    assert len(sol.holds) == len([a for a in sol.actions if isinstance(a, CableHold)]) > 0
+    for h in sol.holds:
+        last = max(s.index for s in samples if s.action < h.window.first)
+        step = next(st for st in sol.assistant.steps if st.sample == last and not st.transition)
+        top, src = step.cable[2], step.cable[-1]
+        d = src - top
+        t = np.clip((h.point - top) @ d / (d @ d), 0.0, 1.0)
+        assert np.linalg.norm(top + t * d - h.point) < 1e-3
