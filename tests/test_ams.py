@@ -125,3 +125,23 @@ def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):
     firsts = [s for s in ahead.steps if not s.transition]
     assert firsts[0].candidate not in (i0, -1)
     assert all(not np.allclose(s.slider, plain.steps[0].slider) for s in firsts[3:])
+
+
+def test_a_gadget_constraint_is_checked_and_named(world, scenario):
+    """A gadget's check_shape is a constraint of Alg. 1: a reel whose cable would be
+    too long for every candidate stops the assistant with the gadget's reason."""
+    from tamp_tether_balancer import Balancer
+
+    class ShortReel(Balancer):
+        def check_shape(self, shape):
+            return "cable budget exceeded" if shape.length > 0.5 else None
+
+    reel = ShortReel.from_params(dict(scenario.gadget.params), scenario.source)
+    planner = AMSPlanner(world, reel, np.random.default_rng(0))
+    with pytest.raises(AssistantFailed) as err:
+        planner.plan(_resting_samples(world, scenario, 2), world.home)
+    assert err.value.sample == 0 and "gadget: cable budget exceeded" in str(err.value)
+    # the same reel without the limit plans
+    plain = Balancer.from_params(dict(scenario.gadget.params), scenario.source)
+    AMSPlanner(world, plain, np.random.default_rng(0)).plan(
+        _resting_samples(world, scenario, 2), world.home)

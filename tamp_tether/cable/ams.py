@@ -277,7 +277,11 @@ class AMSPlanner:
                                    > self.opt.max_joint_step):
             return _Check(False, "slider arm joint jump")
         h = self.source(q)
-        pts = self.cable_points(t, s_pt, h)
+        shape = self.gadget.predict(t, (s_pt, s_pt + np.array([0.0, 0.0, self.b])), h)
+        refused = self.gadget.check_shape(shape)
+        if refused:
+            return _Check(False, f"gadget: {refused}")
+        pts = shape.points
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")

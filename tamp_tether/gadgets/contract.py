@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from tamp_tether.errors import ScenarioError
-from tamp_tether.gadgets.api import API_VERSION, CableShape, Gadget
+from tamp_tether.gadgets.api import API_VERSION, POLICIES, CableShape, Gadget, ViewerShape
 
 
 def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
@@ -55,5 +55,15 @@ def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
     assert np.allclose(bent.points[0], attach) and np.allclose(bent.points[-1], h)
     assert any(np.allclose(p, s) for p in bent.points), "the cable passes through the slider"
     assert bent.length >= straight.length - 1e-9, "a detour is never shorter"
-    assert isinstance(cls.tension_on_release, bool)
+    assert isinstance(cls.policies, frozenset), "policies is a frozenset of names"
+    unknown = set(cls.policies) - set(POLICIES)
+    assert not unknown, f"unknown policies {sorted(unknown)} (known: {sorted(POLICIES)})"
+    why = g.check_shape(bent)
+    assert why is None or (isinstance(why, str) and why), "check_shape: None or a reason"
+    shapes = g.viewer_shapes(hands)
+    assert shapes and all(isinstance(v, ViewerShape) for v in shapes)
+    for v in shapes:
+        assert v.kind in ("box", "cylinder", "sphere"), v.kind
+        assert np.asarray(v.T_world_shape).shape == (4, 4)
+        assert all(x > 0 for x in v.size), "viewer shape sizes are > 0 [m]"
     return g

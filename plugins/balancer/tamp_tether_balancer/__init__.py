@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.errors import ScenarioError
-from tamp_tether.gadgets.api import Gadget
+from tamp_tether.gadgets.api import Gadget, ViewerShape
 
 __version__ = "0.1.0"
 
@@ -36,7 +36,7 @@ class Balancer(Gadget):
     """Constant-tension tool balancer at a fixed anchor."""
 
     name: ClassVar[str] = "balancer"
-    tension_on_release: ClassVar[bool] = True
+    policies: ClassVar[frozenset[str]] = frozenset({"tension_hold"})
     KEYS: ClassVar[tuple[str, ...]] = ("anchor", "tension")
 
     def __init__(self, anchor: NDArray[np.float64], tension: float) -> None:
@@ -63,3 +63,11 @@ class Balancer(Gadget):
 
     def source(self, T_world_hands: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         return self.anchor.copy()
+
+    def viewer_shapes(self, T_world_hands: Mapping[str, NDArray[np.float64]]
+                      ) -> list[ViewerShape]:
+        """The reel: a drum (10 cm across, axis horizontal) just above its outlet."""
+        T = np.eye(4)
+        T[:3, :3] = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+        T[:3, 3] = self.anchor + np.array([0.0, 0.0, 0.06])
+        return [ViewerShape("cylinder", (0.05, 0.08), T, (0.2, 0.3, 0.8))]
