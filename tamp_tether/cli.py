@@ -34,10 +34,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from tamp_tether.export.planfile import write_plan
     from tamp_tether.scenario import load_scenario
     from tamp_tether.solve import SolveOptions, solve
+    from tamp_tether.timing.schedule import time_plan
 
     scenario = load_scenario(args.scenario)
     sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
-    out = write_plan(sol, args.out or f"{scenario.name}.plan.json")
+    timed = time_plan(sol)
+    out = write_plan(sol, args.out or f"{scenario.name}.plan.json", timed)
     t = sol.timings
     print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")
     print(f"plan: {len(sol.actions)} actions, {sol.n_handovers} handovers, "
@@ -46,6 +48,10 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"  {i:2d} {a.describe()}")
     print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
           + f" (total {sum(t.values()):.2f} s)")
+    extra = timed.duration - timed.master_only
+    print(f"execution: {timed.duration:.1f} s with both robots, {timed.master_only:.1f} s for "
+          f"the master alone (+{extra:.1f} s waiting for the assistant), {timed.moves} "
+          "rest-to-rest moves")
     print(f"cable: {sol.cable.summary()}")
     if sol.assistant is not None:
         a = sol.assistant

@@ -3,8 +3,6 @@ world model only: the planner's own clearance figures are not trusted."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
@@ -12,22 +10,10 @@ from conftest import TASKS
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import trim_segment
-from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import AMS_SAMPLE_STEP, solve
+from tamp_tether.solve import AMS_SAMPLE_STEP
 from tamp_tether.task.actions import CableHold, Regrasp, Release, SymbolicState
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.collision import Attached, Scene
-
-
-@pytest.fixture(scope="module")
-def solutions():
-    out = {}
-    for name, path in TASKS.items():
-        sc = load_scenario(path)
-        # no wall-clock limit in the test: the outcome must not depend on the machine
-        sc = replace(sc, planner=replace(sc.planner, time_limit=3600.0))
-        out[name] = solve(sc)
-    return out
 
 
 def _held_free_arm(sol):

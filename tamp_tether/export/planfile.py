@@ -16,20 +16,48 @@ import numpy as np
 
 from tamp_tether import __version__
 from tamp_tether.solve import Solution
+from tamp_tether.timing.schedule import TimedPlan
 
 FORMAT = "tamp-tether-plan/0"  # becomes /1 with the timed trajectory (issue: timing)
 
 
-def plan_to_dict(sol: Solution) -> dict[str, Any]:
+def _r(x: float) -> float:
+    return round(float(x), 6)
+
+
+def trajectories(timed: TimedPlan, kin) -> dict[str, Any]:
+    """One trajectory per robot, shaped like ROS ``trajectory_msgs/JointTrajectory``:
+    joint names as the robot's controller knows them (no ``<robot>/`` prefix),
+    points with ``time_from_start`` [s], positions [rad], velocities [rad/s] and
+    accelerations [rad/s^2]."""
+    out = {}
+    for robot in dict.fromkeys(name.split("/")[0] for name in timed.joint_names):
+        idx = [i for i, n in enumerate(timed.joint_names) if n.startswith(robot + "/")]
+        out[robot] = {
+            "joint_names": [timed.joint_names[i].split("/", 1)[1] for i in idx],
+            "points": [{
+                "time_from_start": _r(t),
+                "positions": [_r(v) for v in timed.q[k, idx]],
+                "velocities": [_r(v) for v in timed.qd[k, idx]],
+                "accelerations": [_r(v) for v in timed.qdd[k, idx]],
+            } for k, t in enumerate(timed.t)],
+        }
+    return out
+
+
+def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any]:
     kin = sol.world.kin
     actions = []
     for i, a in enumerate(sol.actions):
         fields = {k: v for k, v in vars(a).items() if k != "segments"}
+        times = {} if timed is None else {"start_time": _r(timed.action_times[i][0]),
+                                          "end_time": _r(timed.action_times[i][1])}
         actions.append({
             "index": i,
             "kind": a.kind,
             "description": a.describe(),
             **fields,
+            **times,
             "segments": [{
                 "kind": s.kind,
                 "arm": s.arm,
@@ -82,8 +110,11 @@ def plan_to_dict(sol: Solution) -> dict[str, Any]:
             "reused": sol.assistant.reused,
             "slider_grasps_tried": sol.assistant.grasps_tried,
         },
+        "trajectories": None if timed is None else trajectories(timed, kin),
         "metrics": {
             "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},
+            "execution_duration": None if timed is None else _r(timed.duration),
+            "master_only_duration": None if timed is None else _r(timed.master_only),
             "handovers": sol.n_handovers,
             "holds": sol.n_holds,
             "min_cable_clearance": v.min_clearance,
@@ -95,15 +126,18 @@ def plan_to_dict(sol: Solution) -> dict[str, Any]:
     }
 
 
-def write_plan(sol: Solution, path: str | Path) -> Path:
-    """Write the plan file atomically; returns its path."""
+def write_plan(sol: Solution, path: str | Path, timed: TimedPlan | None = None) -> Path:
+    """Write the plan file atomically (compact JSON); returns its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    data = plan_to_dict(sol)
+    data = plan_to_dict(sol, timed)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=1)
+            json.dump(data, f, separators=(",", ":"))
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a plan is not
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -1,0 +1,1 @@
+"""Timing: every motion time-parameterised; both robots on one clock."""

@@ -1,0 +1,132 @@
+"""Time one rest-to-rest joint move under velocity and acceleration limits.
+
+A move through several waypoints is time-parameterised with toppra (cubic
+spline through the waypoints, clamped: at rest at both ends). toppra enforces
+the limits at its grid points only, so the result is sampled densely and, where
+a joint would exceed a limit between grid points, the whole move is slowed
+down uniformly until it does not (velocities scale with 1/k, accelerations with
+1/k²). A straight move (two waypoints) is jerk-limited with ruckig, with phase
+synchronisation so that it stays on the straight line in joint space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import ruckig
+import toppra as ta
+import toppra.algorithm as talgo
+import toppra.constraint as tcon
+from numpy.typing import NDArray
+
+ta.setup_logging("WARNING")
+
+#: Jerk limit used for ruckig moves: this many times the acceleration limit [1/s].
+JERK_PER_ACCEL = 10.0
+#: Resolution [s] of the dense check of the limits.
+CHECK_DT = 0.002
+#: A toppra move is slowed down until its dense samples stay within this share
+#: of the limits (the rest covers what happens between them).
+LIMIT_SHARE = 0.99
+
+
+class TimingFailed(Exception):
+    """A move could not be time-parameterised (why says what)."""
+
+
+@dataclass(frozen=True)
+class TimedMove:
+    """A timed rest-to-rest move of some joints.
+
+    Attributes:
+        t: (K,) times from the start of the move [s] (t[0] = 0, t[-1] = duration).
+        q, qd, qdd: (K, n) positions [rad], velocities [rad/s], accelerations [rad/s^2].
+        method: ``toppra``, ``ruckig`` or ``still`` (no motion).
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    method: str
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+
+def _dedupe(waypoints: NDArray[np.float64]) -> NDArray[np.float64]:
+    keep = [0]
+    for i in range(1, len(waypoints)):
+        if np.max(np.abs(waypoints[i] - waypoints[keep[-1]])) > 1e-9:
+            keep.append(i)
+    return waypoints[keep]
+
+
+def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
+              amax: NDArray[np.float64], dt: float = 0.02) -> TimedMove:
+    """Time a move through ``waypoints`` (K, n), at rest at both ends.
+
+    Args:
+        vmax, amax: Per-joint velocity [rad/s] and acceleration [rad/s^2] limits.
+        dt: Spacing of the returned samples [s] (the end is always included).
+    """
+    wp = _dedupe(np.asarray(waypoints, dtype=float))
+    n = wp.shape[1]
+    if len(wp) == 1:
+        z = np.zeros((1, n))
+        return TimedMove(np.zeros(1), wp.copy(), z, z.copy(), "still")
+    if len(wp) == 2:
+        return _ruckig(wp[0], wp[1], vmax, amax, dt)
+    return _toppra(wp, vmax, amax, dt)
+
+
+def _ruckig(q0, q1, vmax, amax, dt) -> TimedMove:
+    n = len(q0)
+    otg = ruckig.Ruckig(n)
+    inp = ruckig.InputParameter(n)
+    inp.current_position = list(map(float, q0))
+    inp.target_position = list(map(float, q1))
+    inp.current_velocity = inp.current_acceleration = [0.0] * n
+    inp.target_velocity = inp.target_acceleration = [0.0] * n
+    inp.max_velocity = list(map(float, vmax))
+    inp.max_acceleration = list(map(float, amax))
+    inp.max_jerk = [float(a) * JERK_PER_ACCEL for a in amax]
+    inp.synchronization = ruckig.Synchronization.Phase
+    traj = ruckig.Trajectory(n)
+    res = otg.calculate(inp, traj)
+    if res not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise TimingFailed(f"ruckig: {res}")
+    T = float(traj.duration)
+    ts = _times(T, dt)
+    q, qd, qdd = (np.array(v) for v in zip(*(traj.at_time(float(t)) for t in ts), strict=True))
+    return TimedMove(ts, q, qd, qdd, "ruckig")
+
+
+def _times(T: float, dt: float) -> NDArray[np.float64]:
+    k = max(1, math.ceil(T / dt - 1e-9))
+    return np.linspace(0.0, T, k + 1)
+
+
+def _toppra(wp, vmax, amax, dt) -> TimedMove:
+    seg = np.linalg.norm(np.diff(wp, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s /= s[-1]
+    path = ta.SplineInterpolator(s, wp, bc_type="clamped")
+    grid = np.linspace(0.0, 1.0, max(100, 4 * len(wp)))
+    cons = [tcon.JointVelocityConstraint(np.c_[-vmax, vmax]),
+            tcon.JointAccelerationConstraint(np.c_[-amax, amax])]
+    inst = talgo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    traj = inst.compute_trajectory(0.0, 0.0)
+    if traj is None:
+        raise TimingFailed("toppra found no parameterisation")
+    T = float(traj.duration)
+    dense = _times(T, CHECK_DT)
+    rv = float(np.max(np.abs(traj(dense, 1)) / vmax))
+    ra = float(np.max(np.abs(traj(dense, 2)) / amax))
+    k = max(1.0, rv / LIMIT_SHARE, math.sqrt(ra / LIMIT_SHARE))  # slow it down until it fits
+    ts = _times(T * k, dt)
+    tau = ts / k
+    return TimedMove(ts, traj(tau), traj(tau, 1) / k, traj(tau, 2) / k**2, "toppra")

@@ -1,0 +1,173 @@
+"""Both robots on one clock: the four-arm plan as one timed joint trajectory.
+
+The plan is executed as a sequence of rest-to-rest moves, in the order of the
+plan's actions:
+
+- a master segment moves the master's arm through its samples while the
+  assistant's slider arm follows the slider poses Alg. 1 chose for the same
+  samples: one move over both arms' joints, so the slower arm sets the pace;
+- where Alg. 1 moved the slider between two samples (a transition), the master
+  stops at that sample and the slider arm moves alone, then the master goes on;
+- the free hand's moves to and from the cable (CableHold, CableRelease) run
+  while the master and the slider stand still.
+
+Every move is timed by :func:`tamp_tether.timing.parametrize.time_move` under
+the joint velocity and acceleration limits of the URDF. The master-only
+duration (the same master segments timed alone) is reported next to the
+four-arm duration, so the cost of waiting for the assistant is visible.
+
+The plan starts with the slider in the assistant's hand at its first pose
+(the assistant's free arm at its home); how the slider got there is not part
+of the plan.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
+from tamp_tether.task.trajectory import walk
+from tamp_tether.timing.parametrize import TimedMove, time_move
+
+
+@dataclass(frozen=True)
+class TimedPlan:
+    """Attributes:
+    joint_names: All joints of both robots, in the order of ``q``.
+    t: (N,) times [s]; q, qd, qdd: (N, nq) positions, velocities, accelerations.
+    action_times: (start, end) [s] of every action of ``Solution.actions``.
+    duration: Execution time of the four-arm plan [s].
+    master_only: Execution time of the master's segments timed alone [s].
+    moves: Number of rest-to-rest moves.
+    """
+
+    joint_names: tuple[str, ...]
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    action_times: tuple[tuple[float, float], ...]
+    duration: float
+    master_only: float
+    moves: int
+
+
+class _Clock:
+    """Appends timed moves of some joints to one trajectory over all joints."""
+
+    def __init__(self, q0: NDArray[np.float64], vmax, amax, dt: float) -> None:
+        self.q = np.array(q0, dtype=float, copy=True)
+        self.vmax, self.amax, self.dt = vmax, amax, dt
+        self.t_now = 0.0
+        self.ts = [np.zeros(1)]
+        self.qs = [self.q[None, :].copy()]
+        self.qds = [np.zeros((1, len(q0)))]
+        self.qdds = [np.zeros((1, len(q0)))]
+        self.moves = 0
+
+    def move(self, configs: list[NDArray[np.float64]]) -> None:
+        """Move through full configurations (the first is where we are)."""
+        Q = np.array(configs)
+        moving = np.flatnonzero(np.max(np.abs(Q - Q[0]), axis=0) > 1e-9)
+        if len(moving) == 0:
+            return
+        m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt)
+        k = len(m.t) - 1
+        q = np.repeat(self.q[None, :], k, axis=0)
+        q[:, moving] = m.q[1:]
+        qd = np.zeros_like(q)
+        qd[:, moving] = m.qd[1:]
+        qdd = np.zeros_like(q)
+        qdd[:, moving] = m.qdd[1:]
+        self.ts.append(self.t_now + m.t[1:])
+        self.qs.append(q)
+        self.qds.append(qd)
+        self.qdds.append(qdd)
+        self.t_now += m.duration
+        self.q = q[-1].copy()
+        self.q[moving] = Q[-1, moving]  # end exactly on the planned configuration
+        self.moves += 1
+
+
+def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
+    """Time a four-arm (or master-only) plan; samples every ``dt`` seconds within
+    each move (and at each move's end)."""
+    w = sol.world
+    kin = w.kin
+    vmax = np.asarray(kin.velocity_limits, dtype=float)
+    amax = np.asarray(kin.acceleration_limits, dtype=float)
+    task = sol.task
+    master_only = sum(time_move(seg.path, vmax[kin.arms[seg.arm].q_index],
+                                amax[kin.arms[seg.arm].q_index], dt).duration
+                      for a in task.actions for seg in a.segments)
+    plan = sol.assistant
+    q0 = np.array(task.q_start, dtype=float, copy=True)
+    slider_idx = None
+    steps_at: dict[int, list] = defaultdict(list)
+    if plan is not None:
+        slider_idx = kin.arms[plan.grasp.arm].q_index
+        for st in plan.steps:
+            steps_at[st.sample].append(st)  # transitions first, then the sample's own
+        q0[slider_idx] = steps_at[0][-1].q_arm
+    clock = _Clock(q0, vmax, amax, dt)
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    by_action: dict[int, list] = defaultdict(list)
+    for s in samples:
+        by_action[s.action].append(s)
+    master_index = {id(a): i for i, a in enumerate(task.actions)}
+    times = []
+    for a in sol.actions:
+        t0 = clock.t_now
+        ti = master_index.get(id(a))
+        if ti is None:  # the assistant's free hand (tension hold): the others wait
+            for seg in a.segments:
+                idx = kin.arms[seg.arm].q_index
+                configs = []
+                for row in seg.path:
+                    c = clock.q.copy()
+                    c[idx] = row
+                    configs.append(c)
+                clock.move([clock.q.copy(), *configs])
+        else:
+            _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin)
+        times.append((t0, clock.t_now))
+    return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
+                     np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), clock.t_now,
+                     master_only, clock.moves)
+
+
+def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin) -> None:
+    """The master's samples of one action, segment by segment, with the slider."""
+    by_segment: dict[int, list] = defaultdict(list)
+    for s in samples:
+        by_segment[s.segment].append(s)
+    for si, seg_samples in by_segment.items():
+        midx = kin.arms[action.segments[si].arm].q_index
+        configs = [clock.q.copy()]
+        for s in seg_samples:
+            c = configs[-1].copy()
+            c[midx] = s.q[midx]
+            steps = steps_at.get(s.index, [])
+            trans = [st for st in steps if st.transition]
+            if trans:
+                # the master arrives with the slider where it was, stops, the slider moves
+                configs.append(c)
+                clock.move(configs)
+                slider = [clock.q.copy()]
+                for st in [*trans, steps[-1]]:
+                    cs = slider[-1].copy()
+                    cs[slider_idx] = st.q_arm
+                    slider.append(cs)
+                clock.move(slider)
+                configs = [clock.q.copy()]
+                continue
+            if slider_idx is not None and steps:
+                c[slider_idx] = steps[-1].q_arm
+            configs.append(c)
+        clock.move(configs)
+
