@@ -78,6 +78,12 @@ def _cmd_schema(args: argparse.Namespace) -> int:
     from tamp_tether.scenario.convert import json_schema
     from tamp_tether.scenario.schema import Scenario
 
+    if args.plan:
+        from tamp_tether.export.plan_schema import PLAN_SCHEMA
+
+        print(json.dumps(PLAN_SCHEMA, indent=2))
+        return EXIT_OK
+
     schema = json_schema(Scenario)
     schema["title"] = "tamp-tether scenario (schema_version 1)"
     print(json.dumps(schema, indent=2))
@@ -108,7 +114,9 @@ def build_parser() -> argparse.ArgumentParser:
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
     gd.set_defaults(func=_cmd_gadgets)
 
-    s = sub.add_parser("schema", help="print the JSON Schema of the scenario format")
+    s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
+                       "(--plan: of the plan file)")
+    s.add_argument("--plan", action="store_true", help="the plan file's schema instead")
     s.set_defaults(func=_cmd_schema)
     return p
 

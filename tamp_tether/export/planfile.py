@@ -1,4 +1,7 @@
-"""The plan file (JSON): actions with their joint waypoints, status, metrics.
+"""The plan file (JSON, ``tamp-tether-plan/1``; ``docs/plan-format.md`` and
+``tamp-tether schema --plan``): actions with their times and joint waypoints,
+one timed trajectory per robot, the tool pose and the cable per sample, the
+gadget's events, metrics.
 
 Written to a temporary file in the target folder and renamed, so a reader never
 sees half a plan.
@@ -9,16 +12,32 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from tamp_tether import __version__
-from tamp_tether.solve import Solution
+from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
+from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import TimedPlan
 
-FORMAT = "tamp-tether-plan/0"  # becomes /1 with the timed trajectory (issue: timing)
+FORMAT = "tamp-tether-plan/1"
+#: Distributions whose versions a plan records.
+PACKAGES = ("tamp-tether", "tamp-tether-balancer", "pin", "coal", "placo", "ompl", "toppra",
+            "ruckig", "numpy")
+
+
+def package_versions() -> dict[str, str | None]:
+    out: dict[str, str | None] = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def _r(x: float) -> float:
@@ -43,6 +62,49 @@ def trajectories(timed: TimedPlan, kin) -> dict[str, Any]:
             } for k, t in enumerate(timed.t)],
         }
     return out
+
+
+def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
+    """Per master sample: time, tool pose, who holds it, the cable polyline."""
+    w = sol.world
+    gadget = load_gadget(sol.scenario.gadget.type, dict(sol.scenario.gadget.params),
+                         sol.scenario.source)
+    own = {}
+    if sol.assistant is not None:
+        own = {st.sample: st.cable for st in sol.assistant.steps if not st.transition}
+    out = []
+    for s in walk(w, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
+                  sol.task.grasps, max_step=AMS_SAMPLE_STEP):
+        cable = own.get(s.index)
+        if cable is None:  # master alone: the straight cable to the source
+            hands = {a: w.kin.tcp_pose(s.q, a) for a in w.arms_of("assistant")}
+            cable = np.array([(s.T_world_tool @ w.tool.T_tool_attach)[:3, 3],
+                              gadget.source(hands)])
+        out.append({
+            "index": s.index,
+            "action": s.action,
+            "time": None if timed is None else _r(timed.sample_times[s.index]),
+            "T_world_tool": np.round(s.T_world_tool, 6).tolist(),
+            "holders": sorted(s.holders),
+            "cable": np.round(cable, 6).tolist(),
+        })
+    return out
+
+
+def _events(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
+    """The gadget's events: the tension holds (grab and let go of the cable)."""
+    out = []
+    index = {id(a): i for i, a in enumerate(sol.actions)}
+    for h in sol.holds:
+        for kind, act in (("cable_hold", h.hold), ("cable_release", h.release)):
+            if act is None:
+                continue
+            i = index[id(act)]
+            t = None if timed is None else _r(timed.action_times[i][1 if kind == "cable_hold"
+                                                                   else 0])
+            out.append({"kind": kind, "action": i, "time": t, "arm": act.arm,
+                        "point": np.round(h.point, 6).tolist()})
+    return sorted(out, key=lambda e: e["action"])
 
 
 def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any]:
@@ -70,6 +132,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
     return {
         "format": FORMAT,
         "tamp_tether_version": __version__,
+        "package_versions": package_versions(),
         "scenario": {"name": sol.scenario.name, "file": sol.scenario.source,
                      "content_hash": sol.scenario.content_hash},
         "method": sol.method,
@@ -111,6 +174,10 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "slider_grasps_tried": sol.assistant.grasps_tried,
         },
         "trajectories": None if timed is None else trajectories(timed, kin),
+        "samples": _samples(sol, timed),
+        "gadget": {"type": sol.scenario.gadget.type,
+                   "params": {k: v for k, v in sol.scenario.gadget.params.items()},
+                   "events": _events(sol, timed)},
         "metrics": {
             "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},
             "execution_duration": None if timed is None else _r(timed.duration),

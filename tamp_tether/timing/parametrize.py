@@ -44,6 +44,8 @@ class TimedMove:
         t: (K,) times from the start of the move [s] (t[0] = 0, t[-1] = duration).
         q, qd, qdd: (K, n) positions [rad], velocities [rad/s], accelerations [rad/s^2].
         method: ``toppra``, ``ruckig`` or ``still`` (no motion).
+        waypoint_times: (W,) when the move passes each of the waypoints it was given
+            (nearest point of a 2 ms resampling) [s].
     """
 
     t: NDArray[np.float64]
@@ -51,18 +53,22 @@ class TimedMove:
     qd: NDArray[np.float64]
     qdd: NDArray[np.float64]
     method: str
+    waypoint_times: NDArray[np.float64]
 
     @property
     def duration(self) -> float:
         return float(self.t[-1])
 
 
-def _dedupe(waypoints: NDArray[np.float64]) -> NDArray[np.float64]:
+def _dedupe(waypoints: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[int]]:
+    """Waypoints without repeats, and for each given waypoint its index among them."""
     keep = [0]
+    where = [0]
     for i in range(1, len(waypoints)):
         if np.max(np.abs(waypoints[i] - waypoints[keep[-1]])) > 1e-9:
             keep.append(i)
-    return waypoints[keep]
+        where.append(len(keep) - 1)
+    return waypoints[keep], where
 
 
 def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
@@ -73,14 +79,16 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
         vmax, amax: Per-joint velocity [rad/s] and acceleration [rad/s^2] limits.
         dt: Spacing of the returned samples [s] (the end is always included).
     """
-    wp = _dedupe(np.asarray(waypoints, dtype=float))
+    wp, where = _dedupe(np.asarray(waypoints, dtype=float))
     n = wp.shape[1]
     if len(wp) == 1:
         z = np.zeros((1, n))
-        return TimedMove(np.zeros(1), wp.copy(), z, z.copy(), "still")
+        return TimedMove(np.zeros(1), wp.copy(), z, z.copy(), "still", np.zeros(len(where)))
     if len(wp) == 2:
-        return _ruckig(wp[0], wp[1], vmax, amax, dt)
-    return _toppra(wp, vmax, amax, dt)
+        m, wt = _ruckig(wp[0], wp[1], vmax, amax, dt)
+    else:
+        m, wt = _toppra(wp, vmax, amax, dt)
+    return TimedMove(m.t, m.q, m.qd, m.qdd, m.method, wt[np.array(where)])
 
 
 def _ruckig(q0, q1, vmax, amax, dt) -> TimedMove:
@@ -102,7 +110,7 @@ def _ruckig(q0, q1, vmax, amax, dt) -> TimedMove:
     T = float(traj.duration)
     ts = _times(T, dt)
     q, qd, qdd = (np.array(v) for v in zip(*(traj.at_time(float(t)) for t in ts), strict=True))
-    return TimedMove(ts, q, qd, qdd, "ruckig")
+    return TimedMove(ts, q, qd, qdd, "ruckig", np.zeros(0)), np.array([0.0, T])
 
 
 def _times(T: float, dt: float) -> NDArray[np.float64]:
@@ -129,4 +137,13 @@ def _toppra(wp, vmax, amax, dt) -> TimedMove:
     k = max(1.0, rv / LIMIT_SHARE, math.sqrt(ra / LIMIT_SHARE))  # slow it down until it fits
     ts = _times(T * k, dt)
     tau = ts / k
-    return TimedMove(ts, traj(tau), traj(tau, 1) / k, traj(tau, 2) / k**2, "toppra")
+    # when each waypoint is passed: nearest dense sample, searching forwards
+    qs = traj(dense)
+    wt, j = [], 0
+    for w in wp:
+        d = np.linalg.norm(qs[j:] - w, axis=1)
+        j += int(np.argmin(d[: max(1, len(d))]))
+        wt.append(dense[j] * k)
+    wt[0], wt[-1] = 0.0, T * k
+    move = TimedMove(ts, traj(tau), traj(tau, 1) / k, traj(tau, 2) / k**2, "toppra", np.zeros(0))
+    return move, np.array(wt)

@@ -40,6 +40,8 @@ class TimedPlan:
     joint_names: All joints of both robots, in the order of ``q``.
     t: (N,) times [s]; q, qd, qdd: (N, nq) positions, velocities, accelerations.
     action_times: (start, end) [s] of every action of ``Solution.actions``.
+    sample_times: When the master reaches each of its samples (``walk`` with the
+        AMS step, the samples Alg. 1 planned for) [s].
     duration: Execution time of the four-arm plan [s].
     master_only: Execution time of the master's segments timed alone [s].
     moves: Number of rest-to-rest moves.
@@ -51,6 +53,7 @@ class TimedPlan:
     qd: NDArray[np.float64]
     qdd: NDArray[np.float64]
     action_times: tuple[tuple[float, float], ...]
+    sample_times: NDArray[np.float64]
     duration: float
     master_only: float
     moves: int
@@ -69,13 +72,15 @@ class _Clock:
         self.qdds = [np.zeros((1, len(q0)))]
         self.moves = 0
 
-    def move(self, configs: list[NDArray[np.float64]]) -> None:
-        """Move through full configurations (the first is where we are)."""
+    def move(self, configs: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+        """Move through full configurations (the first is where we are); returns the
+        time at which each of them is reached."""
         Q = np.array(configs)
         moving = np.flatnonzero(np.max(np.abs(Q - Q[0]), axis=0) > 1e-9)
         if len(moving) == 0:
-            return
+            return np.full(len(configs), self.t_now)
         m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt)
+        reached = self.t_now + m.waypoint_times
         k = len(m.t) - 1
         q = np.repeat(self.q[None, :], k, axis=0)
         q[:, moving] = m.q[1:]
@@ -91,6 +96,7 @@ class _Clock:
         self.q = q[-1].copy()
         self.q[moving] = Q[-1, moving]  # end exactly on the planned configuration
         self.moves += 1
+        return reached
 
 
 def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
@@ -120,6 +126,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     for s in samples:
         by_action[s.action].append(s)
     master_index = {id(a): i for i, a in enumerate(task.actions)}
+    sample_times = np.zeros(len(samples))
     times = []
     for a in sol.actions:
         t0 = clock.t_now
@@ -134,21 +141,24 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                     configs.append(c)
                 clock.move([clock.q.copy(), *configs])
         else:
-            _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin)
+            _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin, sample_times)
         times.append((t0, clock.t_now))
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
-                     np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), clock.t_now,
-                     master_only, clock.moves)
+                     np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), sample_times,
+                     clock.t_now, master_only, clock.moves)
 
 
-def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin) -> None:
-    """The master's samples of one action, segment by segment, with the slider."""
+def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
+                   sample_times: NDArray[np.float64]) -> None:
+    """The master's samples of one action, segment by segment, with the slider;
+    fills in when each sample is reached."""
     by_segment: dict[int, list] = defaultdict(list)
     for s in samples:
         by_segment[s.segment].append(s)
     for si, seg_samples in by_segment.items():
         midx = kin.arms[action.segments[si].arm].q_index
         configs = [clock.q.copy()]
+        pending: list[int] = []  # samples in ``configs`` (after its first entry)
         for s in seg_samples:
             c = configs[-1].copy()
             c[midx] = s.q[midx]
@@ -157,7 +167,8 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin) ->
             if trans:
                 # the master arrives with the slider where it was, stops, the slider moves
                 configs.append(c)
-                clock.move(configs)
+                pending.append(s.index)
+                _flush(clock, configs, pending, sample_times)
                 slider = [clock.q.copy()]
                 for st in [*trans, steps[-1]]:
                     cs = slider[-1].copy()
@@ -169,5 +180,14 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin) ->
             if slider_idx is not None and steps:
                 c[slider_idx] = steps[-1].q_arm
             configs.append(c)
-        clock.move(configs)
+            pending.append(s.index)
+        _flush(clock, configs, pending, sample_times)
+
+
+def _flush(clock: _Clock, configs, pending: list[int], sample_times) -> None:
+    """Time the move through ``configs``; note when its samples are reached."""
+    reached = clock.move(configs)
+    for j, k in enumerate(pending):
+        sample_times[k] = reached[j + 1]
+    pending.clear()
 

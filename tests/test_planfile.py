@@ -1,0 +1,69 @@
+"""The plan file: round trip through its JSON Schema, times that agree."""
+
+import itertools
+import json
+
+import jsonschema
+import numpy as np
+import pytest
+
+from conftest import TASKS
+from tamp_tether.cli import main
+from tamp_tether.export.plan_schema import PLAN_SCHEMA
+from tamp_tether.export.planfile import FORMAT, write_plan
+from tamp_tether.timing.schedule import time_plan
+
+
+@pytest.fixture(scope="module")
+def plan_iii(solutions, tmp_path_factory):
+    sol = solutions["iii"]
+    path = write_plan(sol, tmp_path_factory.mktemp("plan") / "iii.json", time_plan(sol))
+    return sol, json.loads(path.read_text())
+
+
+def test_four_arm_plan_file_matches_its_schema(plan_iii):
+    _, plan = plan_iii
+    jsonschema.validate(plan, PLAN_SCHEMA)
+    assert plan["format"] == FORMAT and plan["status"] == "success"
+    assert plan["package_versions"]["placo"] and plan["package_versions"]["tamp-tether"]
+    # a broken file does not pass
+    bad = json.loads(json.dumps(plan))
+    bad["trajectories"]["master"]["points"][0]["positions"] = "zero"
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, PLAN_SCHEMA)
+
+
+def test_times_in_the_plan_file_agree(plan_iii):
+    sol, plan = plan_iii
+    actions = plan["actions"]
+    assert [a["kind"] for a in actions] == [a.kind for a in sol.actions]
+    for a, b in itertools.pairwise(actions):
+        assert a["end_time"] == pytest.approx(b["start_time"], abs=1e-6)
+    times = [s["time"] for s in plan["samples"]]
+    assert np.all(np.diff(times) >= -1e-6), "samples are reached in order"
+    master_idx = [i for i, a in enumerate(sol.actions) if a in sol.task.actions]
+    for s in plan["samples"]:  # each sample lies within its master action's time
+        a = actions[master_idx[s["action"]]]
+        assert a["start_time"] - 1e-6 <= s["time"] <= a["end_time"] + 1e-6
+    for robot, traj in plan["trajectories"].items():
+        t = [p["time_from_start"] for p in traj["points"]]
+        assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(
+            plan["metrics"]["execution_duration"], abs=1e-5), robot
+        assert len(traj["joint_names"]) == len(traj["points"][0]["positions"])
+        assert not any("/" in n for n in traj["joint_names"])  # the controller's names
+    holds = [e for e in plan["gadget"]["events"] if e["kind"] == "cable_hold"]
+    assert len(holds) == sum(a.kind == "cable_hold" for a in sol.actions) > 0
+
+
+def test_cli_plan_schema_is_the_one_the_file_follows(capsys):
+    assert main(["schema", "--plan"]) == 0
+    assert json.loads(capsys.readouterr().out)["title"].endswith(FORMAT + ")")
+
+
+def test_master_only_plan_file_matches_the_schema(tmp_path):
+    out = tmp_path / "tms.json"
+    assert main(["solve", str(TASKS["iii"]), "--method", "tms", "--out", str(out)]) == 0
+    plan = json.loads(out.read_text())
+    jsonschema.validate(plan, PLAN_SCHEMA)
+    assert plan["assistant"] is None and plan["status"] == "cable_collision"
+    assert all(len(s["cable"]) == 2 for s in plan["samples"])  # the straight cable
