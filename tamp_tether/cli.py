@@ -35,11 +35,13 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from tamp_tether.scenario import load_scenario
     from tamp_tether.solve import SolveOptions, solve
     from tamp_tether.timing.schedule import time_plan
+    from tamp_tether.validate import load_plan, validate_plan
 
     scenario = load_scenario(args.scenario)
     sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
     timed = time_plan(sol)
     out = write_plan(sol, args.out or f"{scenario.name}.plan.json", timed)
+    report = validate_plan(scenario, load_plan(out), str(out))
     t = sol.timings
     print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")
     print(f"plan: {len(sol.actions)} actions, {sol.n_handovers} handovers, "
@@ -59,8 +61,31 @@ def _cmd_solve(args: argparse.Namespace) -> int:
               f"tried), {len(a.steps)} slider steps, {a.reused} reused; free hand "
               f"{a.free_arm}: {sol.n_holds} cable holds; master replanned {sol.feedback} "
               f"times for it")
+    if report.ok:
+        print(f"validation: no violation ({report.samples} samples re-checked)")
+    else:
+        print(f"validation: {len(report.violations)} violations; first ones:")
+        for line in report.summary(limit=5):
+            print("  " + line)
     print(f"status: {sol.status}; plan written to {out}")
-    return EXIT_OK
+    # a plan that claims success but fails the independent re-check is not one
+    return EXIT_INFEASIBLE if sol.status == "success" and not report.ok else EXIT_OK
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from tamp_tether.scenario import load_scenario
+    from tamp_tether.validate import load_plan, validate_plan
+
+    scenario = load_scenario(args.scenario)
+    report = validate_plan(scenario, load_plan(args.plan), args.plan)
+    if report.ok:
+        print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "
+              "no violation")
+        return EXIT_OK
+    print(f"INVALID: {len(report.violations)} violations in {report.samples} samples")
+    for line in report.summary(limit=args.max_lines):
+        print("  " + line)
+    return EXIT_INFEASIBLE
 
 
 def _cmd_gadgets(args: argparse.Namespace) -> int:
@@ -114,6 +139,12 @@ def build_parser() -> argparse.ArgumentParser:
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
     gd.set_defaults(func=_cmd_gadgets)
 
+    s = sub.add_parser("validate", help="re-check a plan file with the world model only")
+    s.add_argument("scenario", help="the scenario the plan was made for")
+    s.add_argument("plan", help="the plan file (JSON)")
+    s.add_argument("--max-lines", type=int, default=50,
+                   help="violation runs to print (default 50)")
+    s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
                        "(--plan: of the plan file)")
     s.add_argument("--plan", action="store_true", help="the plan file's schema instead")

@@ -163,8 +163,9 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             except (MotionFailed, CartesianFailed) as exc:
                 raise HoldFailed(f"letting go of the cable after action {win.last}: {exc}",
                                  win.last) from None
-            release = CableRelease(free, segments=(Segment("depart", free, back, end.holders),
-                                                   Segment("free", free, home, end.holders)))
+            holders = _holders_after(actions[win.last])
+            release = CableRelease(free, segments=(Segment("depart", free, back, holders),
+                                                   Segment("free", free, home, holders)))
         out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy()))
     return out
 
@@ -244,6 +245,15 @@ def hold_grips(ams: AMSPlanner, grasp: SliderGrasp, free: str, start: Sample,
                 why["no collision-free pre-hold pose"] += 1
                 continue
             yield res.q, T, pre.q
+
+
+def _holders_after(action: Action) -> frozenset[str]:
+    """The master arms holding the tool once ``action`` (a window's last) is done."""
+    if isinstance(action, Pick):
+        return frozenset({action.arm})
+    if isinstance(action, Regrasp):
+        return frozenset({action.to_arm})
+    return frozenset()
 
 
 def _collision_free_ik(w, q, target, arm: str, scene, rng, why: Counter, tries: int = 8):

@@ -24,12 +24,14 @@ def _obj(props: dict[str, Any], required: list[str] | None = None,
 
 
 _SEGMENT = _obj({
+    "start_time": _NUM,
+    "end_time": _NUM,
     "kind": {"enum": ["free", "approach", "depart", "carry", "lift", "lower"]},
     "arm": {"type": "string"},
     "joints": _STRS,
     "holding": _STRS,
     "waypoints": {"type": "array", "items": _NUMS},
-})
+}, required=["kind", "arm", "joints", "holding", "waypoints"])
 
 _ACTION = {
     "type": "object",

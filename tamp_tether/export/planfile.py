@@ -121,12 +121,14 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             **fields,
             **times,
             "segments": [{
+                **({} if timed is None else {"start_time": _r(timed.segment_times[i][j][0]),
+                                             "end_time": _r(timed.segment_times[i][j][1])}),
                 "kind": s.kind,
                 "arm": s.arm,
                 "joints": list(kin.arms[s.arm].joints),
                 "holding": sorted(s.holding),
                 "waypoints": [[round(float(v), 6) for v in row] for row in s.path],
-            } for s in a.segments],
+            } for j, s in enumerate(a.segments)],
         })
     v = sol.cable
     return {

@@ -11,6 +11,7 @@ synchronisation so that it stays on the straight line in joint space.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -27,6 +28,8 @@ ta.setup_logging("WARNING")
 JERK_PER_ACCEL = 10.0
 #: Resolution [s] of the dense check of the limits.
 CHECK_DT = 0.002
+#: Interior waypoints closer than this to a joint limit are pulled in to it [rad].
+LIMIT_PULL = 0.005
 #: A toppra move is slowed down until its dense samples stay within this share
 #: of the limits (the rest covers what happens between them).
 LIMIT_SHARE = 0.99
@@ -72,12 +75,17 @@ def _dedupe(waypoints: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[i
 
 
 def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
-              amax: NDArray[np.float64], dt: float = 0.02) -> TimedMove:
+              amax: NDArray[np.float64], dt: float = 0.02,
+              lower: NDArray[np.float64] | None = None,
+              upper: NDArray[np.float64] | None = None) -> TimedMove:
     """Time a move through ``waypoints`` (K, n), at rest at both ends.
 
     Args:
         vmax, amax: Per-joint velocity [rad/s] and acceleration [rad/s^2] limits.
         dt: Spacing of the returned samples [s] (the end is always included).
+        lower, upper: Joint position limits [rad]: where the spline through the
+            waypoints would leave them (waypoints on a limit), the move stops at
+            every waypoint instead (straight ruckig pieces stay inside).
     """
     wp, where = _dedupe(np.asarray(waypoints, dtype=float))
     n = wp.shape[1]
@@ -87,8 +95,35 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
     if len(wp) == 2:
         m, wt = _ruckig(wp[0], wp[1], vmax, amax, dt)
     else:
-        m, wt = _toppra(wp, vmax, amax, dt)
+        inner = wp
+        if lower is not None and upper is not None:
+            # interior waypoints on a limit (IK clamps there) move a hair inside, so
+            # the spline through them does not overshoot it
+            inner = wp.copy()
+            inner[1:-1] = np.clip(wp[1:-1], lower + LIMIT_PULL, upper - LIMIT_PULL)
+        m, wt = _toppra(inner, vmax, amax, dt)
+        if lower is not None and upper is not None and (
+                np.any(m.q < lower - 1e-9) or np.any(m.q > upper + 1e-9)):
+            m, wt = _stop_and_go(wp, vmax, amax, dt)
     return TimedMove(m.t, m.q, m.qd, m.qdd, m.method, wt[np.array(where)])
+
+
+def _stop_and_go(wp, vmax, amax, dt):
+    """Rest-to-rest straight pieces between consecutive waypoints."""
+    ts, qs, qds, qdds, wt = [np.zeros(1)], [wp[:1]], [np.zeros((1, wp.shape[1]))], \
+        [np.zeros((1, wp.shape[1]))], [0.0]
+    t0 = 0.0
+    for a, b in itertools.pairwise(wp):
+        m, _ = _ruckig(a, b, vmax, amax, dt)
+        ts.append(t0 + m.t[1:])
+        qs.append(m.q[1:])
+        qds.append(m.qd[1:])
+        qdds.append(m.qdd[1:])
+        t0 += m.duration
+        wt.append(t0)
+    move = TimedMove(np.concatenate(ts), np.vstack(qs), np.vstack(qds), np.vstack(qdds),
+                     "ruckig", np.zeros(0))
+    return move, np.array(wt)
 
 
 def _ruckig(q0, q1, vmax, amax, dt) -> TimedMove:
@@ -135,8 +170,14 @@ def _toppra(wp, vmax, amax, dt) -> TimedMove:
     rv = float(np.max(np.abs(traj(dense, 1)) / vmax))
     ra = float(np.max(np.abs(traj(dense, 2)) / amax))
     k = max(1.0, rv / LIMIT_SHARE, math.sqrt(ra / LIMIT_SHARE))  # slow it down until it fits
-    ts = _times(T * k, dt)
-    tau = ts / k
+    for _ in range(3):  # the returned samples must fit too
+        ts = _times(T * k, dt)
+        tau = ts / k
+        rv = float(np.max(np.abs(traj(tau, 1)) / vmax)) / k
+        ra = float(np.max(np.abs(traj(tau, 2)) / amax)) / k**2
+        if rv <= LIMIT_SHARE and ra <= LIMIT_SHARE:
+            break
+        k *= max(rv / LIMIT_SHARE, math.sqrt(ra / LIMIT_SHARE))
     # when each waypoint is passed: nearest dense sample, searching forwards
     qs = traj(dense)
     wt, j = [], 0

@@ -40,6 +40,7 @@ class TimedPlan:
     joint_names: All joints of both robots, in the order of ``q``.
     t: (N,) times [s]; q, qd, qdd: (N, nq) positions, velocities, accelerations.
     action_times: (start, end) [s] of every action of ``Solution.actions``.
+    segment_times: (start, end) [s] of every segment, per action.
     sample_times: When the master reaches each of its samples (``walk`` with the
         AMS step, the samples Alg. 1 planned for) [s].
     duration: Execution time of the four-arm plan [s].
@@ -53,6 +54,7 @@ class TimedPlan:
     qd: NDArray[np.float64]
     qdd: NDArray[np.float64]
     action_times: tuple[tuple[float, float], ...]
+    segment_times: tuple[tuple[tuple[float, float], ...], ...]
     sample_times: NDArray[np.float64]
     duration: float
     master_only: float
@@ -62,9 +64,10 @@ class TimedPlan:
 class _Clock:
     """Appends timed moves of some joints to one trajectory over all joints."""
 
-    def __init__(self, q0: NDArray[np.float64], vmax, amax, dt: float) -> None:
+    def __init__(self, q0: NDArray[np.float64], vmax, amax, lower, upper, dt: float) -> None:
         self.q = np.array(q0, dtype=float, copy=True)
         self.vmax, self.amax, self.dt = vmax, amax, dt
+        self.lower, self.upper = lower, upper
         self.t_now = 0.0
         self.ts = [np.zeros(1)]
         self.qs = [self.q[None, :].copy()]
@@ -79,7 +82,8 @@ class _Clock:
         moving = np.flatnonzero(np.max(np.abs(Q - Q[0]), axis=0) > 1e-9)
         if len(moving) == 0:
             return np.full(len(configs), self.t_now)
-        m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt)
+        m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt,
+                                 self.lower[moving], self.upper[moving])
         reached = self.t_now + m.waypoint_times
         k = len(m.t) - 1
         q = np.repeat(self.q[None, :], k, axis=0)
@@ -119,7 +123,8 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
         for st in plan.steps:
             steps_at[st.sample].append(st)  # transitions first, then the sample's own
         q0[slider_idx] = steps_at[0][-1].q_arm
-    clock = _Clock(q0, vmax, amax, dt)
+    clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
+                   dt)
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
     by_action: dict[int, list] = defaultdict(list)
@@ -128,11 +133,14 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     master_index = {id(a): i for i, a in enumerate(task.actions)}
     sample_times = np.zeros(len(samples))
     times = []
+    seg_times = []
     for a in sol.actions:
         t0 = clock.t_now
         ti = master_index.get(id(a))
+        st: list[tuple[float, float]] = []
         if ti is None:  # the assistant's free hand (tension hold): the others wait
             for seg in a.segments:
+                ts = clock.t_now
                 idx = kin.arms[seg.arm].q_index
                 configs = []
                 for row in seg.path:
@@ -140,22 +148,28 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                     c[idx] = row
                     configs.append(c)
                 clock.move([clock.q.copy(), *configs])
+                st.append((ts, clock.t_now))
         else:
-            _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin, sample_times)
+            st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
+                                sample_times)
         times.append((t0, clock.t_now))
+        seg_times.append(tuple(st))
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
-                     np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), sample_times,
+                     np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
+                     sample_times,
                      clock.t_now, master_only, clock.moves)
 
 
 def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
-                   sample_times: NDArray[np.float64]) -> None:
+                   sample_times: NDArray[np.float64]) -> list[tuple[float, float]]:
     """The master's samples of one action, segment by segment, with the slider;
-    fills in when each sample is reached."""
+    fills in when each sample is reached; returns each segment's (start, end)."""
     by_segment: dict[int, list] = defaultdict(list)
     for s in samples:
         by_segment[s.segment].append(s)
+    seg_times = []
     for si, seg_samples in by_segment.items():
+        t_seg = clock.t_now
         midx = kin.arms[action.segments[si].arm].q_index
         configs = [clock.q.copy()]
         pending: list[int] = []  # samples in ``configs`` (after its first entry)
@@ -182,6 +196,8 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
             configs.append(c)
             pending.append(s.index)
         _flush(clock, configs, pending, sample_times)
+        seg_times.append((t_seg, clock.t_now))
+    return seg_times
 
 
 def _flush(clock: _Clock, configs, pending: list[int], sample_times) -> None:

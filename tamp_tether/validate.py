@@ -1,0 +1,334 @@
+"""Re-check a plan file with the world model only (``tamp-tether validate``).
+
+Nothing of the planner is used: the validator reads the scenario (to build the
+world and the gadget) and the plan file, re-samples the timed trajectories in
+steps of at most 10 ms, and from the robots' joints alone works out where the
+tool is (the hand that the plan says holds it, with its grasp; where it was
+left while it rests), where the slider is (the slider hand's TCP), and where
+the cable runs (tool attach point → slider → gadget source). It reports:
+
+- joint position, velocity and acceleration limits (1 % allowance on the
+  latter two; velocities also from the positions' finite differences);
+- collisions of the robots with each other and with the table and obstacles,
+  of the tool, of the slider and of both cable segments with everything;
+- the cable constraints: bend at the tool and at the slider within the limit,
+  tool-slider distance at most omega + tolerance, the slider upright in its hand;
+- grasp continuity: the tool only moves with a hand that holds it, a hand that
+  takes it takes it where it is (no jump between hands or off the table);
+- the tension invariant of a gadget with the ``tension_hold`` policy: the tool
+  is never let go without a cable hold, and the holding hand is on the slider →
+  source segment;
+- the gadget's own constraints (``check_shape``) on every cable.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
+from tamp_tether.errors import ScenarioError
+from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.geometry import inv, pose_error, trim_segment
+from tamp_tether.scenario.schema import Scenario
+from tamp_tether.world.collision import Attached, Scene
+from tamp_tether.world.world import World, build_world
+
+#: Largest re-sampling step [s].
+STEP = 0.01
+LIMIT = 1.01
+#: A hand that takes the tool must be this close to where the tool is [m, rad].
+GRASP_POS, GRASP_ROT = 2e-3, 1e-2
+#: The planner bounds |s - t| at its samples; between them it may grow this much [m].
+DIST_SLACK = 0.01
+#: The hand holding the cable must be this close to the slider -> source segment [m].
+HOLD_DIST = 0.01
+
+
+@dataclass(frozen=True)
+class Violation:
+    """Attributes: t: time [s]; what: the check that failed; detail: bodies, values."""
+
+    t: float
+    what: str
+    detail: str = ""
+
+    def __str__(self) -> str:
+        return f"t = {self.t:8.3f} s  {self.what}" + (f": {self.detail}" if self.detail else "")
+
+
+@dataclass(frozen=True)
+class Report:
+    violations: tuple[Violation, ...]
+    samples: int
+    duration: float
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def summary(self, limit: int = 50) -> list[str]:
+        """One line per violation run (the same check and detail in consecutive samples)."""
+        runs: list[tuple[Violation, float, int]] = []
+        for v in self.violations:
+            if runs and runs[-1][0].what == v.what and runs[-1][0].detail == v.detail:
+                first, _, n = runs[-1]
+                runs[-1] = (first, v.t, n + 1)
+            else:
+                runs.append((v, v.t, 1))
+        out = []
+        for first, last, n in runs[:limit]:
+            span = f"t = {first.t:.3f}" + (f"–{last:.3f}" if n > 1 else "") + " s"
+            out.append(f"{span}  {first.what}" + (f": {first.detail}" if first.detail else "")
+                       + (f" ({n} samples)" if n > 1 else ""))
+        if len(runs) > limit:
+            out.append(f"... and {len(runs) - limit} more")
+        return out
+
+
+def load_plan(path: str | Path) -> dict:
+    p = Path(path)
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(str(p), "(file)", "an existing plan file", "no such file") from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(str(p), "(file)", "a JSON plan file", f"invalid JSON ({exc.msg})"
+                            ) from None
+    if not isinstance(data, dict) or data.get("format") != "tamp-tether-plan/1":
+        raise ScenarioError(str(p), "format", "tamp-tether-plan/1",
+                            repr(data.get("format") if isinstance(data, dict) else data))
+    return data
+
+
+class _Timeline:
+    """The plan's trajectories as q(t) over the world's joints (linear in between)."""
+
+    def __init__(self, plan: dict, world: World, file: str) -> None:
+        kin = world.kin
+        trajs = plan.get("trajectories") or {}
+        t_ref = None
+        self.q = None
+        cols = {}
+        for robot, tr in trajs.items():
+            t = np.array([p["time_from_start"] for p in tr["points"]])
+            if t_ref is None:
+                t_ref = t
+                self.q = np.repeat(np.asarray(plan["q_start"], float)[None, :], len(t), axis=0)
+                self.qd = np.zeros_like(self.q)
+                self.qdd = np.zeros_like(self.q)
+            elif len(t) != len(t_ref) or np.max(np.abs(t - t_ref)) > 1e-9:
+                raise ScenarioError(file, f"trajectories.{robot}", "the same times for every "
+                                    "robot", "other times")
+            for j, name in enumerate(tr["joint_names"]):
+                full = f"{robot}/{name}"
+                if full not in kin.joint_names:
+                    raise ScenarioError(file, f"trajectories.{robot}.joint_names",
+                                        "joints of the scenario's robots", repr(name))
+                cols[full] = (robot, j)
+            k = [kin.joint_names.index(f"{robot}/{n}") for n in tr["joint_names"]]
+            self.q[:, k] = [p["positions"] for p in tr["points"]]
+            self.qd[:, k] = [p["velocities"] for p in tr["points"]]
+            self.qdd[:, k] = [p["accelerations"] for p in tr["points"]]
+        if t_ref is None:
+            raise ScenarioError(file, "trajectories", "timed trajectories", "none")
+        self.t = t_ref
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        k = int(np.clip(np.searchsorted(self.t, t), 1, len(self.t) - 1))
+        t0, t1 = self.t[k - 1], self.t[k]
+        a = 0.0 if t1 <= t0 else (t - t0) / (t1 - t0)
+        return (1 - a) * self.q[k - 1] + a * self.q[k]
+
+    def times(self) -> NDArray[np.float64]:
+        out = [self.t[:1]]
+        for t0, t1 in itertools.pairwise(self.t):
+            n = max(1, math.ceil((t1 - t0) / STEP - 1e-9))
+            out.append(t0 + (t1 - t0) * np.arange(1, n + 1) / n)
+        return np.concatenate(out)
+
+
+def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
+    """Every violation of the plan, in time order."""
+    world = build_world(scenario)
+    kin = world.kin
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    tl = _Timeline(plan, world, file)
+    out: list[Violation] = []
+    out += _limits(tl, kin)
+    grasps = {g["index"]: np.asarray(g["T_tool_tcp"], float) for g in plan["grasps"]}
+    segs = [(a, s) for a in plan["actions"] for s in a["segments"]]
+    assistant = plan.get("assistant")
+    b = scenario.cable.slider.offset
+    slider_arm = assistant["slider_arm"] if assistant else None
+    free_arm = assistant["free_arm"] if assistant else None
+    T_tcp_box = None
+    if assistant:
+        T_tcp_box = inv(np.asarray(assistant["T_slider_tcp"], float))
+        T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, b / 2])
+    holds = _hold_intervals(plan)
+    tension = "tension_hold" in gadget.policies
+    T_rest = scenario.tool_pose(scenario.task.start)
+    grasp_of: dict[str, int] = {}
+    prev_holders: frozenset[str] = frozenset()
+    T_prev = T_rest
+    si = 0
+    was_held = False
+    on_table = True  # the tool lies on the table (from the start until a lift)
+    for t in tl.times():
+        while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
+            if segs[si][1]["kind"] == "lower":
+                on_table = True
+            si += 1
+            if segs[si][1]["kind"] == "lift":
+                on_table = False
+        act, seg = segs[si]
+        _note_grasp(act, grasp_of)
+        q = tl.at(t)
+        holders = frozenset(seg["holding"])
+        # where the tool is: with the (first) holding hand, else where it was left
+        if holders:
+            arm = sorted(holders)[0]
+            if arm not in grasp_of:
+                out.append(Violation(t, "tool held without a grasp", arm))
+                continue
+            T_tool = kin.tcp_pose(q, arm) @ inv(grasps[grasp_of[arm]])
+            for other in holders - {arm}:
+                if other in grasp_of:
+                    T_o = kin.tcp_pose(q, other) @ inv(grasps[grasp_of[other]])
+                    _jump(out, t, T_tool, T_o, f"{other} and {arm} hold it at different places")
+            if holders != prev_holders:
+                _jump(out, t, T_tool, T_prev, f"{arm} takes the tool where it is not")
+        else:
+            T_tool = T_prev
+            if was_held and tension and not _inside(holds, t):
+                out.append(Violation(t, "tool let go without a cable hold",
+                                     f"action {act['index']} ({act['description']})"))
+        was_held = was_held or bool(holders)
+        prev_holders, T_prev = holders, T_tool
+        near_table = on_table or seg["kind"] in ("lift", "lower")
+        # a hand closing on or opening from the tool touches it
+        touch_tool = holders
+        if seg["kind"] in ("approach", "depart") and seg["arm"].startswith("master."):
+            touch_tool = holders | {seg["arm"]}
+        holding_cable = free_arm is not None and _inside(holds, t)
+        touching = frozenset()
+        if holding_cable or act["kind"] in ("cable_hold", "cable_release"):
+            touching = frozenset({free_arm})
+        cable_pts, why = _cable(world, gadget, q, T_tool, slider_arm, b)
+        for w in why:
+            out.append(Violation(t, w))
+        cable = ()
+        if slider_arm:
+            cable = (trim_segment(cable_pts[0], cable_pts[1], TRIM_TOOL, TRIM_SLIDER),
+                     trim_segment(cable_pts[2], cable_pts[-1], TRIM_SLIDER, TRIM_SOURCE))
+        else:
+            cable = (trim_segment(cable_pts[0], cable_pts[-1], TRIM_TOOL, TRIM_SOURCE),)
+        scene = Scene(tool=T_tool, tool_holders=touch_tool, tool_resting=near_table,
+                      slider=Attached(slider_arm, T_tcp_box) if slider_arm else None,
+                      cable=cable, cable_touching=touching)
+        if world.collision.in_collision(q, scene):
+            for c in world.collision.contacts(q, scene):
+                out.append(Violation(t, "collision", str(c)))
+        if holding_cable:
+            d = _dist_to_segment(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2], cable_pts[-1])
+            if d > HOLD_DIST:
+                out.append(Violation(t, "cable hold: the hand is off the cable", f"{d:.3f} m"))
+    out.sort(key=lambda v: v.t)
+    return Report(tuple(out), len(tl.times()), float(tl.t[-1]))
+
+
+def _limits(tl: _Timeline, kin) -> list[Violation]:
+    out = []
+    lo, hi = np.asarray(kin.lower), np.asarray(kin.upper)
+    v, a = np.asarray(kin.velocity_limits), np.asarray(kin.acceleration_limits)
+    names = kin.joint_names
+    dq = np.diff(tl.q, axis=0) / np.maximum(np.diff(tl.t), 1e-9)[:, None]
+    for k, t in enumerate(tl.t):
+        for j in np.flatnonzero((tl.q[k] < lo - 1e-6) | (tl.q[k] > hi + 1e-6)):
+            out.append(Violation(t, "joint position limit", names[j]))
+        for j in np.flatnonzero(np.abs(tl.qd[k]) > LIMIT * v):
+            out.append(Violation(t, "joint velocity limit", names[j]))
+        for j in np.flatnonzero(np.abs(tl.qdd[k]) > LIMIT * a):
+            out.append(Violation(t, "joint acceleration limit", names[j]))
+        if k < len(dq):
+            for j in np.flatnonzero(np.abs(dq[k]) > LIMIT * v):
+                out.append(Violation(t, "joint velocity limit (positions)", names[j]))
+    return out
+
+
+def _note_grasp(act: dict, grasp_of: dict[str, int]) -> None:
+    if act["kind"] == "pick":
+        grasp_of[act["arm"]] = act["grasp"]
+    elif act["kind"] in ("regrasp", "handover"):
+        grasp_of[act["to_arm"]] = act["grasp"]
+
+
+def _jump(out, t, T_a, T_b, what) -> None:
+    dp, dr = pose_error(T_a, T_b)
+    if dp > GRASP_POS or dr > GRASP_ROT:
+        out.append(Violation(t, "tool jumps", f"{what} ({dp * 1000:.1f} mm, {dr:.3f} rad)"))
+
+
+def _hold_intervals(plan: dict) -> list[tuple[float, float]]:
+    """[end of a cable_hold, start of the next cable_release] (or the plan's end)."""
+    out, start = [], None
+    for a in plan["actions"]:
+        if a["kind"] == "cable_hold":
+            start = a["end_time"]
+        elif a["kind"] == "cable_release" and start is not None:
+            out.append((start, a["start_time"]))
+            start = None
+    if start is not None:
+        out.append((start, math.inf))
+    return out
+
+
+def _inside(intervals, t: float) -> bool:
+    return any(a - 1e-9 <= t <= b + 1e-9 for a, b in intervals)
+
+
+def _cable(world: World, gadget, q, T_tool, slider_arm, b):
+    """The cable polyline from the joints (and what breaks the cable constraints)."""
+    kin, sc = world.kin, world.scenario
+    T_att = T_tool @ world.tool.T_tool_attach
+    t = T_att[:3, 3]
+    hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
+    h = gadget.source(hands)
+    why = []
+    if slider_arm is None:
+        shape = gadget.predict(t, None, h)
+    else:
+        T_tcp = hands[slider_arm]
+        if abs(T_tcp[2, 0]) < 0.99:
+            why.append("slider not upright in its hand")
+        s = T_tcp[:3, 3] - np.array([0.0, 0.0, b / 2])
+        shape = gadget.predict(t, (s, s + np.array([0.0, 0.0, b])), h)
+        mu = s - t
+        if _angle(mu, T_att[:3, 2]) > sc.cable.max_bend + 1e-6:
+            why.append("bend at the tool")
+        if _angle(mu, h - (s + [0.0, 0.0, b])) > sc.cable.max_bend + 1e-6:
+            why.append("bend at the slider")
+        if np.linalg.norm(mu) > sc.cable.omega + sc.cable.omega_tolerance + DIST_SLACK:
+            why.append("tool-slider distance")
+    refused = gadget.check_shape(shape)
+    if refused:
+        why.append(f"gadget: {refused}")
+    return shape.points, why
+
+
+def _angle(u, v) -> float:
+    c = float(np.dot(u, v)) / (float(np.linalg.norm(u) * np.linalg.norm(v)) + 1e-12)
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+def _dist_to_segment(p, a, b) -> float:
+    d = b - a
+    s = float(np.clip(np.dot(p - a, d) / (np.dot(d, d) + 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + s * d - p))

@@ -1,0 +1,93 @@
+"""The validator re-checks plans with the world model only and catches planted faults."""
+
+import copy
+import json
+
+import pytest
+
+from conftest import TASKS
+from tamp_tether.cli import main
+from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.timing.schedule import time_plan
+from tamp_tether.validate import validate_plan
+
+
+@pytest.fixture(scope="module")
+def good(solutions):
+    sol = solutions["iii"]
+    return sol, plan_to_dict(sol, time_plan(sol))
+
+
+def _whats(report):
+    return {v.what for v in report.violations}
+
+
+def test_a_planned_task_validates_clean(good):
+    sol, plan = good
+    report = validate_plan(sol.scenario, plan)
+    assert report.ok, report.summary()
+    assert report.samples > 1000
+
+
+def test_joint_limit_breach_is_caught(good):
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    traj = bad["trajectories"]["master"]
+    j = traj["joint_names"].index("RARM_JOINT2")
+    traj["points"][len(traj["points"]) // 2]["positions"][j] = 1.0  # upper limit is 0
+    assert "joint position limit" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_velocity_spike_is_caught(good):
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    traj = bad["trajectories"]["assistant"]
+    k = len(traj["points"]) // 3
+    traj["points"][k]["positions"][0] += 0.2  # 0.2 rad in 20 ms, reported velocity unchanged
+    assert "joint velocity limit (positions)" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_cable_through_an_arm_is_caught(good):
+    """The slider taken from the wrong hand: the cable runs to the free hand, parked at
+    the assistant's side, straight through the robots."""
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    a = bad["assistant"]
+    a["slider_arm"], a["free_arm"] = a["free_arm"], a["slider_arm"]
+    report = validate_plan(sol.scenario, bad)
+    cable_hits = [v for v in report.violations if v.what == "collision" and "cable" in v.detail]
+    assert cable_hits, report.summary()
+
+
+def test_release_without_a_hold_is_caught(good):
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    first = next(i for i, a in enumerate(bad["actions"]) if a["kind"] == "cable_hold")
+    bad["actions"][first]["kind"] = "cable_release"  # the hold is gone
+    assert "tool let go without a cable hold" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_tool_jumping_between_hands_is_caught(good):
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    pick = next(a for a in bad["actions"] if a["kind"] == "pick")
+    pick["grasp"] = next(g["index"] for g in bad["grasps"] if g["index"] != pick["grasp"])
+    assert "tool jumps" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_validate_cli_exit_codes(good, tmp_path, capsys):
+    _, plan = good
+    ok = tmp_path / "ok.json"
+    ok.write_text(json.dumps(plan))
+    assert main(["validate", str(TASKS["iii"]), str(ok)]) == 0
+    bad = copy.deepcopy(plan)
+    bad["trajectories"]["master"]["points"][5]["positions"][0] = 9.0
+    broken = tmp_path / "bad.json"
+    broken.write_text(json.dumps(bad))
+    capsys.readouterr()
+    assert main(["validate", str(TASKS["iii"]), str(broken)]) == 1
+    assert "joint position limit" in capsys.readouterr().out
+    (tmp_path / "junk.json").write_text("{not json")
+    assert main(["validate", str(TASKS["iii"]), str(tmp_path / "junk.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "junk.json" in err[0]
