@@ -63,14 +63,27 @@ class TimedMove:
         return float(self.t[-1])
 
 
+#: Waypoints closer than this to the previous one are dropped [rad]: a nearly
+#: repeated waypoint makes the spline's parameter jump and the move crawl.
+MIN_WAYPOINT_STEP = 1e-4
+
+
 def _dedupe(waypoints: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[int]]:
-    """Waypoints without repeats, and for each given waypoint its index among them."""
+    """Waypoints without (near) repeats, the last one kept exactly, and for each given
+    waypoint its index among them."""
     keep = [0]
     where = [0]
     for i in range(1, len(waypoints)):
-        if np.max(np.abs(waypoints[i] - waypoints[keep[-1]])) > 1e-9:
+        if np.max(np.abs(waypoints[i] - waypoints[keep[-1]])) > MIN_WAYPOINT_STEP:
             keep.append(i)
         where.append(len(keep) - 1)
+    last = len(waypoints) - 1
+    if keep[-1] != last and np.max(np.abs(waypoints[last] - waypoints[keep[-1]])) > 1e-12:
+        if len(keep) > 1:
+            keep[-1] = last  # end exactly where the move must end
+        else:
+            keep.append(last)
+            where[-1] = 1
     return waypoints[keep], where
 
 
@@ -102,10 +115,17 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
             inner = wp.copy()
             inner[1:-1] = np.clip(wp[1:-1], lower + LIMIT_PULL, upper - LIMIT_PULL)
         m, wt = _toppra(inner, vmax, amax, dt)
-        if lower is not None and upper is not None and (
-                np.any(m.q < lower - 1e-9) or np.any(m.q > upper + 1e-9)):
+        outside = lower is not None and upper is not None and (
+            np.any(m.q < lower - 1e-9) or np.any(m.q > upper + 1e-9))
+        # toppra can crawl on some splines (tens of seconds for a short move):
+        # stopping at every waypoint is then faster, and always within the limits
+        if outside or m.duration > _stop_and_go_duration(wp, vmax, amax):
             m, wt = _stop_and_go(wp, vmax, amax, dt)
     return TimedMove(m.t, m.q, m.qd, m.qdd, m.method, wt[np.array(where)])
+
+
+def _stop_and_go_duration(wp, vmax, amax) -> float:
+    return sum(_ruckig(a, b, vmax, amax, 1e9)[0].duration for a, b in itertools.pairwise(wp))
 
 
 def _stop_and_go(wp, vmax, amax, dt):
