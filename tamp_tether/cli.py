@@ -68,6 +68,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         for line in report.summary(limit=5):
             print("  " + line)
     print(f"status: {sol.status}; plan written to {out}")
+    if args.html:
+        from tamp_tether.viewer.replay import write_replay
+
+        page = write_replay(scenario, load_plan(out), args.html)
+        print(f"replay written to {page} (open it in a browser: file://{page.resolve()})")
     # a plan that claims success but fails the independent re-check is not one
     return EXIT_INFEASIBLE if sol.status == "success" and not report.ok else EXIT_OK
 
@@ -86,6 +91,31 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     for line in report.summary(limit=args.max_lines):
         print("  " + line)
     return EXIT_INFEASIBLE
+
+
+def _plan_scenario(plan: dict, scenario_arg: str | None, plan_file: str):
+    """The scenario a plan was made for: ``--scenario`` or the file the plan names;
+    its content must be the one the plan records."""
+    from tamp_tether.errors import ScenarioError
+    from tamp_tether.scenario import load_scenario
+
+    scenario = load_scenario(scenario_arg or plan["scenario"]["file"])
+    if scenario.content_hash != plan["scenario"]["content_hash"]:
+        raise ScenarioError(plan_file, "scenario.content_hash",
+                            f"the content of {scenario.source} when the plan was made",
+                            "a scenario that has changed since")
+    return scenario
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from tamp_tether.validate import load_plan
+    from tamp_tether.viewer.replay import write_replay
+
+    plan = load_plan(args.plan)
+    scenario = _plan_scenario(plan, args.scenario, args.plan)
+    out = write_replay(scenario, plan, args.html)
+    print(f"replay written to {out} (open it in a browser: file://{out.resolve()})")
+    return EXIT_OK
 
 
 def _cmd_gadgets(args: argparse.Namespace) -> int:
@@ -134,11 +164,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="planning method (default: the scenario's planner.method)")
     v.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
+    v.add_argument("--html", help="also write the replay page (one HTML file)")
     v.set_defaults(func=_cmd_solve)
 
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
     gd.set_defaults(func=_cmd_gadgets)
 
+    s = sub.add_parser("view", help="write a replay of a plan file (one HTML file)")
+    s.add_argument("plan", help="the plan file (JSON)")
+    s.add_argument("--html", required=True, help="the replay page to write")
+    s.add_argument("--scenario", help="the scenario (default: the file the plan names)")
+    s.set_defaults(func=_cmd_view)
     s = sub.add_parser("validate", help="re-check a plan file with the world model only")
     s.add_argument("scenario", help="the scenario the plan was made for")
     s.add_argument("plan", help="the plan file (JSON)")

@@ -135,7 +135,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
         "format": FORMAT,
         "tamp_tether_version": __version__,
         "package_versions": package_versions(),
-        "scenario": {"name": sol.scenario.name, "file": sol.scenario.source,
+        "scenario": {"name": sol.scenario.name, "file": str(Path(sol.scenario.source).resolve()),
                      "content_hash": sol.scenario.content_hash},
         "method": sol.method,
         "seed": sol.seed,

@@ -1,0 +1,213 @@
+"""A replay of a plan file in one self-contained HTML file (meshcat, no network).
+
+Reads the scenario and the plan file only (never the planner): both robots'
+collision shapes moved by the plan's timed trajectories, the table, the tool
+at the pose the plan's samples give, the slider in its hand, the cable
+segments (green, orange under 1 cm of clearance, red when touching), and a
+list of the actions with their start times beside meshcat's time slider.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import io
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from tamp_tether.scenario.schema import Scenario
+from tamp_tether.world.world import build_world
+
+GREEN, ORANGE, RED = 0x22AA44, 0xFF9900, 0xDD2222
+CLOSE = 0.01  # [m] cable clearance drawn orange below this
+
+
+def _geometry(geom: coal.CollisionGeometry):
+    """meshcat geometry and the rotation from its frame to coal's (None: not drawn)."""
+    import meshcat.geometry as mg
+
+    R = np.eye(4)
+    if isinstance(geom, coal.Box):
+        return mg.Box(list(2.0 * np.asarray(geom.halfSide))), R
+    if isinstance(geom, (coal.Cylinder, coal.Capsule)):
+        R[:3, :3] = pin.utils.rotate("x", math.pi / 2)  # meshcat: axis y; coal: axis z
+        extra = 2 * geom.radius if isinstance(geom, coal.Capsule) else 0.0
+        return mg.Cylinder(2.0 * geom.halfLength + extra, geom.radius), R
+    if isinstance(geom, coal.Sphere):
+        return mg.Sphere(geom.radius), R
+    return None, R
+
+
+def _segment_transform(p0, p1):
+    """Transform and y-scale of a unit cylinder (axis y, height 1) along p0 -> p1."""
+    d = np.asarray(p1, float) - np.asarray(p0, float)
+    n = float(np.linalg.norm(d))
+    T = np.eye(4)
+    T[:3, 3] = (np.asarray(p0) + np.asarray(p1)) / 2
+    if n < 1e-9:
+        return T, 1e-6
+    y = d / n
+    a = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(y, a)
+    x /= np.linalg.norm(x)
+    T[:3, 0], T[:3, 1], T[:3, 2] = x, y, np.cross(x, y)
+    return T, n
+
+
+def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
+    """The replay page for ``plan`` (a parsed plan file of ``scenario``)."""
+    import meshcat
+    import meshcat.geometry as mg
+    from meshcat.animation import Animation
+
+    world = build_world(scenario)
+    kin = world.kin
+    model, gmodel = kin.model, world.collision.geom_model
+    data, gdata = model.createData(), pin.GeometryData(gmodel)
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat announces its local server
+        vis = meshcat.Visualizer()
+    vis.delete()
+    robots = []
+    for i, go in enumerate(gmodel.geometryObjects):
+        name = go.name
+        shape, R = _geometry(go.geometry)
+        if shape is None:
+            continue
+        path = f"scene/{name.replace('/', '_')}"
+        if name.startswith(("master/", "assistant/")):
+            color = 0x8899AA if name.startswith("master/") else 0xAA9988
+            vis[path].set_object(shape, mg.MeshLambertMaterial(color=color, opacity=0.9))
+            robots.append((i, path, R))
+        elif go.parentJoint == 0 and name.split("/")[0] not in ("tool", "slider", "cable",
+                                                                 "probe"):
+            vis[path].set_object(shape, mg.MeshLambertMaterial(color=0xC8B68E))
+            vis[path].set_transform(go.placement.homogeneous @ R)
+    tool = []
+    for k, s in enumerate(world.tool.solids):
+        shape, R = _geometry(s.geometry)
+        if shape is not None:
+            path = f"scene/tool_{k}"
+            vis[path].set_object(shape, mg.MeshLambertMaterial(color=0x333333))
+            tool.append((path, s.T_parent_shape @ R))
+    assistant = plan.get("assistant")
+    if assistant:
+        vis["scene/slider"].set_object(mg.Box(list(scenario.cable.slider.size)),
+                                       mg.MeshLambertMaterial(color=0x2255CC))
+    n_seg = 2 if assistant else 1
+    for j in range(n_seg):
+        for tag, color in (("ok", GREEN), ("close", ORANGE), ("hit", RED)):
+            vis[f"scene/cable_{j}_{tag}"].set_object(
+                mg.Cylinder(1.0, 0.006), mg.MeshLambertMaterial(color=color))
+
+    # the plan's trajectories as one q(t)
+    names = list(kin.joint_names)
+    trajs = plan["trajectories"]
+    t_all = np.array([p["time_from_start"] for p in next(iter(trajs.values()))["points"]])
+    Q = np.repeat(np.asarray(plan["q_start"], float)[None, :], len(t_all), axis=0)
+    for robot, tr in trajs.items():
+        cols = [names.index(f"{robot}/{n}") for n in tr["joint_names"]]
+        Q[:, cols] = [p["positions"] for p in tr["points"]]
+    samples = plan["samples"]
+    s_times = np.array([s["time"] for s in samples])
+    clear = {}
+    if assistant:
+        for st in assistant["samples"]:
+            if not st["transition"]:
+                clear[st["master_sample"]] = st["clearance"]
+    hits = {h["sample"] for h in plan["cable"].get("hits", [])}
+
+    anim = Animation(default_framerate=fps)
+    duration = float(t_all[-1])
+    # look at the table from the robots' right side, a little above
+    vis["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([0.5, 0.0, 0.95]))
+                                          .homogeneous)
+    # (the camera's frame is y-up: world offset (0.4, -2.0, 0.9) from the target)
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.4, 0.9, 2.0])
+    for f in range(int(duration * fps) + 1):
+        t = min(f / fps, duration)
+        k = int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))
+        q = Q[k]
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
+        si = int(np.clip(np.searchsorted(s_times, t, side="right") - 1, 0, len(samples) - 1))
+        smp = samples[si]
+        T_tool = np.asarray(smp["T_world_tool"], float)
+        cable = np.asarray(smp["cable"], float)
+        c = clear.get(smp["index"], math.inf)
+        tag = "hit" if smp["index"] in hits or c <= 0 else ("close" if c < CLOSE else "ok")
+        T_s = kin.tcp_pose(q, assistant["slider_arm"]) if assistant else None
+        pieces = [(cable[0], cable[1]), (cable[2], cable[-1])] if assistant else \
+            [(cable[0], cable[-1])]
+        poses = [(path, gdata.oMg[i].homogeneous @ R) for i, path, R in robots]
+        poses += [(path, T_tool @ T_rel) for path, T_rel in tool]
+        if T_s is not None:
+            poses.append(("scene/slider", T_s))
+        if f == 0:  # also the page's initial scene
+            _draw(vis, poses, pieces, tag, live=True)
+        with anim.at_frame(vis, f) as frame:
+            _draw(frame, poses, pieces, tag, live=False)
+    vis.set_animation(anim, play=False)
+    page = vis.static_html()
+    return page.replace("</body>", _timeline(plan) + "</body>", 1)
+
+
+def _draw(target, poses, pieces, tag: str, live: bool) -> None:
+    """Put the bodies and the cable of one frame on a visualizer or animation frame."""
+    for path, T in poses:
+        target[path].set_transform(T)
+    for j, (p0, p1) in enumerate(pieces):
+        T, length = _segment_transform(p0, p1)
+        for other in ("ok", "close", "hit"):
+            node = target[f"scene/cable_{j}_{other}"]
+            shown = other == tag
+            if live:
+                node.set_property("visible", shown)
+            else:
+                node.set_property("visible", "boolean", shown)
+            if shown:
+                S = T.copy()
+                S[:3, 1] *= length  # the unit cylinder stretched along its axis
+                if live:
+                    node.set_transform(S)
+                else:
+                    node.set_transform(T)
+                    node.set_property("scale", "vector3", [1.0, float(length), 1.0])
+
+
+def _timeline(plan: dict) -> str:
+    rows = "".join(
+        f"<tr><td>{a.get('start_time', 0.0):7.1f} s</td><td>{html.escape(a['description'])}"
+        "</td></tr>" for a in plan["actions"])
+    m = plan["metrics"]
+    head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
+            f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "
+            f"{m.get('min_cable_clearance', 0):.4f} m")
+    return ("<div id='tamp-tether-timeline' style='position:fixed;left:8px;bottom:8px;"
+            "max-height:35%;overflow:auto;background:rgba(255,255,255,0.8);font:11px "
+            "monospace;padding:4px;z-index:10'><b>" + head + "</b><table>" + rows
+            + "</table></div>")
+
+
+def write_replay(scenario: Scenario, plan: dict, path: str | Path, fps: float = 10.0) -> Path:
+    """Write the replay page atomically; returns its path."""
+    path = Path(path)
+    page = replay_html(scenario, plan, fps)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(page)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

@@ -1,0 +1,40 @@
+"""The replay page renders the scene in a real (headless) browser."""
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from matplotlib import image
+
+from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.timing.schedule import time_plan
+from tamp_tether.viewer.replay import write_replay
+
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                  "--enable-unsafe-swiftshader", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--no-first-run",
+                  "--window-size=1000,700", "--virtual-time-budget=8000"]
+
+
+def test_replay_renders_robots_tool_and_cable(solutions, tmp_path):
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        pytest.fail("chromium is not installed (the README's test command installs it)")
+    sol = solutions["iii"]
+    page = write_replay(sol.scenario, plan_to_dict(sol, time_plan(sol)), tmp_path / "r.html",
+                        fps=2.0)
+    text = page.read_text()
+    assert "src=\"http" not in text and "src='http" not in text  # opens with no network
+    assert "cable hold with assistant" in text  # the timeline names the actions
+    shot = tmp_path / "shot.png"
+    subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'profile'}",
+                    f"--screenshot={shot}", page.resolve().as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    img = image.imread(shot)[..., :3]
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    cable = (g > r + 0.15) & (g > b + 0.1)  # the green cable (clearance >= 1 cm)
+    tool = (r < 0.25) & (g < 0.25) & (b < 0.25)  # the dark tool
+    robots = (np.abs(r - g) < 0.08) & (np.abs(g - b) < 0.1) & (r > 0.45)  # grey-ish bodies
+    assert cable.sum() > 30 and tool.sum() > 30 and robots.sum() > 2000, (
+        cable.sum(), tool.sum(), robots.sum())
