@@ -113,8 +113,17 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     plan = load_plan(args.plan)
     scenario = _plan_scenario(plan, args.scenario, args.plan)
-    out = write_replay(scenario, plan, args.html)
-    print(f"replay written to {out} (open it in a browser: file://{out.resolve()})")
+    if not args.html and not args.png:
+        print("tamp-tether view: nothing to write: give --html FILE and/or --png FILE",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.html:
+        out = write_replay(scenario, plan, args.html)
+        print(f"replay written to {out} (open it in a browser: file://{out.resolve()})")
+    if args.png:
+        from tamp_tether.viewer.keyframes import write_keyframes
+
+        print(f"keyframes written to {write_keyframes(scenario, plan, args.png)}")
     return EXIT_OK
 
 
@@ -172,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("view", help="write a replay of a plan file (one HTML file)")
     s.add_argument("plan", help="the plan file (JSON)")
-    s.add_argument("--html", required=True, help="the replay page to write")
+    s.add_argument("--html", help="the replay page to write")
+    s.add_argument("--png", help="a keyframe strip to write (one picture per action)")
     s.add_argument("--scenario", help="the scenario (default: the file the plan names)")
     s.set_defaults(func=_cmd_view)
     s = sub.add_parser("validate", help="re-check a plan file with the world model only")

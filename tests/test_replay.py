@@ -38,3 +38,16 @@ def test_replay_renders_robots_tool_and_cable(solutions, tmp_path):
     robots = (np.abs(r - g) < 0.08) & (np.abs(g - b) < 0.1) & (r > 0.45)  # grey-ish bodies
     assert cable.sum() > 30 and tool.sum() > 30 and robots.sum() > 2000, (
         cable.sum(), tool.sum(), robots.sum())
+
+
+def test_keyframe_strip_has_a_picture_per_action(solutions, tmp_path):
+    from tamp_tether.viewer.keyframes import write_keyframes
+
+    sol = solutions["iii"]
+    plan = plan_to_dict(sol, time_plan(sol))
+    png = write_keyframes(sol.scenario, plan, tmp_path / "k.png", cols=6)
+    img = image.imread(png)[..., :3]
+    rows = -(-len(plan["actions"]) // 6)
+    assert img.shape[0] == pytest.approx(rows * 240, abs=2) and img.shape[1] == 6 * 240
+    green = (img[..., 1] > img[..., 0] + 0.15) & (img[..., 1] > img[..., 2] + 0.1)
+    assert green.sum() > 20 * len(plan["actions"])  # a cable in every picture
