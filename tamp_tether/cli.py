@@ -11,6 +11,7 @@ import argparse
 import json
 import logging
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 from tamp_tether import __version__
@@ -31,16 +32,28 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from tamp_tether.export.planfile import write_plan
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.export.planfile import no_plan_dict, write_json, write_plan
     from tamp_tether.scenario import load_scenario
     from tamp_tether.solve import SolveOptions, solve
     from tamp_tether.timing.schedule import time_plan
     from tamp_tether.validate import load_plan, validate_plan
 
     scenario = load_scenario(args.scenario)
-    sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
+    out_path = args.out or f"{scenario.name}.plan.json"
+    t0 = time.perf_counter()
+    try:
+        sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
+    except PlanningFailed as exc:
+        method = args.method or scenario.planner.method
+        seed = scenario.planner.seed if args.seed is None else args.seed
+        written = write_json(no_plan_dict(scenario, method, seed, str(exc),
+                                          time.perf_counter() - t0), out_path)
+        print(f"tamp-tether solve: {exc} (status no_plan written to {written})",
+              file=sys.stderr)
+        return EXIT_INFEASIBLE
     timed = time_plan(sol)
-    out = write_plan(sol, args.out or f"{scenario.name}.plan.json", timed)
+    out = write_plan(sol, out_path, timed)
     report = validate_plan(scenario, load_plan(out), str(out))
     t = sol.timings
     print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")

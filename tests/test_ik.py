@@ -64,3 +64,26 @@ def test_warm_start_converges_in_a_few_steps(world):
     q0[a.q_index] += 0.02
     res = world.ik.solve(q0, [PoseTarget(a.tcp_frame, T)], ["master.larm"])
     assert res.converged and res.iterations <= 10
+
+
+def test_axis_target_puts_the_point_there_and_the_axis_along_it(world):
+    """Position + one axis (rotation about it free), as for the slider and the cable
+    hold: FK of the solution puts the TCP there with its x axis along the target."""
+    from tamp_tether.world import AxisTarget
+
+    rng = np.random.default_rng(5)
+    arm = "assistant.larm"
+    frame = world.kin.arms[arm].tcp_frame
+    solved = 0
+    for _ in range(20):
+        p = np.array([rng.uniform(0.45, 0.7), rng.uniform(-0.35, 0.3), rng.uniform(1.1, 1.35)])
+        axis = np.array([0.0, 0.0, 1.0]) if rng.random() < 0.5 else np.array([0.0, 0.0, -1.0])
+        res = world.ik.solve(world.home, [AxisTarget(frame, p, np.array([1.0, 0, 0]), axis)],
+                             [arm], IKOptions(restarts=4), rng)
+        if not res.converged:
+            continue
+        solved += 1
+        T = world.kin.tcp_pose(res.q, arm)
+        assert np.linalg.norm(T[:3, 3] - p) < 1e-3
+        assert float(T[:3, 0] @ axis) > 0.999
+    assert solved >= 15

@@ -9,14 +9,20 @@ from tamp_tether.timing.schedule import time_plan
 LIMIT = 1.01  # the issue allows 1 %
 
 
-@pytest.mark.parametrize("n_waypoints", [2, 3, 40])
-def test_a_move_respects_the_limits_and_ends_at_rest(n_waypoints):
+@pytest.mark.parametrize(("n_waypoints", "smooth"), [(2, False), (3, False), (40, False),
+                                                     (40, True)])
+def test_a_move_respects_the_limits_and_ends_at_rest(n_waypoints, smooth):
     rng = np.random.default_rng(n_waypoints)
-    wp = np.cumsum(rng.uniform(-0.1, 0.1, (n_waypoints, 6)), axis=0)
+    if smooth:  # a smooth curve: one toppra profile beats stopping at every waypoint
+        s = np.linspace(0.0, 1.0, n_waypoints)[:, None]
+        wp = np.hstack([np.sin(2.0 * s + k) for k in range(6)])
+    else:
+        wp = np.cumsum(rng.uniform(-0.1, 0.1, (n_waypoints, 6)), axis=0)
     vmax = np.array([1.0, 1.5, 2.0, 2.5, 3.0, 1.2])
     amax = 2.0 * vmax
     m = time_move(wp, vmax, amax)
-    assert m.method == ("ruckig" if n_waypoints == 2 else "toppra")
+    if n_waypoints == 2 or smooth:
+        assert m.method == ("ruckig" if n_waypoints == 2 else "toppra")
     assert np.all(np.diff(m.t) > 0)
     assert np.allclose(m.q[0], wp[0], atol=1e-9) and np.allclose(m.q[-1], wp[-1], atol=1e-6)
     assert np.allclose(m.qd[[0, -1]], 0.0, atol=1e-6)

@@ -129,4 +129,12 @@ def test_unreachable_goal_says_which_goal_and_why(tmp_path):
     assert r.returncode == 1
     assert "goal 1 (far)" in r.stderr and "no master hand can grasp the tool at far" in r.stderr
     assert "no IK at grasp" in r.stderr and "Traceback" not in r.stderr
-    assert not (tmp_path / "x.json").exists()
+    assert len(r.stderr.strip().splitlines()) == 1
+    # the run is recorded: status no_plan with the reason, valid against the plan schema
+    import jsonschema
+
+    from tamp_tether.export.plan_schema import PLAN_SCHEMA
+
+    data = json.loads((tmp_path / "x.json").read_text())
+    jsonschema.validate(data, PLAN_SCHEMA)
+    assert data["status"] == "no_plan" and "goal 1 (far)" in data["reason"]

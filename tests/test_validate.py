@@ -91,3 +91,10 @@ def test_validate_cli_exit_codes(good, tmp_path, capsys):
     assert main(["validate", str(TASKS["iii"]), str(tmp_path / "junk.json")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "junk.json" in err[0]
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_every_shipped_task_plan_validates_clean(solutions, task):
+    sol = solutions[task]
+    report = validate_plan(sol.scenario, plan_to_dict(sol, time_plan(sol)))
+    assert report.ok, report.summary(limit=5)

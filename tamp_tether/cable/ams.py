@@ -57,6 +57,9 @@ class AssistantFailed(PlanningFailed):
 
 
 _X = np.array([1.0, 0.0, 0.0])
+#: Alg. 1 keeps this far from the bend limit [deg] (the validator checks the limit itself
+#: between the samples too).
+BEND_MARGIN_DEG = 3.0
 
 #: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
@@ -151,11 +154,13 @@ class AMSOptions:
         only needs to be collision-free): the slider then changes side while
         there is still room to move, before a hand closes in on the cable.
     max_joint_step: Largest joint change of the slider arm between steps [rad].
+    sweep_step: Resolution [rad] of the check of the slider arm's move between steps.
     min_height: Lowest slider bottom above the table top [m].
     """
 
     step: float = 0.02
     max_joint_step: float = 0.25
+    sweep_step: float = 0.05
     margin: float = 0.015
     lookahead: int = 25
     min_height: float = 0.05
@@ -197,7 +202,8 @@ class AMSPlanner:
         sc = world.scenario
         self.omega = sc.cable.omega
         self.tol = sc.cable.omega_tolerance
-        self.max_bend = sc.cable.max_bend
+        # a little inside the limit: the motion between two checked samples stays within it
+        self.max_bend = sc.cable.max_bend - math.radians(BEND_MARGIN_DEG)
         self.b = sc.cable.slider.offset
         self.dirs = sc.candidate_directions()
         self.hold_dirs = _hold_directions(self.dirs)
@@ -285,6 +291,8 @@ class AMSPlanner:
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")
+        if jump and not first and q_arm is None and self._sweep_collides(q_warm, q, arm, scene):
+            return _Check(False, "slider arm sweep collides")
         clearance = None
         if margin and q_arm is None and not first and self.opt.margin > 0:
             c1, c2 = (self.w.collision.segment_clearance(q, scene, p0, p1).distance
@@ -306,6 +314,19 @@ class AMSPlanner:
         for p0, p1 in scene.cable:
             c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
         return c
+
+    def _sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
+        """The slider arm's straight joint move from the previous step (the master and
+        the cable as at this sample) hits something in between (checked every
+        ``sweep_step`` rad; the end itself is checked by the caller)."""
+        a, b = q_from[arm.q_index], q_to[arm.q_index]
+        n = int(np.ceil(np.max(np.abs(b - a)) / self.opt.sweep_step))
+        q = q_to.copy()
+        for k in range(1, n):
+            q[arm.q_index] = a + (b - a) * (k / n)
+            if self.w.collision.in_collision(q, scene):
+                return True
+        return False
 
     def _exit_clearance(self, q, scene: Scene) -> float:
         """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):

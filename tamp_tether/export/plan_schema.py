@@ -78,6 +78,9 @@ _ASSISTANT = {"oneOf": [{"type": "null"}, _obj({
     "slider_grasps_tried": {"type": "integer"},
 })]}
 
+_COMMON = ["format", "tamp_tether_version", "package_versions", "scenario", "method", "seed",
+           "status", "metrics"]
+
 PLAN_SCHEMA: dict[str, Any] = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "tamp-tether plan (tamp-tether-plan/1)",
@@ -110,8 +113,17 @@ PLAN_SCHEMA: dict[str, Any] = {
                 "arm": {"type": "string"}, "point": _VEC3}, required=["kind", "action"],
                 extra=True)},
         }),
-        "metrics": {"type": "object", "required": [
+        "reason": {"type": "string"},
+        "metrics": {"type": "object", "required": ["planning_time"]},
+    }, required=_COMMON),
+    # a run without a plan says why; a plan has everything
+    "if": {"properties": {"status": {"const": "no_plan"}}},
+    "then": {"required": ["reason"]},
+    "else": {
+        "required": ["joint_names", "q_start", "goal_first_action", "grasps", "actions", "cable",
+                     "assistant", "trajectories", "samples", "gadget"],
+        "properties": {"metrics": {"required": [
             "planning_time", "execution_duration", "master_only_duration",
-            "min_cable_clearance", "handovers", "regrasps", "holds"]},
-    }),
+            "min_cable_clearance", "handovers", "regrasps", "holds"]}},
+    },
 }

@@ -195,11 +195,32 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
     }
 
 
+def no_plan_dict(scenario, method: str, seed: int, reason: str, seconds: float
+                 ) -> dict[str, Any]:
+    """The file of a run that found no plan: what was asked, and why it failed."""
+    return {
+        "format": FORMAT,
+        "tamp_tether_version": __version__,
+        "package_versions": package_versions(),
+        "scenario": {"name": scenario.name, "file": str(Path(scenario.source).resolve()),
+                     "content_hash": scenario.content_hash},
+        "method": method,
+        "seed": seed,
+        "status": "no_plan",
+        "reason": reason,
+        "metrics": {"planning_time": {"total": round(seconds, 4)}},
+    }
+
+
 def write_plan(sol: Solution, path: str | Path, timed: TimedPlan | None = None) -> Path:
     """Write the plan file atomically (compact JSON); returns its path."""
+    return write_json(plan_to_dict(sol, timed), path)
+
+
+def write_json(data: dict[str, Any], path: str | Path) -> Path:
+    """Write ``data`` to ``path`` atomically (compact JSON); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    data = plan_to_dict(sol, timed)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as f:

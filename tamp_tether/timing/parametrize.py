@@ -1,7 +1,9 @@
 """Time one rest-to-rest joint move under velocity and acceleration limits.
 
-A move through several waypoints is time-parameterised with toppra (cubic
-spline through the waypoints, clamped: at rest at both ends). toppra enforces
+A move through several waypoints is time-parameterised with toppra on a
+monotone (PCHIP) interpolation of the waypoints: it never overshoots them, so
+the timed move stays next to the polyline the planner checked; it starts and
+ends at rest. toppra enforces
 the limits at its grid points only, so the result is sampled densely and, where
 a joint would exceed a limit between grid points, the whole move is slowed
 down uniformly until it does not (velocities scale with 1/k, accelerations with
@@ -173,11 +175,40 @@ def _times(T: float, dt: float) -> NDArray[np.float64]:
     return np.linspace(0.0, T, k + 1)
 
 
+class _MonotonePath(ta.interpolator.AbstractGeometricPath):
+    """A C1 path through the waypoints that never overshoots them (PCHIP per joint):
+    between two waypoints each joint stays between their values, so the timed move
+    stays as close to the checked polyline as the waypoints are to each other."""
+
+    def __init__(self, s: NDArray[np.float64], wp: NDArray[np.float64]) -> None:
+        from scipy.interpolate import PchipInterpolator
+
+        self._f = PchipInterpolator(s, wp, axis=0)
+        self._d = [self._f, self._f.derivative(1), self._f.derivative(2)]
+        self._s = s
+        self._dof = wp.shape[1]
+
+    def __call__(self, path_positions, order: int = 0):
+        return self._d[order](path_positions)
+
+    @property
+    def dof(self) -> int:
+        return self._dof
+
+    @property
+    def path_interval(self):
+        return np.array([self._s[0], self._s[-1]])
+
+    @property
+    def waypoints(self):
+        return self._s, self._f(self._s)
+
+
 def _toppra(wp, vmax, amax, dt) -> TimedMove:
     seg = np.linalg.norm(np.diff(wp, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     s /= s[-1]
-    path = ta.SplineInterpolator(s, wp, bc_type="clamped")
+    path = _MonotonePath(s, wp)
     grid = np.linspace(0.0, 1.0, max(100, 4 * len(wp)))
     cons = [tcon.JointVelocityConstraint(np.c_[-vmax, vmax]),
             tcon.JointAccelerationConstraint(np.c_[-amax, amax])]
