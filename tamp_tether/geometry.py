@@ -98,3 +98,17 @@ def trim_segment(p0: NDArray[np.float64], p1: NDArray[np.float64], t0: float,
         return m, m
     u = d / n
     return p0 + t0 * u, p1 - t1 * u
+
+
+def angle_between(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
+    """Angle [rad] between two vectors (0 for a zero vector)."""
+    c = float(np.dot(u, v)) / (float(np.linalg.norm(u)) * float(np.linalg.norm(v)) + 1e-12)
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+def point_segment_distance(p: NDArray[np.float64], a: NDArray[np.float64],
+                           b: NDArray[np.float64]) -> float:
+    """Distance [m] from point p to the segment a -> b."""
+    d = b - a
+    s = float(np.clip(np.dot(p - a, d) / (np.dot(d, d) + 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + s * d - p))

@@ -34,8 +34,15 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.errors import ScenarioError
+from tamp_tether.export.planread import joint_table
 from tamp_tether.gadgets.registry import load_gadget
-from tamp_tether.geometry import inv, pose_error, trim_segment
+from tamp_tether.geometry import (
+    angle_between,
+    inv,
+    point_segment_distance,
+    pose_error,
+    trim_segment,
+)
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.world import World, build_world
@@ -111,34 +118,7 @@ class _Timeline:
     """The plan's trajectories as q(t) over the world's joints (linear in between)."""
 
     def __init__(self, plan: dict, world: World, file: str) -> None:
-        kin = world.kin
-        trajs = plan.get("trajectories") or {}
-        t_ref = None
-        self.q = None
-        cols = {}
-        for robot, tr in trajs.items():
-            t = np.array([p["time_from_start"] for p in tr["points"]])
-            if t_ref is None:
-                t_ref = t
-                self.q = np.repeat(np.asarray(plan["q_start"], float)[None, :], len(t), axis=0)
-                self.qd = np.zeros_like(self.q)
-                self.qdd = np.zeros_like(self.q)
-            elif len(t) != len(t_ref) or np.max(np.abs(t - t_ref)) > 1e-9:
-                raise ScenarioError(file, f"trajectories.{robot}", "the same times for every "
-                                    "robot", "other times")
-            for j, name in enumerate(tr["joint_names"]):
-                full = f"{robot}/{name}"
-                if full not in kin.joint_names:
-                    raise ScenarioError(file, f"trajectories.{robot}.joint_names",
-                                        "joints of the scenario's robots", repr(name))
-                cols[full] = (robot, j)
-            k = [kin.joint_names.index(f"{robot}/{n}") for n in tr["joint_names"]]
-            self.q[:, k] = [p["positions"] for p in tr["points"]]
-            self.qd[:, k] = [p["velocities"] for p in tr["points"]]
-            self.qdd[:, k] = [p["accelerations"] for p in tr["points"]]
-        if t_ref is None:
-            raise ScenarioError(file, "trajectories", "timed trajectories", "none")
-        self.t = t_ref
+        self.t, self.q, self.qd, self.qdd = joint_table(plan, world.kin.joint_names, file)
 
     def at(self, t: float) -> NDArray[np.float64]:
         k = int(np.clip(np.searchsorted(self.t, t), 1, len(self.t) - 1))
@@ -237,7 +217,8 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
             for c in world.collision.contacts(q, scene):
                 out.append(Violation(t, "collision", str(c)))
         if holding_cable:
-            d = _dist_to_segment(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2], cable_pts[-1])
+            d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
+                                       cable_pts[-1])
             if d > HOLD_DIST:
                 out.append(Violation(t, "cable hold: the hand is off the cable", f"{d:.3f} m"))
     out.sort(key=lambda v: v.t)
@@ -311,9 +292,9 @@ def _cable(world: World, gadget, q, T_tool, slider_arm, b):
         s = T_tcp[:3, 3] - np.array([0.0, 0.0, b / 2])
         shape = gadget.predict(t, (s, s + np.array([0.0, 0.0, b])), h)
         mu = s - t
-        if _angle(mu, T_att[:3, 2]) > sc.cable.max_bend + 1e-6:
+        if angle_between(mu, T_att[:3, 2]) > sc.cable.max_bend + 1e-6:
             why.append("bend at the tool")
-        if _angle(mu, h - (s + [0.0, 0.0, b])) > sc.cable.max_bend + 1e-6:
+        if angle_between(mu, h - (s + [0.0, 0.0, b])) > sc.cable.max_bend + 1e-6:
             why.append("bend at the slider")
         if np.linalg.norm(mu) > sc.cable.omega + sc.cable.omega_tolerance + DIST_SLACK:
             why.append("tool-slider distance")
@@ -321,14 +302,3 @@ def _cable(world: World, gadget, q, T_tool, slider_arm, b):
     if refused:
         why.append(f"gadget: {refused}")
     return shape.points, why
-
-
-def _angle(u, v) -> float:
-    c = float(np.dot(u, v)) / (float(np.linalg.norm(u) * np.linalg.norm(v)) + 1e-12)
-    return math.acos(max(-1.0, min(1.0, c)))
-
-
-def _dist_to_segment(p, a, b) -> float:
-    d = b - a
-    s = float(np.clip(np.dot(p - a, d) / (np.dot(d, d) + 1e-12), 0.0, 1.0))
-    return float(np.linalg.norm(a + s * d - p))

@@ -37,8 +37,8 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.errors import PlanningFailed
-from tamp_tether.gadgets.api import Gadget
-from tamp_tether.geometry import Mat4, inv, trim_segment
+from tamp_tether.gadgets.api import CableShape, Gadget
+from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import AxisTarget, IKOptions
@@ -185,11 +185,6 @@ def slider_grasps(world: World) -> list[SliderGrasp]:
     return out
 
 
-def _angle(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
-    c = float(u @ v) / (float(np.linalg.norm(u)) * float(np.linalg.norm(v)) + 1e-12)
-    return math.acos(max(-1.0, min(1.0, c)))
-
-
 class AMSPlanner:
     """Algorithm 1 over the samples of a master plan."""
 
@@ -208,7 +203,6 @@ class AMSPlanner:
         self.dirs = sc.candidate_directions()
         self.hold_dirs = _hold_directions(self.dirs)
         self.T_attach = world.tool.T_tool_attach
-        self.failures: Counter = Counter()
         self._tcp_box: dict[int, Mat4] = {}
 
     # --- geometry ---------------------------------------------------------------
@@ -220,9 +214,9 @@ class AMSPlanner:
         hands = {a: self.w.kin.tcp_pose(q, a) for a in self.w.arms_of("assistant")}
         return self.gadget.source(hands)
 
-    def cable_points(self, t, s, h) -> NDArray[np.float64]:
-        top = s + np.array([0.0, 0.0, self.b])
-        return self.gadget.predict(t, (s, top), h).points
+    def cable_shape(self, t, s, h) -> CableShape:
+        """The gadget's cable from the attach point t through the slider at s to h."""
+        return self.gadget.predict(t, (s, s + np.array([0.0, 0.0, self.b])), h)
 
     def scene(self, s: Sample, g: SliderGrasp, pts: NDArray[np.float64],
               touching: frozenset[str] = frozenset()) -> Scene:
@@ -258,14 +252,14 @@ class AMSPlanner:
         mu_ts = s_pt - t
         if abs(float(np.linalg.norm(mu_ts)) - self.omega) > (self.tol if tol is None else tol):
             return _Check(False, "tool-slider distance")
-        if _angle(mu_ts, R[:, 2]) > self.max_bend:
+        if angle_between(mu_ts, R[:, 2]) > self.max_bend:
             return _Check(False, "bend at the tool")
         arm = w.kin.arms[g.arm]
         q = sample.q.copy()
         q[arm.q_index] = q_warm[arm.q_index]
         h = self.source(q)
         top = s_pt + np.array([0.0, 0.0, self.b])
-        if _angle(mu_ts, h - top) > self.max_bend:
+        if angle_between(mu_ts, h - top) > self.max_bend:
             return _Check(False, "bend at the slider")
         if coarse:
             return _Check(True)
@@ -283,7 +277,7 @@ class AMSPlanner:
                                    > self.opt.max_joint_step):
             return _Check(False, "slider arm joint jump")
         h = self.source(q)
-        shape = self.gadget.predict(t, (s_pt, s_pt + np.array([0.0, 0.0, self.b])), h)
+        shape = self.cable_shape(t, s_pt, h)
         refused = self.gadget.check_shape(shape)
         if refused:
             return _Check(False, f"gadget: {refused}")
@@ -472,8 +466,8 @@ class AMSPlanner:
                 if not c.ok:
                     why = c.why
                     if why == "collision":
-                        why = self._why_collision(q_prev, sample, g, self.cable_points(
-                            t, s_prev, self.source(q_prev)), touching[k])
+                        why = self._why_collision(q_prev, sample, g, self.cable_shape(
+                            t, s_prev, self.source(q_prev)).points, touching[k])
                     reason = ("cable held, the slider cannot move: " if frozen[k] else
                               "no candidate and the previous pose is not reusable: ")
                     return None, (k, reason + (self._summary(tally) + "; reuse: " if tally

@@ -10,8 +10,6 @@ sees half a plan.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from tamp_tether import __version__
+from tamp_tether.export.atomic import write_atomically
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
@@ -219,17 +218,9 @@ def write_plan(sol: Solution, path: str | Path, timed: TimedPlan | None = None) 
 
 def write_json(data: dict[str, Any], path: str | Path) -> Path:
     """Write ``data`` to ``path`` atomically (compact JSON); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
+
+    def dump(tmp: str) -> None:
+        with open(tmp, "w") as f:
             json.dump(data, f, separators=(",", ":"))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a plan is not
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return write_atomically(path, dump)

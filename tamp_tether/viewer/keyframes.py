@@ -7,14 +7,14 @@ boxes, the table, the tool, the slider and the cable, drawn with matplotlib.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import coal
 import numpy as np
 import pinocchio as pin
 
+from tamp_tether.export.atomic import write_atomically
+from tamp_tether.export.planread import index_at, joint_table
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.world.world import build_world
 
@@ -50,13 +50,7 @@ def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int 
     kin = world.kin
     model, gmodel = kin.model, world.collision.geom_model
     data, gdata = model.createData(), pin.GeometryData(gmodel)
-    names = list(kin.joint_names)
-    trajs = plan["trajectories"]
-    t_all = np.array([p["time_from_start"] for p in next(iter(trajs.values()))["points"]])
-    Q = np.repeat(np.asarray(plan["q_start"], float)[None, :], len(t_all), axis=0)
-    for robot, tr in trajs.items():
-        Q[:, [names.index(f"{robot}/{n}") for n in tr["joint_names"]]] = \
-            [p["positions"] for p in tr["points"]]
+    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
     samples = plan["samples"]
     s_times = np.array([s["time"] for s in samples])
     actions = plan["actions"]
@@ -67,8 +61,7 @@ def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int 
         q = Q[int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))]
         pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
-        smp = samples[int(np.clip(np.searchsorted(s_times, t, side="right") - 1, 0,
-                                  len(samples) - 1))]
+        smp = samples[index_at(s_times, t)]
         ax = fig.add_subplot(rows, cols, n + 1, projection="3d")
         polys, colors = [], []
         for i, go in enumerate(gmodel.geometryObjects):
@@ -94,15 +87,11 @@ def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int 
         ax.set_axis_off()
         ax.set_title(f"{act['index']}: {act['description']}\n{t:.1f} s", fontsize=7)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".png")
-    os.close(fd)
+
+    def save(tmp: str) -> None:
+        fig.savefig(tmp, format="png")
+
     try:
-        fig.savefig(tmp)
+        return write_atomically(path, save)
+    finally:
         plt.close(fig)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path

@@ -13,14 +13,14 @@ import contextlib
 import html
 import io
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import coal
 import numpy as np
 import pinocchio as pin
 
+from tamp_tether.export.atomic import write_atomically
+from tamp_tether.export.planread import index_at, joint_table
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.world.world import build_world
 
@@ -105,14 +105,7 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             vis[f"scene/cable_{j}_{tag}"].set_object(
                 mg.Cylinder(1.0, 0.006), mg.MeshLambertMaterial(color=color))
 
-    # the plan's trajectories as one q(t)
-    names = list(kin.joint_names)
-    trajs = plan["trajectories"]
-    t_all = np.array([p["time_from_start"] for p in next(iter(trajs.values()))["points"]])
-    Q = np.repeat(np.asarray(plan["q_start"], float)[None, :], len(t_all), axis=0)
-    for robot, tr in trajs.items():
-        cols = [names.index(f"{robot}/{n}") for n in tr["joint_names"]]
-        Q[:, cols] = [p["positions"] for p in tr["points"]]
+    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
     samples = plan["samples"]
     s_times = np.array([s["time"] for s in samples])
     clear = {}
@@ -131,12 +124,10 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
     vis["/Cameras/default/rotated/<object>"].set_property("position", [0.4, 0.9, 2.0])
     for f in range(int(duration * fps) + 1):
         t = min(f / fps, duration)
-        k = int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))
-        q = Q[k]
+        q = Q[int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))]
         pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
-        si = int(np.clip(np.searchsorted(s_times, t, side="right") - 1, 0, len(samples) - 1))
-        smp = samples[si]
+        smp = samples[index_at(s_times, t)]
         T_tool = np.asarray(smp["T_world_tool"], float)
         cable = np.asarray(smp["cable"], float)
         c = clear.get(smp["index"], math.inf)
@@ -196,18 +187,5 @@ def _timeline(plan: dict) -> str:
 
 def write_replay(scenario: Scenario, plan: dict, path: str | Path, fps: float = 10.0) -> Path:
     """Write the replay page atomically; returns its path."""
-    path = Path(path)
     page = replay_html(scenario, plan, fps)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(page)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_atomically(path, lambda tmp: Path(tmp).write_text(page))
