@@ -19,6 +19,7 @@ from tamp_tether.cable.hold import (
     plan_holds,
 )
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
+from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.room import roomy_grasps, upright_poses
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
@@ -175,6 +176,9 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
                 break  # stuck before the master moved: no other master plan helps
             _block(graph, task.edges[exc.action])
             continue
+        t = time.perf_counter()
+        holds = tie_free_moves(ams, plan, samples, holds)
+        timings["holds"] += time.perf_counter() - t
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"

@@ -143,11 +143,14 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
     out: list[Violation] = []
     out += _limits(tl, kin)
     grasps = {g["index"]: np.asarray(g["T_tool_tcp"], float) for g in plan["grasps"]}
-    segs = [(a, s) for a in plan["actions"] for s in a["segments"]]
     assistant = plan.get("assistant")
     b = scenario.cable.slider.offset
     slider_arm = assistant["slider_arm"] if assistant else None
     free_arm = assistant["free_arm"] if assistant else None
+    segs = _timeline(plan, free_arm)
+    grabbing = [(s["start_time"], s["end_time"]) for a in plan["actions"]
+                for s in a["segments"] if s["arm"] == free_arm
+                and s["kind"] in ("approach", "depart")]
     T_tcp_box = None
     if assistant:
         T_tcp_box = inv(np.asarray(assistant["T_slider_tcp"], float))
@@ -199,7 +202,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
             touch_tool = holders | {seg["arm"]}
         holding_cable = free_arm is not None and _inside(holds, t)
         touching = frozenset()
-        if holding_cable or act["kind"] in ("cable_hold", "cable_release"):
+        if holding_cable or _inside(grabbing, t):
             touching = frozenset({free_arm})
         cable_pts, why = _cable(world, gadget, q, T_tool, slider_arm, b)
         for w in why:
@@ -242,6 +245,20 @@ def _limits(tl: _Timeline, kin) -> list[Violation]:
             for j in np.flatnonzero(np.abs(dq[k]) > LIMIT * v):
                 out.append(Violation(t, "joint velocity limit (positions)", names[j]))
     return out
+
+
+def _timeline(plan: dict, free_arm: str | None) -> list[tuple[dict, dict]]:
+    """The segments one after the other, each with its action: all of them but the
+    free hand's moves that run while the master moves (those say nothing about
+    who holds the tool)."""
+    segs = [(a, s) for a in plan["actions"] for s in a["segments"]]
+    master = [(s["start_time"], s["end_time"]) for _, s in segs if s["arm"] != free_arm]
+
+    def alongside(s: dict) -> bool:
+        return any(min(e, s["end_time"]) - max(b, s["start_time"]) > 1e-9 for b, e in master)
+
+    out = [(a, s) for a, s in segs if s["arm"] != free_arm or not alongside(s)]
+    return sorted(out, key=lambda x: x[1]["start_time"])
 
 
 def _note_grasp(act: dict, grasp_of: dict[str, int]) -> None:

@@ -37,8 +37,23 @@ def test_times_in_the_plan_file_agree(plan_iii):
     sol, plan = plan_iii
     actions = plan["actions"]
     assert [a["kind"] for a in actions] == [a.kind for a in sol.actions]
-    for a, b in itertools.pairwise(actions):
+    free = plan["assistant"]["free_arm"]
+    segs = [s for a in actions for s in a["segments"]]
+    master = [s for s in segs if s["arm"] != free]
+    for a, b in itertools.pairwise(master):  # the master's in order, one at a time
+        assert a["end_time"] <= b["start_time"] + 1e-6
+    # the free hand's moves: its free moves may run with the master's, the rest between
+    alongside = [s for s in segs if s["arm"] == free and any(
+        min(s["end_time"], m["end_time"]) - max(s["start_time"], m["start_time"]) > 1e-6
+        for m in master)]
+    assert all(s["kind"] == "free" for s in alongside)
+    rest = sorted((s for s in segs if s not in alongside), key=lambda s: s["start_time"])
+    for a, b in itertools.pairwise(rest):
         assert a["end_time"] == pytest.approx(b["start_time"], abs=1e-6)
+    for a in actions:
+        assert a["start_time"] <= a["end_time"]
+        assert a["start_time"] == pytest.approx(min(s["start_time"] for s in a["segments"]))
+        assert a["end_time"] == pytest.approx(max(s["end_time"] for s in a["segments"]))
     times = [s["time"] for s in plan["samples"]]
     assert np.all(np.diff(times) >= -1e-6), "samples are reached in order"
     master_idx = [i for i, a in enumerate(sol.actions) if a in sol.task.actions]

@@ -1,5 +1,7 @@
 """Timing: every move within the joint limits, both robots on one clock."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -48,10 +50,19 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
     v, a = np.asarray(kin.velocity_limits), np.asarray(kin.acceleration_limits)
     assert np.all(np.diff(tp.t) > 0)
     assert np.max(np.abs(tp.qd) / v) <= LIMIT and np.max(np.abs(tp.qdd) / a) <= LIMIT
-    # the actions follow each other and cover the whole plan
+    # the master's actions follow each other and cover the whole plan; the free
+    # hand's grab and let-go lie in between, but for their tied free moves
     starts, ends = np.array(tp.action_times).T
-    assert starts[0] == 0.0 and np.allclose(starts[1:], ends[:-1]) and ends[-1] == tp.duration
-    assert np.all(ends >= starts)
+    assert starts[0] == 0.0 and ends[-1] == tp.duration and np.all(ends >= starts)
+    master = [i for i, a in enumerate(sol.actions) if a in sol.task.actions]
+    assert all(ends[i] <= starts[j] + 1e-9 for i, j in itertools.pairwise(master))
+    for i, (a, st) in enumerate(zip(sol.actions, tp.segment_times, strict=True)):
+        if i in master:
+            continue
+        on_own = [(b, e) for seg, (b, e) in zip(a.segments, st, strict=True)
+                  if seg.kind != "free" or not _tied(sol, seg)]
+        for b, e in on_own:  # while the free hand moves on its own, nobody else does
+            assert not any(min(e, ends[j]) - max(b, starts[j]) > 1e-9 for j in master)
     # each master action ends on its planned configuration, the slider arm with it
     for i, act in enumerate(sol.actions):
         if not act.segments:
@@ -62,3 +73,33 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
         assert np.allclose(tp.q[k, idx], seg.path[-1], atol=1e-5), (i, act.describe())
     # the assistant costs time: four-arm >= master alone
     assert tp.duration >= tp.master_only > 0
+
+
+def _tied(sol, seg) -> bool:
+    return any((h.lead and seg is h.hold.segments[0])
+               or (h.trail and h.release is not None and seg is h.release.segments[-1])
+               for h in sol.holds)
+
+
+def test_free_hand_moves_while_the_master_carries(solutions):
+    """A tied free move really runs during the master's motion: along its samples
+    the free hand and the master both move, and the plan is shorter for it."""
+    tied = 0
+    for sol in solutions.values():
+        tp = time_plan(sol)
+        kin = sol.world.kin
+        free_idx = kin.arms[sol.assistant.free_arm].q_index
+        master_idx = np.concatenate([kin.arms[a].q_index for a in sol.world.arms_of("master")])
+        for h in sol.holds:
+            for on in (h.lead, h.trail):
+                if not on:
+                    continue
+                tied += 1
+                t0, t1 = tp.sample_times[on[0]], tp.sample_times[on[-1]]
+                k = (tp.t > t0) & (tp.t < t1)
+                both = (np.max(np.abs(tp.qd[k][:, free_idx]), axis=1) > 1e-3) & \
+                    (np.max(np.abs(tp.qd[k][:, master_idx]), axis=1) > 1e-3)
+                assert np.any(both)
+                rows = (h.hold.segments[0] if on is h.lead else h.release.segments[-1]).path
+                assert len(rows) == len(on)
+    assert tied > 0

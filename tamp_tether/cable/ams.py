@@ -160,7 +160,7 @@ class AMSOptions:
 
     step: float = 0.02
     max_joint_step: float = 0.25
-    sweep_step: float = 0.05
+    sweep_step: float = 0.02
     margin: float = 0.015
     lookahead: int = 25
     min_height: float = 0.05

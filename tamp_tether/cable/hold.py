@@ -85,12 +85,26 @@ def held_flags(samples: Sequence[Sample], windows: Sequence[HoldWindow]) -> list
 
 @dataclass(frozen=True)
 class HoldMotion:
-    """The free hand's motions for one window (inserted before / after it)."""
+    """The free hand's motions for one window (inserted before / after it).
+
+    Attributes:
+        window: The master actions during which the cable is held.
+        hold, release: The free hand's grab and let-go (release None at the plan's end).
+        point: Where the hand holds the cable [m].
+        start, end: Master samples where the grab starts and the let-go happens.
+        lead: Master samples along which the grab's first (free) segment runs,
+            one per path row (empty: it runs while the master waits at ``start``).
+        trail: The same for the let-go's last (free) segment, after ``end``.
+    """
 
     window: HoldWindow
     hold: CableHold
     release: CableRelease | None
     point: NDArray[np.float64]
+    start: int = 0
+    end: int = 0
+    lead: tuple[int, ...] = ()
+    trail: tuple[int, ...] = ()
 
 
 def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
@@ -166,7 +180,8 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             holders = _holders_after(actions[win.last])
             release = CableRelease(free, segments=(Segment("depart", free, back, holders),
                                                    Segment("free", free, home, holders)))
-        out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy()))
+        out.append(HoldMotion(win, hold, release, (T[:3, 3]).copy(), start.index,
+                              inside[-1].index))
     return out
 
 

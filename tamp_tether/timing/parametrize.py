@@ -30,8 +30,6 @@ ta.setup_logging("WARNING")
 JERK_PER_ACCEL = 10.0
 #: Resolution [s] of the dense check of the limits.
 CHECK_DT = 0.002
-#: Interior waypoints closer than this to a joint limit are pulled in to it [rad].
-LIMIT_PULL = 0.005
 #: A toppra move is slowed down until its dense samples stay within this share
 #: of the limits (the rest covers what happens between them).
 LIMIT_SHARE = 0.99
@@ -98,9 +96,9 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
     Args:
         vmax, amax: Per-joint velocity [rad/s] and acceleration [rad/s^2] limits.
         dt: Spacing of the returned samples [s] (the end is always included).
-        lower, upper: Joint position limits [rad]: where the spline through the
-            waypoints would leave them (waypoints on a limit), the move stops at
-            every waypoint instead (straight ruckig pieces stay inside).
+        lower, upper: Joint position limits [rad]: where the timed move would leave
+            them, it stops at every waypoint instead (straight ruckig pieces stay
+            inside). The waypoints are never moved: they are what was checked.
     """
     wp, where = _dedupe(np.asarray(waypoints, dtype=float))
     n = wp.shape[1]
@@ -110,13 +108,10 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
     if len(wp) == 2:
         m, wt = _ruckig(wp[0], wp[1], vmax, amax, dt)
     else:
-        inner = wp
-        if lower is not None and upper is not None:
-            # interior waypoints on a limit (IK clamps there) move a hair inside, so
-            # the spline through them does not overshoot it
-            inner = wp.copy()
-            inner[1:-1] = np.clip(wp[1:-1], lower + LIMIT_PULL, upper - LIMIT_PULL)
-        m, wt = _toppra(inner, vmax, amax, dt)
+        try:
+            m, wt = _toppra(wp, vmax, amax, dt)
+        except TimingFailed:  # badly conditioned: stop at every waypoint instead
+            m, wt = _stop_and_go(wp, vmax, amax, dt)
         outside = lower is not None and upper is not None and (
             np.any(m.q < lower - 1e-9) or np.any(m.q > upper + 1e-9))
         # toppra can crawl on some splines (tens of seconds for a short move):
@@ -204,12 +199,26 @@ class _MonotonePath(ta.interpolator.AbstractGeometricPath):
         return self._s, self._f(self._s)
 
 
+#: toppra grid points inside each interval between two waypoints.
+GRID_INNER = 3
+
+
+def _grid(s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """toppra's grid: both sides of every waypoint (the PCHIP's second derivative
+    jumps there; a grid that sees only one side lets the other break the limits,
+    and the whole move then has to be slowed down) and GRID_INNER points between."""
+    h = np.diff(s)
+    f = np.concatenate([[0.01], np.arange(1, GRID_INNER + 1) / (GRID_INNER + 1), [0.99]])
+    inner = (s[:-1, None] + h[:, None] * f[None, :]).ravel()
+    return np.unique(np.concatenate([s[:1], inner, s[-1:]]))
+
+
 def _toppra(wp, vmax, amax, dt) -> TimedMove:
     seg = np.linalg.norm(np.diff(wp, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     s /= s[-1]
     path = _MonotonePath(s, wp)
-    grid = np.linspace(0.0, 1.0, max(100, 4 * len(wp)))
+    grid = _grid(s)
     cons = [tcon.JointVelocityConstraint(np.c_[-vmax, vmax]),
             tcon.JointAccelerationConstraint(np.c_[-amax, amax])]
     inst = talgo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")

@@ -9,7 +9,9 @@ plan's actions:
 - where Alg. 1 moved the slider between two samples (a transition), the master
   stops at that sample and the slider arm moves alone, then the master goes on;
 - the free hand's moves to and from the cable (CableHold, CableRelease) run
-  while the master and the slider stand still.
+  while the master and the slider stand still, except the free moves the hold
+  planner tied to the master's samples (``HoldMotion.lead`` / ``trail``): those
+  run with the master's segments, one path row per sample.
 
 Every move is timed by :func:`tamp_tether.timing.parametrize.time_move` under
 the joint velocity and acceleration limits of the URDF. The master-only
@@ -125,6 +127,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
         q0[slider_idx] = steps_at[0][-1].q_arm
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
                    dt)
+    free_at, tied = _tied_moves(sol, kin)
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
     by_action: dict[int, list] = defaultdict(list)
@@ -134,13 +137,22 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     sample_times = np.zeros(len(samples))
     times = []
     seg_times = []
-    for a in sol.actions:
+    late: list[tuple[int, int, int]] = []  # (action, segment, sample): ends known later
+    for ai, a in enumerate(sol.actions):
         t0 = clock.t_now
         ti = master_index.get(id(a))
         st: list[tuple[float, float]] = []
         if ti is None:  # the assistant's free hand (tension hold): the others wait
             for seg in a.segments:
                 ts = clock.t_now
+                where, on = tied.get(id(seg), ("", ()))
+                if where == "lead":  # moved with the master's samples before this
+                    st.append((float(sample_times[on[0]]), float(sample_times[on[-1]])))
+                    continue
+                if where == "trail":  # will move with the master's next samples
+                    late.append((ai, len(st), on[-1]))
+                    st.append((ts, ts))
+                    continue
                 idx = kin.arms[seg.arm].q_index
                 configs = []
                 for row in seg.path:
@@ -151,17 +163,49 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                 st.append((ts, clock.t_now))
         else:
             st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
-                                sample_times)
+                                sample_times, free_at)
         times.append((t0, clock.t_now))
-        seg_times.append(tuple(st))
+        seg_times.append(st)
+    for ai, k, last in late:  # a let-go's move home, done with the master's next samples
+        t_end = float(sample_times[last])
+        seg_times[ai][k] = (seg_times[ai][k][0], t_end)
+        times[ai] = (times[ai][0], max(times[ai][1], t_end))
+    for ai, a in enumerate(sol.actions):
+        on = [tied.get(id(seg)) for seg in a.segments]
+        if on and on[0] is not None:  # a grab whose move to the cable began earlier
+            times[ai] = (seg_times[ai][0][0], times[ai][1])
+    seg_times = [tuple(st) for st in seg_times]
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
                      clock.t_now, master_only, clock.moves)
 
 
+def _tied_moves(sol: Solution, kin) -> tuple[dict[int, tuple[NDArray[np.int64],
+                                                              NDArray[np.float64]]],
+                                               dict[int, tuple[str, tuple[int, ...]]]]:
+    """Per master sample: (free arm's joint indices, its joints there) for the free
+    moves tied to the master's samples; per tied segment (by id): ``lead`` or
+    ``trail`` and its samples. A trail's first row is where the let-go's depart
+    ends, after the master reached that sample: it is not a sample's config."""
+    free_at: dict[int, tuple] = {}
+    tied: dict[int, tuple[str, tuple[int, ...]]] = {}
+    for h in sol.holds:
+        for where, seg, on in (("lead", h.hold.segments[0], h.lead),
+                               ("trail", h.release.segments[-1] if h.release else None,
+                                h.trail)):
+            if seg is None or not on:
+                continue
+            idx = kin.arms[seg.arm].q_index
+            first = 1 if where == "trail" else 0
+            for i, row in zip(on[first:], seg.path[first:], strict=True):
+                free_at[i] = (idx, row)
+            tied[id(seg)] = (where, tuple(on))
+    return free_at, tied
+
+
 def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
-                   sample_times: NDArray[np.float64]) -> list[tuple[float, float]]:
+                   sample_times: NDArray[np.float64], free_at) -> list[tuple[float, float]]:
     """The master's samples of one action, segment by segment, with the slider;
     fills in when each sample is reached; returns each segment's (start, end)."""
     by_segment: dict[int, list] = defaultdict(list)
@@ -176,6 +220,9 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
         for s in seg_samples:
             c = configs[-1].copy()
             c[midx] = s.q[midx]
+            if s.index in free_at:
+                fidx, row = free_at[s.index]
+                c[fidx] = row
             steps = steps_at.get(s.index, [])
             trans = [st for st in steps if st.transition]
             if trans:

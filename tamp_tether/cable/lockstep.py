@@ -1,0 +1,168 @@
+"""The free hand moves while the master does.
+
+A tension hold's grab starts with a free move of the assistant's free hand from
+its home to a pre-hold pose beside the cable, and its let-go ends with the move
+back home. Planned on their own (:mod:`tamp_tether.cable.hold`) both run while
+the master and the slider stand still. Here each of these two moves is tied,
+where it is collision-free, to the master's samples around the window: the
+grab's free move to the last samples before it (the hand arrives when the master
+does), the let-go's move home to the first samples after it. The master, the
+slider and the free hand then move together, and the plan is shorter by about
+the duration of those moves.
+
+A tied move is checked over everything that moves meanwhile: the master's
+samples, the slider's steps (the transitions too, during which the master and
+the free hand wait) and the free hand along its path, every ``CHECK_STEP`` rad
+of any joint, against robots, tool, slider, table and the cable as predicted at
+each state; the free hand also keeps ``CABLE_MARGIN`` from the cable (it closes
+on the cable only in the grab's approach, which is not tied). Where the check
+fails the move is tied to fewer samples (halved until ``MIN_SAMPLES``), else it
+stays a move on its own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.cable.hold import HoldMotion
+from tamp_tether.task.trajectory import Sample
+from tamp_tether.world.collision import Scene
+
+#: Largest joint step [rad] of the free hand per master sample when tied to them
+#: (the master's own step between samples, so the hand does not slow it down).
+FREE_STEP = 0.02
+#: Resolution [rad] of the check of a tied move (largest joint change of any arm).
+CHECK_STEP = 0.02
+#: Distance the free hand keeps from the cable during a tied move [m].
+CABLE_MARGIN = 0.01
+#: Fewest samples a move is tied to.
+MIN_SAMPLES = 3
+
+
+def tie_free_moves(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+                   holds: Sequence[HoldMotion]) -> list[HoldMotion]:
+    """The holds with their free moves tied to the master's samples where that is
+    collision-free (``lead`` / ``trail`` set, those segments' paths resampled)."""
+    tie = _Tie(ams, plan, samples)
+    out: list[HoldMotion] = []
+    lo = 0  # first sample at which the free hand is at home and may leave
+    for k, h in enumerate(holds):
+        lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
+        hold = h.hold
+        if lead:
+            hold = replace(hold, segments=(replace(hold.segments[0], path=go),
+                                           *hold.segments[1:]))
+        release, trail = h.release, ()
+        if release is not None:
+            nxt = holds[k + 1].start if k + 1 < len(holds) else len(samples) - 1
+            hi = h.end + max(0, (nxt - h.end) // 2)
+            trail, back = tie.fit(release.segments[-1].path, range(h.end, hi + 1), "trail")
+            if trail:
+                release = replace(release, segments=(
+                    *release.segments[:-1], replace(release.segments[-1], path=back)))
+            lo = (trail[-1] if trail else h.end) + 1
+        out.append(replace(h, hold=hold, release=release, lead=lead, trail=trail))
+    return out
+
+
+class _Tie:
+    """The states of the master and the slider per sample, and the check of the
+    free hand moving along them."""
+
+    def __init__(self, ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample]) -> None:
+        self.ams, self.plan, self.samples = ams, plan, samples
+        kin = ams.w.kin
+        self.free_idx = kin.arms[plan.free_arm].q_index
+        self.slider_idx = kin.arms[plan.grasp.arm].q_index
+        self.steps: dict[int, list] = defaultdict(list)
+        for st in plan.steps:
+            self.steps[st.sample].append(st)
+        robot, side = plan.free_arm.split(".")
+        self.free_bodies = (f"{robot}/{side.upper()}_", f"{robot}/{side}_hand")
+
+    def fit(self, path: NDArray[np.float64], window: range, where: str
+            ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
+        """The samples (from the window's end for a lead, its start for a trail) a
+        path is tied to, and the path resampled to one row per sample; () when it
+        cannot be tied."""
+        steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
+        length = float(np.sum(steps))
+        m = min(len(window), math.ceil(length / FREE_STEP) + 1)
+        while m >= MIN_SAMPLES:
+            idx = tuple(window[-m:]) if where == "lead" else tuple(window[:m])
+            rows = _resample(path, m)
+            if self._free(idx, rows):
+                return idx, rows
+            m //= 2
+        return (), path
+
+    def _states(self, idx: Sequence[int], rows: NDArray[np.float64]):
+        """(configuration, scene) of everything, in the order it happens over the
+        samples ``idx`` with the free hand at ``rows``."""
+        prev = self._slider_before(idx[0])
+        for i, row in zip(idx, rows, strict=True):
+            s = self.samples[i]
+            steps = self.steps[i]
+            trans = [st for st in steps if st.transition]
+            q = s.q.copy()
+            q[self.free_idx] = row
+            # a transition: the master arrives with the slider where it was, then waits
+            q[self.slider_idx] = prev if trans else steps[-1].q_arm
+            yield q.copy(), self._scene(s, q)
+            if trans:
+                for st in [*trans, steps[-1]]:
+                    q[self.slider_idx] = st.q_arm
+                    yield q.copy(), self._scene(s, q)
+            prev = steps[-1].q_arm
+
+    def _slider_before(self, i: int) -> NDArray[np.float64]:
+        steps = self.steps[i - 1] if i > 0 else self.steps[0]
+        return steps[-1].q_arm
+
+    def _scene(self, s: Sample, q: NDArray[np.float64]) -> Scene:
+        ams, kin = self.ams, self.ams.w.kin
+        T = kin.tcp_pose(q, self.plan.grasp.arm)
+        slider = T[:3, 3] - np.array([0.0, 0.0, ams.b / 2])
+        pts = ams.cable_shape(ams.attach(s)[0], slider, ams.source(q)).points
+        return ams.scene(s, self.plan.grasp, pts)
+
+    def _free(self, idx: Sequence[int], rows: NDArray[np.float64]) -> bool:
+        coll = self.ams.w.collision
+        prev = None
+        for q, scene in self._states(idx, rows):
+            qs = [q]
+            if prev is not None:
+                n = math.ceil(float(np.max(np.abs(q - prev))) / CHECK_STEP)
+                qs = [prev + (q - prev) * (k / n) for k in range(1, n + 1)] if n else []
+            for qk in qs:
+                if coll.in_collision(qk, scene) or self._near_cable(qk, scene):
+                    return False
+            prev = q
+        return True
+
+    def _near_cable(self, q: NDArray[np.float64], scene: Scene) -> bool:
+        coll = self.ams.w.collision
+        r = coll.cable_radius + CABLE_MARGIN
+        for p0, p1 in scene.cable:
+            for name in coll.segment_contacts(q, scene, p0, p1, radius=r):
+                if name.startswith(self.free_bodies):
+                    return True
+        return False
+
+
+def _resample(path: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+    """m rows evenly spaced (in the largest joint change) along a joint path, ends kept."""
+    steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    if s[-1] <= 0.0:
+        return np.repeat(path[:1], m, axis=0)
+    u = np.linspace(0.0, s[-1], m)
+    return np.column_stack([np.interp(u, s, path[:, j]) for j in range(path.shape[1])])
+
