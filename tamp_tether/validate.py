@@ -14,7 +14,9 @@ the cable runs (tool attach point → slider → gadget source). It reports:
 - the cable constraints: bend at the tool and at the slider within the limit,
   tool-slider distance at most omega + tolerance, the slider upright in its hand;
 - grasp continuity: the tool only moves with a hand that holds it, a hand that
-  takes it takes it where it is (no jump between hands or off the table);
+  takes it takes it where it is (no jump between hands or off the table; in a
+  handover that is where the giving hand held it one step before, so both hold
+  it at that instant), and it is never let go anywhere but on the table;
 - the tension invariant of a gadget with the ``tension_hold`` policy: the tool
   is never let go without a cable hold, and the holding hand is on the slider →
   source segment;
@@ -156,7 +158,9 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
         T_tcp_box = inv(np.asarray(assistant["T_slider_tcp"], float))
         T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, b / 2])
     holds = _hold_intervals(plan)
-    tension = "tension_hold" in gadget.policies
+    # the tension invariant, unless the slider's hand holds the cable all along (CMS)
+    tension = "tension_hold" in gadget.policies and not (
+        assistant and assistant.get("slider_holds_cable"))
     T_rest = scenario.tool_pose(scenario.task.start)
     grasp_of: dict[str, int] = {}
     prev_holders: frozenset[str] = frozenset()
@@ -190,6 +194,9 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
                 _jump(out, t, T_tool, T_prev, f"{arm} takes the tool where it is not")
         else:
             T_tool = T_prev
+            if was_held and not on_table and seg["kind"] not in ("lift", "lower"):
+                out.append(Violation(t, "tool let go in the air",
+                                     f"action {act['index']} ({act['description']})"))
             if was_held and tension and not _inside(holds, t):
                 out.append(Violation(t, "tool let go without a cable hold",
                                      f"action {act['index']} ({act['description']})"))

@@ -5,9 +5,11 @@ import json
 
 import pytest
 
-from conftest import TASKS
+from conftest import TASKS, WORKCELL
 from tamp_tether.cli import main
 from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.scenario import load_scenario
+from tamp_tether.solve import SolveOptions, solve
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.validate import validate_plan
 
@@ -73,6 +75,35 @@ def test_tool_jumping_between_hands_is_caught(good):
     pick = next(a for a in bad["actions"] if a["kind"] == "pick")
     pick["grasp"] = next(g["index"] for g in bad["grasps"] if g["index"] != pick["grasp"])
     assert "tool jumps" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_tool_let_go_in_the_air_is_caught(good):
+    """A carry whose hand is said to hold nothing: the tool would fall."""
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    carry = next(s for a in bad["actions"] for s in a["segments"] if s["kind"] == "carry")
+    carry["holding"] = []
+    assert "tool let go in the air" in _whats(validate_plan(sol.scenario, bad))
+
+
+def test_handover_is_checked_hand_to_hand(tmp_path):
+    """A real handover (a goal only the left hand reaches, no regrasp spot on that
+    side): it passes the grasp-continuity checks; with the taking hand's grasp
+    changed, it takes the tool where the giving hand does not hold it."""
+    sc_file = tmp_path / "left.yaml"
+    sc_file.write_text(f"extends: {WORKCELL}\nname: left\n"
+                       "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
+    sc = load_scenario(sc_file)
+    sol = solve(sc, SolveOptions(method="tms"))
+    assert sol.n_handovers >= 1
+    plan = plan_to_dict(sol, time_plan(sol))
+    grasp_faults = {"tool jumps", "tool let go in the air", "tool held without a grasp"}
+    assert not _whats(validate_plan(sc, plan)) & grasp_faults
+    bad = copy.deepcopy(plan)
+    h = next(a for a in bad["actions"] if a["kind"] == "handover")
+    h["grasp"] = next(g["index"] for g in bad["grasps"] if g["index"] != h["grasp"])
+    jumps = [v for v in validate_plan(sc, bad).violations if v.what == "tool jumps"]
+    assert any(f"{h['to_arm']} takes the tool where it is not" in v.detail for v in jumps)
 
 
 def test_validate_cli_exit_codes(good, tmp_path, capsys):
