@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
 
 from tamp_tether import __version__
-from tamp_tether.errors import TampTetherError
+from tamp_tether.errors import BadArgument, TampTetherError
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -70,10 +71,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"cable: {sol.cable.summary()}")
     if sol.assistant is not None:
         a = sol.assistant
-        print(f"assistant: slider in {a.grasp.arm} (grasp {a.grasp.index}, {a.grasps_tried} "
-              f"tried), {len(a.steps)} slider steps, {a.reused} reused; free hand "
-              f"{a.free_arm}: {sol.n_holds} cable holds; master replanned {sol.feedback} "
-              f"times for it")
+        who = f"free hand {a.free_arm}: {sol.n_holds} cable holds" if a.free_arm else \
+            "the slider hand holds the cable" if sol.slider_holds_cable else "no free hand"
+        print(f"slider: in {a.grasp.arm} (grasp {a.grasp.index}, {a.grasps_tried} "
+              f"tried), {len(a.steps)} slider steps, {a.reused} reused; {who}; master "
+              f"replanned {sol.feedback} times for it")
     if report.ok:
         print(f"validation: no violation ({report.samples} samples re-checked)")
     else:
@@ -140,6 +142,39 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from tamp_tether import bench
+    from tamp_tether.solve import IMPLEMENTED_METHODS
+
+    scenarios = args.scenarios or [f"scenarios/balancer/task_{t}.yaml"
+                                   for t in ("i", "ii", "iii", "iv", "v")]
+    goals = {}
+    for s in scenarios:  # bad input stops the bench before any run
+        goals[bench.task_id(s)] = bench.goals_of(s)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    for m in methods:
+        if m not in IMPLEMENTED_METHODS:
+            raise BadArgument("--methods", f"methods among {', '.join(IMPLEMENTED_METHODS)}",
+                              m)
+    if args.runs < 1 or args.jobs < 1 or args.timeout <= 0:
+        raise BadArgument("--runs/--jobs/--timeout", "positive numbers",
+                          f"{args.runs}/{args.jobs}/{args.timeout}")
+    out = Path(args.out)
+    results = bench.run_all(scenarios, methods, args.runs, args.jobs, out, args.timeout,
+                            bench.progress_printer())
+    rows = bench.table(results, methods, goals)
+    bench.write_outputs(out, results, rows, methods, bench.meta_info(args.timeout, args.runs))
+    print(bench.format_table(rows, methods))
+    for r in results:
+        if r.symbol == "×" and r.reason:
+            print(f"  {r.task} {r.method} seed {r.seed}: {r.status}: {r.reason[:300]}")
+    print(f"results: {out / 'bench.json'}, {out / 'bench.csv'}, {out / 'ompl'}/*.log "
+          f"(OMPL benchmark logs), plans in {out / 'plans'}")
+    return EXIT_OK
+
+
 def _cmd_gadgets(args: argparse.Namespace) -> int:
     from tamp_tether.gadgets import installed_gadgets
 
@@ -188,6 +223,21 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
     v.add_argument("--html", help="also write the replay page (one HTML file)")
     v.set_defaults(func=_cmd_solve)
+
+    b = sub.add_parser("bench", help="the paper's benchmark: methods x tasks x runs, "
+                       "Table I (and JSON, CSV, OMPL benchmark logs)")
+    b.add_argument("scenarios", nargs="*",
+                   help="scenario files (default: scenarios/balancer/task_i..v.yaml)")
+    b.add_argument("--methods", default="tms+ams,tms,cms,csh",
+                   help="comma-separated methods (default: tms+ams,tms,cms,csh)")
+    b.add_argument("--runs", type=int, default=5, help="runs per method and task (seeds 0..N-1)")
+    b.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="runs in parallel (default: the number of cores)")
+    b.add_argument("--timeout", type=float, default=900.0,
+                   help="a run still going after this many seconds is killed and "
+                   "recorded as a time-out (default 900)")
+    b.add_argument("--out", default="bench", help="output directory (default: ./bench)")
+    b.set_defaults(func=_cmd_bench)
 
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
     gd.set_defaults(func=_cmd_gadgets)

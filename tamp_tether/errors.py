@@ -56,3 +56,13 @@ class ValidationError(TampTetherError):
     """A plan failed the independent re-check."""
 
     exit_code = 1
+
+
+class BadArgument(TampTetherError):
+    """A command-line option has a value the command cannot use."""
+
+    exit_code = 2
+
+    def __init__(self, option: str, expected: str, got: str = "") -> None:
+        tail = f", got {got}" if got else ""
+        super().__init__(f"{option}: expected {expected}{tail}")

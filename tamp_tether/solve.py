@@ -34,7 +34,10 @@ from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
 
-IMPLEMENTED_METHODS = ("tms+ams", "tms")
+IMPLEMENTED_METHODS = ("tms+ams", "tms", "cms")
+#: CMS (the authors' earlier one-robot planner): the master's left hand holds the
+#: slider, so only the right hand handles the tool (no handovers).
+CMS_TOOL_ARM, CMS_SLIDER_ARM = "master.rarm", "master.larm"
 #: Times the assistant's failure sends the master's planner back to avoid the
 #: action where the slider got stuck.
 MAX_AMS_FEEDBACK = 20
@@ -70,6 +73,9 @@ class Solution:
         actions: The full action list (TMS actions with the gadget's inserted ones).
         assistant: Slider motion per master sample (None for master-only methods).
         holds: Tension holds (free-hand grab and let-go) of the assistant.
+        slider_holds_cable: The hand holding the slider also holds the cable's
+            tension (CMS: "the robot always holds the cable with one of its hands"),
+            so no tension holds are needed.
         cable: The cable verdict (judged straight cable for TMS; AMS clearance otherwise).
     """
 
@@ -85,6 +91,7 @@ class Solution:
     assistant: AssistantPlan | None = None
     holds: tuple[HoldMotion, ...] = ()
     feedback: int = 0
+    slider_holds_cable: bool = False
 
     @property
     def n_handovers(self) -> int:
@@ -127,15 +134,19 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     spec = scenario.planner.regrasp
     via = table_placements(world, spec) + handover_poses(spec)
     tms_opt = opt.tms
-    if method == "tms+ams":
+    arms = None
+    if method in ("tms+ams", "cms"):
         # leave the cable room: grasps off the cable's cone, its exit kept upwards
         if tms_opt.carry is None:
             tms_opt = replace(tms_opt, carry=CABLE_CARRY)
         grasps = roomy_grasps(world, "master.rarm", grasps)
         via = upright_poses(world, via, tms_opt.carry.max_exit_tilt)
+    if method == "cms":  # one hand for the tool: no pose in the air helps it
+        arms = [CMS_TOOL_ARM]
+        via = [p for p in via if p.kind == "table"]
     timings["grasps_placements"] = time.perf_counter() - t
 
-    graph = build_graph(world, grasps, task_poses(scenario), via, rng, tms_opt)
+    graph = build_graph(world, grasps, task_poses(scenario), via, rng, tms_opt, arms)
     if method == "tms":
         task = plan_task(graph, opt.tms)
         timings.update(task.timings)
@@ -145,14 +156,19 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
         timings["cable_judge"] = time.perf_counter() - t
         return Solution(scenario, method, seed, verdict.status, task, verdict, timings, world,
                         task.actions)
-    return _solve_tms_ams(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt), method,
-                          seed, timings)
+    slider_arms = [CMS_SLIDER_ARM] if method == "cms" else None
+    return _solve_with_slider(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt),
+                              method, seed, timings, slider_arms)
 
 
-def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timings) -> Solution:
-    """TMS, then the assistant (Alg. 1) and the gadget's policies; when the assistant
-    gets stuck, the master replans around the action where it did."""
-    ams = AMSPlanner(world, gadget, rng, opt.ams)
+def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, timings,
+                       slider_arms) -> Solution:
+    """TMS, then the slider (Alg. 1) and the gadget's policies; when the slider gets
+    stuck, the master replans around the action where it did. ``slider_arms``:
+    who may hold the slider (None: the assistant; its free hand holds the cable
+    when the master lets go of the tool, else the slider hand holds it)."""
+    ams = AMSPlanner(world, gadget, rng, opt.ams, slider_arms)
+    by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
     t_start = time.perf_counter()
@@ -166,7 +182,8 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
             timings[k] += v
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                             max_step=AMS_SAMPLE_STEP))
-        windows = hold_windows(task.actions) if gadget.tension_on_release else []
+        windows = hold_windows(task.actions) \
+            if gadget.tension_on_release and by_free_hand else []
         held = held_flags(samples, windows)
         try:
             plan, holds = _assistant(ams, samples, task, windows, held, opt, timings)
@@ -184,7 +201,8 @@ def _solve_tms_ams(scenario, world, gadget, graph, rng, opt, method, seed, timin
         status = "success" if clearance > 0.0 else "cable_collision"
         verdict = CableVerdict(status, (), (), clearance, len(plan.steps))
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
-                        plan, tuple(holds), feedback)
+                        plan, tuple(holds), feedback,
+                        slider_holds_cable=gadget.tension_on_release and not by_free_hand)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
 

@@ -136,8 +136,12 @@ class AssistantSample:
 
 @dataclass(frozen=True)
 class AssistantPlan:
+    """The slider's motion: its grasp (and so the arm holding it), the other arm
+    of that robot when it is free for tension holds (None when the slider is in
+    the master's own hand, the CMS baseline), one step per sample or transition."""
+
     grasp: SliderGrasp
-    free_arm: str
+    free_arm: str | None
     steps: tuple[AssistantSample, ...]
     reused: int
     grasps_tried: int
@@ -175,11 +179,11 @@ class _Check:
     cable: NDArray[np.float64] | None = None
 
 
-def slider_grasps(world: World) -> list[SliderGrasp]:
-    """Slider grasps: each assistant arm x hand turned up / down (deterministic order)."""
+def slider_grasps(world: World, arms: Sequence[str]) -> list[SliderGrasp]:
+    """Slider grasps: each of ``arms`` x hand turned up / down (deterministic order)."""
     out = []
     b = world.scenario.cable.slider.offset
-    for arm in world.arms_of("assistant"):
+    for arm in arms:
         for up in (1.0, -1.0):
             out.append(SliderGrasp(len(out), arm, up, b))
     return out
@@ -189,8 +193,12 @@ class AMSPlanner:
     """Algorithm 1 over the samples of a master plan."""
 
     def __init__(self, world: World, gadget: Gadget, rng: np.random.Generator,
-                 options: AMSOptions | None = None) -> None:
+                 options: AMSOptions | None = None,
+                 slider_arms: Sequence[str] | None = None) -> None:
+        """``slider_arms``: the arms that may hold the slider (default: the
+        assistant's; the CMS baseline gives the master's left arm)."""
         self.w = world
+        self.slider_arms = tuple(slider_arms or world.arms_of("assistant"))
         self.rng = rng
         self.gadget = gadget
         self.opt = options or AMSOptions()
@@ -368,8 +376,8 @@ class AMSPlanner:
             if g.index in exclude:
                 continue
             tried += 1
-            free = next(a for a in self.w.arms_of("assistant") if a != g.arm)
-            touching = [frozenset({free}) if f else frozenset() for f in frozen]
+            free = self.free_arm(g)
+            touching = [frozenset({free}) if f and free else frozenset() for f in frozen]
             steps, why_fail = self._run(g, samples, q_start, frozen, touching, n, hold_ok)
             if steps is not None:
                 clear = min(s.clearance for s in steps)
@@ -395,7 +403,13 @@ class AMSPlanner:
             shoulder = kin.frame_pose(q, kin.arms[g.arm].joints[0])[:3, 3]
             return float(np.mean(np.linalg.norm(pts - shoulder, axis=1)))
 
-        return sorted(slider_grasps(self.w), key=far)
+        return sorted(slider_grasps(self.w, self.slider_arms), key=far)
+
+    def free_arm(self, g: SliderGrasp) -> str | None:
+        """The assistant's other arm when it holds the slider (None otherwise)."""
+        if g.arm not in self.w.arms_of("assistant"):
+            return None
+        return next(a for a in self.w.arms_of("assistant") if a != g.arm)
 
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
              n: int, hold_ok: HoldCheck | None = None):

@@ -213,7 +213,7 @@ class HoldTest:
         if inside is None:
             return True
         ams = self.ams
-        free = next(a for a in ams.w.arms_of("assistant") if a != grasp.arm)
+        free = ams.free_arm(grasp)
         qf = q.copy()
         idx = ams.w.kin.arms[free].q_index
         qf[idx] = ams.w.home[idx]

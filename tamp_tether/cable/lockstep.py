@@ -50,6 +50,8 @@ def tie_free_moves(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sampl
                    holds: Sequence[HoldMotion]) -> list[HoldMotion]:
     """The holds with their free moves tied to the master's samples where that is
     collision-free (``lead`` / ``trail`` set, those segments' paths resampled)."""
+    if not holds or plan.free_arm is None:
+        return list(holds)
     tie = _Tie(ams, plan, samples)
     out: list[HoldMotion] = []
     lo = 0  # first sample at which the free hand is at home and may leave

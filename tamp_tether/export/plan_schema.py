@@ -65,7 +65,8 @@ _ASSISTANT = {"oneOf": [{"type": "null"}, _obj({
     "slider_arm": {"type": "string"},
     "slider_grasp": {"type": "integer"},
     "T_slider_tcp": _MAT4,
-    "free_arm": {"type": "string"},
+    "free_arm": {"type": ["string", "null"]},
+    "slider_holds_cable": {"type": "boolean"},
     "joints": _STRS,
     "samples": {"type": "array", "items": _obj({
         "master_sample": {"type": "integer"}, "transition": {"type": "boolean"},

@@ -159,6 +159,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "slider_grasp": sol.assistant.grasp.index,
             "T_slider_tcp": sol.assistant.grasp.T_slider_tcp.round(9).tolist(),
             "free_arm": sol.assistant.free_arm,
+            "slider_holds_cable": sol.slider_holds_cable,
             "joints": list(kin.arms[sol.assistant.grasp.arm].joints),
             "samples": [{
                 "master_sample": s.sample,

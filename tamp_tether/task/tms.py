@@ -69,10 +69,13 @@ class TaskPlan:
 
 def build_graph(world: World, grasps: list[Grasp], named: list[ToolPose],
                 via: list[ToolPose], rng: np.random.Generator,
-                options: TMSOptions | None = None) -> RegraspGraph:
-    """The master's regrasp graph over the task poses and the intermediate ones."""
+                options: TMSOptions | None = None,
+                arms: list[str] | None = None) -> RegraspGraph:
+    """The master's regrasp graph over the task poses and the intermediate ones, for
+    the master arms that may hold the tool (default: both)."""
     opt = options or TMSOptions()
-    return RegraspGraph(world, grasps, [*named, *via], world.arms_of("master"), rng, opt.graph)
+    return RegraspGraph(world, grasps, [*named, *via], arms or world.arms_of("master"), rng,
+                        opt.graph)
 
 
 def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPlan:

@@ -1,0 +1,315 @@
+"""The paper's benchmark (Table I): every method on every task, N runs each.
+
+Each run is its own process (OMPL is seeded once per process; a run that hangs
+is killed at the time-out and recorded as such), seeded with run index r
+(seeds 0 .. N-1), and does what `tamp-tether solve` does: plan, time, write
+the plan file, validate it. A run counts as
+
+- ○ ``success``: a plan that keeps the cable clear and passes the validator;
+- Δ ``cable_collision``: a plan whose cable collides or that places the tool
+  while the cable pulls on it (the TMS baseline's verdict), or a "success" the
+  validator rejects for the cable only;
+- × anything else: ``no_plan`` (with the planner's reason), ``invalid`` (a
+  claimed success the validator rejects), ``timeout``, ``crash``.
+
+The planning time of a run is the sum of its planning phases [s] (building the
+world included, timing and validation not); a cell's time is the mean over
+its runs that produced a plan (○ or Δ), as in the paper.
+
+Outputs in ``--out``: ``bench.json`` (every run, the table), ``bench.csv`` (one
+row per run), ``ompl/<task>.log`` (OMPL's benchmark log format: the task is the
+experiment, each method a planner; ``ompl_benchmark_statistics.py`` from the
+``ompl`` wheel turns them into a Planner Arena database) and ``plans/`` (every
+plan file).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import multiprocessing as mp
+import os
+import platform
+import socket
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from tamp_tether.export.atomic import write_atomically
+
+SYMBOL = {"success": "○", "cable_collision": "Δ"}
+STATUSES = ("success", "cable_collision", "no_plan", "invalid", "timeout", "crash")
+
+
+@dataclass
+class Run:
+    """One run of one method on one task."""
+
+    task: str
+    scenario: str
+    method: str
+    seed: int
+    status: str = "crash"
+    reason: str = ""
+    planning_time: float | None = None
+    wall_time: float = 0.0
+    handovers: int | None = None
+    regrasps: int | None = None
+    holds: int | None = None
+    min_clearance: float | None = None
+    violations: int | None = None
+    plan_file: str | None = None
+
+    @property
+    def symbol(self) -> str:
+        return SYMBOL.get(self.status, "×")
+
+
+@dataclass
+class Cell:
+    symbol: str
+    count: str  # e.g. "5/5": runs with that symbol
+    mean_time: float | None
+    statuses: dict[str, int] = field(default_factory=dict)
+
+    def text(self) -> str:
+        t = "-" if self.mean_time is None else f"{self.mean_time:.2f}"
+        n, total = self.count.split("/")
+        return f"{self.symbol} [{t}]" + ("" if n == total else f" ({self.count})")
+
+
+def task_id(scenario: str) -> str:
+    """``task_iv.yaml`` -> ``iv``; other names as they are."""
+    stem = Path(scenario).stem
+    return stem[5:] if stem.startswith("task_") else stem
+
+
+def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None:
+    """Runs in the child process: plan, time, write, validate; sends a dict back."""
+    out: dict = {}
+    try:
+        from tamp_tether.errors import PlanningFailed
+        from tamp_tether.export.planfile import no_plan_dict, write_json, write_plan
+        from tamp_tether.scenario import load_scenario
+        from tamp_tether.solve import SolveOptions, solve
+        from tamp_tether.timing.schedule import time_plan
+        from tamp_tether.validate import load_plan, validate_plan
+
+        sc = load_scenario(scenario)
+        t0 = time.perf_counter()
+        try:
+            sol = solve(sc, SolveOptions(method=method, seed=seed))
+        except PlanningFailed as exc:
+            write_json(no_plan_dict(sc, method, seed, str(exc), time.perf_counter() - t0),
+                       plan_path)
+            conn.send({"status": "no_plan", "reason": str(exc)})
+            return
+        out["planning_time"] = sum(sol.timings.values())
+        write_plan(sol, plan_path, time_plan(sol))
+        report = validate_plan(sc, load_plan(plan_path), plan_path)
+        out.update(handovers=sol.n_handovers, regrasps=sol.n_regrasps, holds=sol.n_holds,
+                   min_clearance=sol.cable.min_clearance, violations=len(report.violations),
+                   plan_file=plan_path, status=sol.status)
+        if sol.status == "success" and not report.ok:
+            cable_only = all("cable" in f"{v.what} {v.detail}" for v in report.violations)
+            out["status"] = "cable_collision" if cable_only else "invalid"
+            out["reason"] = str(report.violations[0])
+        elif sol.status != "success":
+            out["reason"] = sol.cable.summary()
+        conn.send(out)
+    except BaseException as exc:  # a crash of the run is a result, not the bench's end
+        conn.send({"status": "crash", "reason": f"{type(exc).__name__}: {exc}",
+                   "traceback": traceback.format_exc(), **out})
+    finally:
+        conn.close()
+
+
+def run_all(scenarios: list[str], methods: list[str], runs: int, jobs: int, out: Path,
+            timeout: float, progress=None) -> list[Run]:
+    """Every (scenario, method, seed), ``jobs`` processes at a time."""
+    (out / "plans").mkdir(parents=True, exist_ok=True)
+    todo = [Run(task_id(s), str(Path(s).resolve()), m, seed)
+            for s in scenarios for m in methods for seed in range(runs)]
+    ctx = mp.get_context("spawn")
+    pending = list(range(len(todo)))
+    running: dict[int, tuple] = {}
+    done = 0
+    while pending or running:
+        while pending and len(running) < jobs:
+            i = pending.pop(0)
+            r = todo[i]
+            plan = out / "plans" / f"{r.task}_{r.method}_{r.seed}.plan.json"
+            rx, tx = ctx.Pipe(duplex=False)
+            p = ctx.Process(target=_worker, args=(r.scenario, r.method, r.seed, str(plan), tx),
+                            daemon=True)
+            p.start()
+            tx.close()
+            running[i] = (p, rx, time.monotonic())
+        time.sleep(0.05)
+        for i, (p, rx, t0) in list(running.items()):
+            r = todo[i]
+            msg = None
+            if rx.poll():
+                try:
+                    msg = rx.recv()
+                except EOFError:
+                    msg = {"status": "crash", "reason": f"the run's process died "
+                                                        f"(exit {p.exitcode})"}
+            elif not p.is_alive():
+                msg = {"status": "crash", "reason": f"the run's process died (exit {p.exitcode})"}
+            elif time.monotonic() - t0 > timeout:
+                p.kill()
+                msg = {"status": "timeout", "reason": f"no result within {timeout:g} s"}
+            if msg is None:
+                continue
+            p.join(5)
+            rx.close()
+            r.wall_time = time.monotonic() - t0
+            for k, v in msg.items():
+                if hasattr(r, k):
+                    setattr(r, k, v)
+            del running[i]
+            done += 1
+            if progress is not None:
+                progress(done, len(todo), r)
+    return todo
+
+
+def table(results: list[Run], methods: list[str], goals: dict[str, str]) -> dict:
+    """{task: {"goals": ..., method: Cell}} in the order the tasks came."""
+    rows: dict[str, dict] = {}
+    for r in results:
+        rows.setdefault(r.task, {"goals": goals.get(r.task, "")})
+    for task, row in rows.items():
+        for m in methods:
+            rs = [r for r in results if r.task == task and r.method == m]
+            if not rs:
+                continue
+            symbols = [r.symbol for r in rs]
+            best = max(("○", "Δ", "×"), key=lambda s: (symbols.count(s), s == "○", s == "Δ"))
+            planned = [r.planning_time for r in rs if r.symbol != "×"
+                       and r.planning_time is not None]
+            statuses = {s: sum(r.status == s for r in rs) for s in STATUSES
+                        if any(r.status == s for r in rs)}
+            row[m] = Cell(best, f"{symbols.count(best)}/{len(rs)}",
+                          sum(planned) / len(planned) if planned else None, statuses)
+    return rows
+
+
+def format_table(rows: dict, methods: list[str]) -> str:
+    heads = ["Task ID", "Goals", *(m.upper() for m in methods)]
+    body = [[t, row["goals"], *(row[m].text() if m in row else "" for m in methods)]
+            for t, row in rows.items()]
+    widths = [max(len(x) for x in col) for col in zip(heads, *body, strict=True)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) for row in body]
+    lines.append("○ success  Δ planned, cable collides or tool placed under tension  × no plan; "
+                 "[mean planning time of the runs with a plan, s]; (k/N) when the runs differ")
+    return "\n".join(lines)
+
+
+def goals_of(scenario: str) -> str:
+    """The goal list as the paper writes it: ``1, 4, 3`` for goal1, goal4, goal3."""
+    from tamp_tether.scenario import load_scenario
+
+    names = load_scenario(scenario).task.goals
+    return ", ".join(n[4:] if n.startswith("goal") and n[4:].isdigit() else n for n in names)
+
+
+def _write_text(path: Path, text: str) -> None:
+    write_atomically(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+
+
+def write_outputs(out: Path, results: list[Run], rows: dict, methods: list[str], meta: dict
+                  ) -> None:
+    doc = {"format": "tamp-tether-bench/1", **meta, "methods": methods,
+           "table": {t: {k: (asdict(v) if isinstance(v, Cell) else v) for k, v in row.items()}
+                     for t, row in rows.items()},
+           "runs": [{**asdict(r), "symbol": r.symbol} for r in results]}
+    _write_text(out / "bench.json", json.dumps(doc, indent=1, ensure_ascii=False))
+    buf = io.StringIO()
+    cols = [*Run.__dataclass_fields__, "symbol"]
+    w = csv.DictWriter(buf, fieldnames=cols)
+    w.writeheader()
+    for r in results:
+        w.writerow({**asdict(r), "symbol": r.symbol})
+    _write_text(out / "bench.csv", buf.getvalue())
+    (out / "ompl").mkdir(exist_ok=True)
+    for task in rows:
+        _write_text(out / "ompl" / f"{task}.log",
+                    ompl_log(task, [r for r in results if r.task == task], methods, meta))
+
+
+def ompl_log(task: str, results: list[Run], methods: list[str], meta: dict) -> str:
+    """One experiment (the task) in OMPL's benchmark log format, one planner per method."""
+    runs = max((sum(r.method == m for r in results) for m in methods), default=0)
+    lines = [f"tamp-tether version {meta['version']}",
+             f"Experiment task_{task}",
+             "0 experiment properties",
+             f"Running on {meta['hostname']}",
+             f"Starting at {meta['date']}",
+             "<<<|", f"scenario {results[0].scenario if results else ''}", "|>>>",
+             "<<<|", meta["cpu"], "|>>>",
+             "0 is the random seed",
+             f"{meta['timeout']:g} seconds per run",
+             "0 MB per run",
+             f"{runs} runs per planner",
+             f"{sum(r.wall_time for r in results):.3f} seconds spent to collect the data",
+             "1 enum types",
+             "status|" + "|".join(STATUSES),
+             f"{len(methods)} planners"]
+    props = [("time", "REAL"), ("solved", "BOOLEAN"), ("cable_clear", "BOOLEAN"),
+             ("status", "ENUM"), ("seed", "INTEGER"), ("handovers", "INTEGER"),
+             ("regrasps", "INTEGER"), ("holds", "INTEGER"), ("min_clearance", "REAL")]
+    for m in methods:
+        rs = [r for r in results if r.method == m]
+        lines += [m, "0 common properties", f"{len(props)} properties for each run"]
+        lines += [f"{n} {t}" for n, t in props]
+        lines.append(f"{len(rs)} runs")
+        for r in rs:
+            vals = [r.planning_time if r.planning_time is not None else r.wall_time,
+                    int(r.symbol != "×"), int(r.symbol == "○"), STATUSES.index(r.status),
+                    r.seed, r.handovers, r.regrasps, r.holds, r.min_clearance]
+            lines.append("".join(f"{'' if v is None else v}; " for v in vals))
+        lines.append(".")
+    return "\n".join(lines) + "\n"
+
+
+def meta_info(timeout: float, runs: int) -> dict:
+    from importlib.metadata import version
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"version": version("tamp-tether"), "hostname": socket.gethostname(),
+            "date": datetime.now().strftime("%Y-%m-%d %H:%M:%S"),
+            "cpu": f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}",
+            "timeout": timeout, "runs": runs}
+
+
+def progress_printer(stream=sys.stderr):
+    """A progress bar on a terminal; one line per finished run otherwise."""
+    tty = stream.isatty()
+
+    def show(done: int, total: int, r: Run) -> None:
+        what = f"{r.task} {r.method} seed {r.seed}: {r.symbol} {r.status}"
+        if tty:
+            n = 30 * done // total
+            stream.write(f"\r[{'#' * n}{'.' * (30 - n)}] {done}/{total} {what[:60]:60}")
+            if done == total:
+                stream.write("\n")
+        else:
+            stream.write(f"bench {done}/{total}: {what} ({r.wall_time:.1f} s)\n")
+        stream.flush()
+
+    return show
