@@ -106,7 +106,7 @@ def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None
         except PlanningFailed as exc:
             write_json(no_plan_dict(sc, method, seed, str(exc), time.perf_counter() - t0),
                        plan_path)
-            conn.send({"status": "no_plan", "reason": str(exc)})
+            conn.send({"status": "no_plan", "reason": str(exc), "plan_file": plan_path})
             return
         out["planning_time"] = sum(sol.timings.values())
         write_plan(sol, plan_path, time_plan(sol))

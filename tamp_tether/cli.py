@@ -153,7 +153,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     goals = {}
     for s in scenarios:  # bad input stops the bench before any run
         goals[bench.task_id(s)] = bench.goals_of(s)
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    methods = [m.strip() for m in (args.methods or ",".join(IMPLEMENTED_METHODS)).split(",")
+               if m.strip()]
     for m in methods:
         if m not in IMPLEMENTED_METHODS:
             raise BadArgument("--methods", f"methods among {', '.join(IMPLEMENTED_METHODS)}",
@@ -217,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("solve", help="plan a scenario and write the plan file")
     v.add_argument("scenario", help="scenario YAML file")
-    v.add_argument("--method", choices=["tms+ams", "tms", "cms", "csh"],
+    v.add_argument("--method", choices=["tms+ams", "tms", "cms"],
                    help="planning method (default: the scenario's planner.method)")
     v.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
@@ -228,8 +229,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "Table I (and JSON, CSV, OMPL benchmark logs)")
     b.add_argument("scenarios", nargs="*",
                    help="scenario files (default: scenarios/balancer/task_i..v.yaml)")
-    b.add_argument("--methods", default="tms+ams,tms,cms,csh",
-                   help="comma-separated methods (default: tms+ams,tms,cms,csh)")
+    b.add_argument("--methods", default=None,
+                   help="comma-separated methods (default: every implemented one)")
     b.add_argument("--runs", type=int, default=5, help="runs per method and task (seeds 0..N-1)")
     b.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="runs in parallel (default: the number of cores)")

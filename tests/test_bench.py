@@ -1,0 +1,95 @@
+"""`tamp-tether bench`: the table, its files, the OMPL benchmark log, the baselines."""
+
+import csv
+import json
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import TASKS
+from tamp_tether.bench import Run, ompl_log, table
+from tamp_tether.cli import main
+from tamp_tether.solve import IMPLEMENTED_METHODS
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def bench_iii(tmp_path_factory):
+    """Every implemented method once on task iii (two processes at a time)."""
+    out = tmp_path_factory.mktemp("bench")
+    code = main(["bench", str(TASKS["iii"]), "--runs", "1", "--jobs", "2", "--out", str(out)])
+    assert code == 0
+    return out, json.loads((out / "bench.json").read_text())
+
+
+def test_bench_prints_a_table_with_a_column_per_method(bench_iii, capsys):
+    out, doc = bench_iii
+    assert doc["methods"] == list(IMPLEMENTED_METHODS)
+    row = doc["table"]["iii"]
+    assert row["goals"] == "2, 1, 3"
+    for m in IMPLEMENTED_METHODS:
+        assert row[m]["symbol"] in ("○", "Δ", "×")
+    runs = {r["method"]: r for r in doc["runs"]}
+    assert set(runs) == set(IMPLEMENTED_METHODS)
+    # the four-arm planner solves it; the master alone plans but the cable is not clear
+    assert runs["tms+ams"]["symbol"] == "○" and runs["tms"]["symbol"] == "Δ"
+    rows = list(csv.DictReader((out / "bench.csv").open()))
+    assert len(rows) == len(IMPLEMENTED_METHODS)
+    for r in doc["runs"]:  # every run left its plan file (no_plan ones too), and it parses
+        plan = json.loads(Path(r["plan_file"]).read_text())
+        assert plan["method"] == r["method"] and plan["seed"] == r["seed"]
+
+
+def test_claimed_successes_pass_the_validator(bench_iii):
+    _, doc = bench_iii
+    for r in doc["runs"]:
+        if r["symbol"] == "○":
+            assert r["violations"] == 0, r
+
+
+def test_cms_never_hands_over(bench_iii):
+    _, doc = bench_iii
+    cms = next(r for r in doc["runs"] if r["method"] == "cms")
+    assert cms["handovers"] in (None, 0)
+    if cms["symbol"] == "×":
+        assert cms["reason"]  # a failure says why
+
+
+def test_ompl_log_loads_into_a_planner_arena_database(bench_iii, tmp_path):
+    out, doc = bench_iii
+    db = tmp_path / "bench.db"
+    r = subprocess.run([sys.executable, "-m", "ompl.ompl_benchmark_statistics", "-d", str(db),
+                        str(out / "ompl" / "iii.log")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    con = sqlite3.connect(db)
+    assert [n for (n,) in con.execute("SELECT name FROM experiments")] == ["task_iii"]
+    planners = [n for (n,) in con.execute("SELECT name FROM plannerConfigs ORDER BY id")]
+    assert planners == list(IMPLEMENTED_METHODS)
+    rows = con.execute("SELECT p.name, r.solved, r.cable_clear FROM runs r "
+                       "JOIN plannerConfigs p ON r.plannerid = p.id").fetchall()
+    by = {name: (solved, clear) for name, solved, clear in rows}
+    for run in doc["runs"]:
+        assert by[run["method"]] == (int(run["symbol"] != "×"), int(run["symbol"] == "○"))
+
+
+def test_a_crash_or_time_out_is_a_result():
+    """The table and the log take runs that never produced a plan."""
+    runs = [Run("x", "/s/task_x.yaml", "tms", 0, "timeout", "no result within 1 s", None, 1.0),
+            Run("x", "/s/task_x.yaml", "tms", 1, "crash", "RuntimeError: boom", None, 0.5)]
+    rows = table(runs, ["tms"], {"x": "1"})
+    cell = rows["x"]["tms"]
+    assert cell.symbol == "×" and cell.mean_time is None
+    assert cell.statuses == {"timeout": 1, "crash": 1}
+    log = ompl_log("x", runs, ["tms"], {"version": "0", "hostname": "h", "date": "d",
+                                        "cpu": "c", "timeout": 1.0})
+    assert "2 runs" in log and log.rstrip().endswith(".")
+
+
+def test_bench_refuses_an_unknown_method(capsys):
+    assert main(["bench", str(TASKS["iii"]), "--methods", "tms,magic"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--methods" in err[0] and "magic" in err[0]
