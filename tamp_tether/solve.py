@@ -9,6 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from tamp_tether.cable.ams import AMSOptions, AMSPlanner, AssistantFailed, AssistantPlan
+from tamp_tether.cable.blend import blend_transitions
 from tamp_tether.cable.hold import (
     HoldFailed,
     HoldMotion,
@@ -222,6 +223,7 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: Sol
         t = time.perf_counter()
         try:
             plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
+            plan = blend_transitions(ams, plan, samples, held)
         except AssistantFailed:
             if hold_failure is not None:
                 raise hold_failure from None

@@ -293,7 +293,7 @@ class AMSPlanner:
         scene = self.scene(sample, g, pts, touching)
         if w.collision.in_collision(q, scene):
             return _Check(False, "collision")
-        if jump and not first and q_arm is None and self._sweep_collides(q_warm, q, arm, scene):
+        if jump and not first and q_arm is None and self.sweep_collides(q_warm, q, arm, scene):
             return _Check(False, "slider arm sweep collides")
         clearance = None
         if margin and q_arm is None and not first and self.opt.margin > 0:
@@ -305,7 +305,7 @@ class AMSPlanner:
                 return _Check(False, "cable clearance below the margin")
         return _Check(True, q=q, cable=pts, clearance=clearance)
 
-    def _clearance_of(self, c: _Check, sample: Sample, g: SliderGrasp, touching) -> float:
+    def clearance_of(self, c: _Check, sample: Sample, g: SliderGrasp, touching) -> float:
         """Cable clearance of a passed check (reusing it when the check computed it)."""
         if c.clearance is not None:
             return c.clearance
@@ -317,7 +317,7 @@ class AMSPlanner:
             c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
         return c
 
-    def _sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
+    def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
         """The slider arm's straight joint move from the previous step (the master and
         the cable as at this sample) hits something in between (checked every
         ``sweep_step`` rad; the end itself is checked by the caller)."""
@@ -488,7 +488,7 @@ class AMSPlanner:
                                                else "") + why)
                 found, s_cur = c, s_prev
             q_prev = found.q
-            clear = self._clearance_of(found, sample, g, touching[k])
+            clear = self.clearance_of(found, sample, g, touching[k])
             steps.append(AssistantSample(k, False, found.q[idx].copy(), s_cur.copy(),
                                          found.cable, chosen, clear))
             s_prev = s_cur
@@ -543,7 +543,7 @@ class AMSPlanner:
                 return None
             q = c.q
             out.append(AssistantSample(sample.index, True, q[idx].copy(), s_pt.copy(), c.cable,
-                                       -1, self._clearance_of(c, sample, g, touching)))
+                                       -1, self.clearance_of(c, sample, g, touching)))
         return out
 
     @staticmethod

@@ -16,8 +16,8 @@ the free hand wait) and the free hand along its path, every ``CHECK_STEP`` rad
 of any joint, against robots, tool, slider, table and the cable as predicted at
 each state; the free hand also keeps ``CABLE_MARGIN`` from the cable (it closes
 on the cable only in the grab's approach, which is not tied). Where the check
-fails the move is tied to fewer samples (halved until ``MIN_SAMPLES``), else it
-stays a move on its own.
+fails the move is tied to fewer samples (halved, while the hand moves at most
+``MAX_FREE_STEP`` per sample), else it stays a move on its own.
 """
 
 from __future__ import annotations
@@ -39,7 +39,11 @@ from tamp_tether.world.collision import Scene
 #: (the master's own step between samples, so the hand does not slow it down).
 FREE_STEP = 0.02
 #: Resolution [rad] of the check of a tied move (largest joint change of any arm).
-CHECK_STEP = 0.02
+CHECK_STEP = 0.01
+#: Largest joint step [rad] of the free hand per sample a move may be tied with
+#: (fewer samples than that: the move stays on its own; big steps between samples
+#: leave the timed move further from the checked straight lines).
+MAX_FREE_STEP = 0.1
 #: Distance the free hand keeps from the cable during a tied move [m].
 CABLE_MARGIN = 0.01
 #: Fewest samples a move is tied to.
@@ -97,7 +101,8 @@ class _Tie:
         steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
         length = float(np.sum(steps))
         m = min(len(window), math.ceil(length / FREE_STEP) + 1)
-        while m >= MIN_SAMPLES:
+        fewest = max(MIN_SAMPLES, math.ceil(length / MAX_FREE_STEP) + 1)
+        while m >= fewest:
             idx = tuple(window[-m:]) if where == "lead" else tuple(window[:m])
             rows = _resample(path, m)
             if self._free(idx, rows):

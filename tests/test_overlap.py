@@ -1,4 +1,5 @@
-"""The free hand's moves tied to the master's samples are checked, not assumed."""
+"""The assistant moving while the master does: tied free-hand moves and handed-over
+slider transitions are checked, not assumed."""
 
 import numpy as np
 
@@ -36,3 +37,22 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     detour = _resample(np.vstack([rows[0], q_bad, rows[-1]]), len(h.lead))
     detour[k] = q_bad  # the bad configuration itself is a row, at that sample
     assert not tie._free(h.lead, detour)
+
+
+def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions, monkeypatch):
+    """With the transitions spread over the samples before them the master stops less
+    often and the plan is shorter, and it still validates clean."""
+    import tamp_tether.solve as solve_mod
+    from tamp_tether.export.planfile import plan_to_dict
+    from tamp_tether.timing.schedule import time_plan
+    from tamp_tether.validate import validate_plan
+
+    blended = solutions["iii"]
+    monkeypatch.setattr(solve_mod, "blend_transitions", lambda ams, plan, samples, held: plan)
+    sc = blended.scenario
+    raw = solve_mod.solve(sc)
+    n_trans = [sum(st.transition for st in s.assistant.steps) for s in (raw, blended)]
+    assert n_trans[1] < n_trans[0]
+    t_raw, t_blend = time_plan(raw), time_plan(blended)
+    assert t_blend.moves < t_raw.moves and t_blend.duration < t_raw.duration
+    assert validate_plan(sc, plan_to_dict(blended, t_blend)).ok

@@ -1,0 +1,112 @@
+"""Slider transitions while the master moves.
+
+Where Alg. 1 finds no slider pose near the last one, it moves the slider to a
+far candidate in small IK steps with the master standing at that sample (a
+transition): the master has to stop there. Here each transition's steps are
+handed, one per sample, to the master's samples just before it, so the slider
+starts its move earlier and the master does not stop: the same slider
+configurations (nothing new is solved), now paired with other tool poses.
+
+Each pairing must pass what Alg. 1 asks of a reused pose at that sample
+(slider height, tool-slider distance ω ± tolerance, bends, the gadget's shape
+check, collisions of everything incl. both cable segments) and the slider arm's
+sweep from the previous step (every ``AMSOptions.sweep_step`` rad). Samples the
+slider must keep (inside a tension hold, the sample before one, the first
+sample, samples with transitions of their own) are never given away; a
+transition that cannot be handed over whole stays as it was.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantPlan, AssistantSample
+from tamp_tether.task.trajectory import Sample
+
+#: Largest joint change [rad] of the slider arm per master sample in a handed-over
+#: transition (about the master's own step, so neither arm waits for the other).
+BLEND_STEP = 0.03
+#: The slider stays this upright at the in-between configurations (cosine of the
+#: tilt of the hand's x axis from the vertical).
+UPRIGHT = 0.999
+
+
+def blend_transitions(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+                      held: Sequence[bool]) -> AssistantPlan:
+    """The plan with as many transitions as possible spread over the samples before
+    them (``held``: per sample, the cable is held there, so the slider stays)."""
+    steps_at: dict[int, list[AssistantSample]] = defaultdict(list)
+    for st in plan.steps:
+        steps_at[st.sample].append(st)
+    n = len(samples)
+    keep = [bool(held[k]) or (k + 1 < n and bool(held[k + 1])) or k == 0 for k in range(n)]
+    busy_until = 0  # samples before this one were changed or are a transition
+    for k in range(n):
+        steps = steps_at[k]
+        if not any(st.transition for st in steps):
+            continue
+        new = _hand_over(ams, plan, samples, steps_at, keep, held, k, busy_until)
+        if new is not None:
+            for st in new:
+                steps_at[st.sample] = [st]
+            steps_at[k] = [steps[-1]]
+        busy_until = k + 1
+    out = tuple(st for k in range(n) for st in steps_at[k])
+    return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
+
+
+def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, held, k: int,
+               busy_until: int) -> list[AssistantSample] | None:
+    """Slider steps for the samples before k that do the transition at k while the
+    master moves (None when no such spread passes the checks)."""
+    g = plan.grasp
+    kin = ams.w.kin
+    arm = kin.arms[g.arm]
+    steps = steps_at[k]
+    lo_limit = max(busy_until, 1)
+    avail = 0
+    while k - avail - 1 >= lo_limit and not keep[k - avail - 1]:
+        avail += 1
+    prev = steps_at[k - avail - 1][-1].q_arm if avail else None
+    if avail < 2 or prev is None:
+        return None
+    path = np.vstack([prev, *(st.q_arm for st in steps)])  # from before to the final pose
+    d = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(path, axis=0)), axis=1))])
+    need = int(np.ceil(d[-1] / BLEND_STEP))
+    m = min(avail, max(need - 1, 1))
+    lo = k - m
+    q_prev = samples[lo - 1].q.copy()
+    q_prev[arm.q_index] = steps_at[lo - 1][-1].q_arm
+    # the slider leaves from where it is at lo - 1 (not where it was before the window)
+    path[0] = q_prev[arm.q_index]
+    d = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(path, axis=0)), axis=1))])
+    free = plan.free_arm
+    out: list[AssistantSample] = []
+    for j in range(1, m + 1):
+        i = lo + j - 1
+        u = d[-1] * j / (m + 1)
+        q_arm = np.array([np.interp(u, d, path[:, c]) for c in range(path.shape[1])])
+        s = samples[i]
+        q = s.q.copy()
+        q[arm.q_index] = q_arm
+        T = kin.tcp_pose(q, g.arm)
+        if abs(T[2, 0]) < UPRIGHT:
+            return None
+        s_pt = T[:3, 3] - np.array([0.0, 0.0, ams.b / 2])
+        touching = frozenset({free}) if held[i] and free else frozenset()
+        c = ams.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
+        if not c.ok or ams.sweep_collides(q_prev, c.q, arm, ams.scene(s, g, c.cable, touching)):
+            return None
+        out.append(AssistantSample(i, False, q_arm, s_pt, c.cable, -1,
+                                   ams.clearance_of(c, s, g, touching)))
+        q_prev = c.q
+    final = steps[-1]
+    q_to = samples[k].q.copy()
+    q_to[arm.q_index] = final.q_arm
+    if ams.sweep_collides(q_prev, q_to, arm, ams.scene(samples[k], g, final.cable)):
+        return None
+    return out
