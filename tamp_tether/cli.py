@@ -65,9 +65,12 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
           + f" (total {sum(t.values()):.2f} s)")
     extra = timed.duration - timed.master_only
-    print(f"execution: {timed.duration:.1f} s with both robots, {timed.master_only:.1f} s for "
-          f"the master alone (+{extra:.1f} s waiting for the assistant), {timed.moves} "
-          "rest-to-rest moves")
+    if sol.assistant is None or sol.assistant.free_arm is None:  # one robot moves
+        print(f"execution: {timed.duration:.1f} s, {timed.moves} rest-to-rest moves")
+    else:
+        print(f"execution: {timed.duration:.1f} s with both robots, {timed.master_only:.1f} s "
+              f"for the master alone (+{extra:.1f} s waiting for the assistant), "
+              f"{timed.moves} rest-to-rest moves")
     print(f"cable: {sol.cable.summary()}")
     if sol.assistant is not None:
         a = sol.assistant
@@ -218,7 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("solve", help="plan a scenario and write the plan file")
     v.add_argument("scenario", help="scenario YAML file")
-    v.add_argument("--method", choices=["tms+ams", "tms", "cms"],
+    v.add_argument("--method", choices=["tms+ams", "tms", "cms", "csh"],
                    help="planning method (default: the scenario's planner.method)")
     v.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")

@@ -19,7 +19,7 @@ from tamp_tether.cable.hold import (
     merge_holds,
     plan_holds,
 )
-from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
+from tamp_tether.cable.judge import CableVerdict, judge_straight_cable, straight_cable_clear
 from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.room import roomy_grasps, upright_poses
 from tamp_tether.errors import PlanningFailed, ScenarioError
@@ -35,7 +35,10 @@ from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
 
-IMPLEMENTED_METHODS = ("tms+ams", "tms", "cms")
+IMPLEMENTED_METHODS = ("tms+ams", "tms", "cms", "csh")
+#: CSH (the authors' one-robot planner with handovers): planning time limit [s], as
+#: in the paper's comparison.
+CSH_TIME_LIMIT = 120.0
 #: CMS (the authors' earlier one-robot planner): the master's left hand holds the
 #: slider, so only the right hand handles the tool (no handovers).
 CMS_TOOL_ARM, CMS_SLIDER_ARM = "master.rarm", "master.larm"
@@ -142,14 +145,22 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
             tms_opt = replace(tms_opt, carry=CABLE_CARRY)
         grasps = roomy_grasps(world, "master.rarm", grasps)
         via = upright_poses(world, via, tms_opt.carry.max_exit_tilt)
+    if method == "csh":
+        # the straight cable kept clear in every carry, grasps that leave its exit
+        # free; goals reached without letting go (no placement under tension), so
+        # hand to hand only in the air
+        tms_opt = replace(tms_opt, carry=CarryLimits(math.pi, None,
+                                                     straight_cable_clear(world, gadget)),
+                          hold_at_goals=True, time_limit=CSH_TIME_LIMIT)
+        via = [p for p in via if p.kind == "air"]
     if method == "cms":  # one hand for the tool: no pose in the air helps it
         arms = [CMS_TOOL_ARM]
         via = [p for p in via if p.kind == "table"]
     timings["grasps_placements"] = time.perf_counter() - t
 
     graph = build_graph(world, grasps, task_poses(scenario), via, rng, tms_opt, arms)
-    if method == "tms":
-        task = plan_task(graph, opt.tms)
+    if method in ("tms", "csh"):
+        task = plan_task(graph, tms_opt)
         timings.update(task.timings)
         t = time.perf_counter()
         samples = walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps)

@@ -310,7 +310,7 @@ def _cable(world: World, gadget, q, T_tool, slider_arm, b):
     if slider_arm is None:
         shape = gadget.predict(t, None, h)
     else:
-        T_tcp = hands[slider_arm]
+        T_tcp = kin.tcp_pose(q, slider_arm)
         if abs(T_tcp[2, 0]) < 0.99:
             why.append("slider not upright in its hand")
         s = T_tcp[:3, 3] - np.array([0.0, 0.0, b / 2])

@@ -117,9 +117,14 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
     Raises:
         HoldFailed: a window whose cable cannot be reached (says which action).
     """
+    if not windows:
+        return []
     w = ams.w
     kin = w.kin
     free = plan.free_arm
+    if free is None:
+        raise HoldFailed("tension hold needed but the slider's robot has no free hand",
+                         windows[0].first)
     fa = kin.arms[free]
     by_sample = {s.sample: s for s in plan.steps if not s.transition}
     out = []

@@ -59,6 +59,23 @@ class CableVerdict:
         return "cable_collision: " + "; ".join(parts)
 
 
+def straight_cable_clear(world: World, gadget: Gadget):
+    """A test ``ok(q, T_world_tool, holder)`` that the straight cable from the
+    source to the carried tool touches nothing (for the CSH baseline's motion
+    constraints), with the same trimmed capsule as the judge."""
+    T_attach = world.tool.T_tool_attach
+    kin = world.kin
+
+    def ok(q, T_world_tool, holder: str) -> bool:
+        hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
+        attach = (T_world_tool @ T_attach)[:3, 3]
+        p0, p1 = trim_segment(attach, gadget.source(hands), TRIM_TOOL, TRIM_SOURCE)
+        scene = Scene(tool=T_world_tool, tool_holders=frozenset({holder}))
+        return world.collision.segment_clearance(q, scene, p0, p1).distance > 0.0
+
+    return ok
+
+
 def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
                          samples: Iterable[Sample]) -> CableVerdict:
     """Check the straight cable at every sample and the releases under tension."""

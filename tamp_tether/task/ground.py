@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,10 +73,13 @@ class CarryLimits:
         max_exit_tilt: Largest angle [rad] between the cable exit axis and the vertical.
         table_margin: The tool origin stays over the table top, this far inside its
             edges [m] (None: anywhere).
+        extra: A further test ``extra(q, T_world_tool, arm)`` of every carried
+            configuration (the CSH baseline: the straight cable touches nothing).
     """
 
     max_exit_tilt: float
     table_margin: float | None = None
+    extra: Callable[[NDArray[np.float64], NDArray[np.float64], str], bool] | None = None
 
 
 class Grounder:
@@ -100,15 +104,18 @@ class Grounder:
         m = lim.table_margin
         kin = self.w.kin
 
+        extra = lim.extra
+
         def ok(q: NDArray[np.float64]) -> bool:
             T = kin.tcp_pose(q, arm)
             if float(T[2, :3] @ z_tcp) < min_up:
                 return False
-            if m is None:
-                return True
-            p = T[:3, :3] @ p_tcp + T[:3, 3]
-            return bool(t.x_range[0] + m <= p[0] <= t.x_range[1] - m
-                        and t.y_range[0] + m <= p[1] <= t.y_range[1] - m)
+            if m is not None:
+                p = T[:3, :3] @ p_tcp + T[:3, 3]
+                if not (t.x_range[0] + m <= p[0] <= t.x_range[1] - m
+                        and t.y_range[0] + m <= p[1] <= t.y_range[1] - m):
+                    return False
+            return extra is None or extra(q, T @ T_tcp_tool, arm)
 
         return ok
 
@@ -207,18 +214,21 @@ class Grounder:
         return self._line(cur, node[2], r.q_pre, self._resting(node), "depart", frozenset(),
                           edge, f"{what}: depart")
 
-    def ground(self, steps: list[Step], q0: NDArray[np.float64]
+    def ground(self, steps: list[Step], q0: NDArray[np.float64], release_at_goal: bool = True
                ) -> tuple[list[Action], list[tuple[Node | None, Node]], NDArray[np.float64]]:
         """Actions with segments for one goal's node path, starting at ``q0``; also the
-        graph edge each action comes from (so a later stage can block it)."""
+        graph edge each action comes from (so a later stage can block it). A path
+        that starts ``held`` (the tool still in the hand from the last goal) has no
+        pick; ``release_at_goal`` False leaves the tool placed but in the hand."""
         cur = _Cursor(np.array(q0, dtype=float, copy=True))
         home = self.w.home
         actions: list[Action] = []
         edges: list[tuple[Node | None, Node]] = []
         first = steps[0].node
-        actions.append(Pick(first[2], first[1], first[0],
-                            segments=tuple(self.pick(cur, first, (None, first)))))
-        edges.append((None, first))
+        if steps[0].edge != "held":
+            actions.append(Pick(first[2], first[1], first[0],
+                                segments=tuple(self.pick(cur, first, (None, first)))))
+            edges.append((None, first))
         last = len(steps) - 1
         for k in range(1, len(steps)):
             prev, node, step = steps[k - 1].node, steps[k].node, steps[k]
@@ -240,7 +250,7 @@ class Grounder:
                     actions.append(Place(node[2], node[0], segments=(
                         self.lower(cur, node, edge, where),)))
                     edges.append(edge)
-                if k == last:
+                if k == last and release_at_goal:
                     actions.append(Release(node[2], segments=(
                         self.depart(cur, node, edge, f"release at {node[0]}"),)))
                     edges.append(edge)

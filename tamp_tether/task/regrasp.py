@@ -79,7 +79,7 @@ class Step:
     """One edge of a found path: how the node was reached from the previous one."""
 
     node: Node
-    edge: str  # pick | transfer | regrasp | handover
+    edge: str  # pick | held (already in the hand) | transfer | regrasp | handover
 
 
 @dataclass
@@ -107,12 +107,15 @@ class RegraspGraph:
         poses: Every pose a node may use (start, goals, placements, handovers).
         arms: Master arms.
         rng: Random generator (IK restarts).
+        node_test: A further test of a feasible node ``node_test(q, T_world_tool, arm)``
+            at its grasp configuration (the CSH baseline: the straight cable is clear).
     """
 
     def __init__(self, world: World, grasps: list[Grasp], poses: list[ToolPose],
                  arms: list[str], rng: np.random.Generator,
-                 options: GraphOptions | None = None) -> None:
+                 options: GraphOptions | None = None, node_test=None) -> None:
         self.world = world
+        self.node_test = node_test
         self.grasps = grasps
         self.poses = {p.name: p for p in poses}
         self.arms = arms
@@ -204,6 +207,13 @@ class RegraspGraph:
             if w.collision.in_collision(lift.q, carried):
                 return "collision at lift"
             q_lift = lift.q
+        if self.node_test is not None:
+            if not self.node_test(res.q, tp.T_world_tool, arm):
+                return "straight cable blocked at grasp"
+            T_lifted = w.kin.tcp_pose(q_lift, arm) @ inv(g.T_tool_tcp) \
+                if q_lift is not None else None
+            if T_lifted is not None and not self.node_test(q_lift, T_lifted, arm):
+                return "straight cable blocked at lift"
         return NodeReach(res.q, pre.q, q_lift)
 
     def _tcp_offset(self, arm: str) -> float:
@@ -256,12 +266,15 @@ class RegraspGraph:
         return REGRASP_COST + self._arm_distance(arm, self.world.home, r.q_pre)
 
     # --- search --------------------------------------------------------------------
-    def search(self, start: str, goal: str, via: list[str]) -> list[Step]:
+    def search(self, start: str, goal: str, via: list[str], held: Node | None = None
+               ) -> list[Step]:
         """Cheapest node path from the tool resting at ``start`` to resting at ``goal``.
 
         Args:
             start, goal: Table pose names.
             via: Intermediate pose names (placements and handover poses).
+            held: The tool is still in a hand at ``start`` (this node): the path
+                starts there (edge ``held``) instead of with a pick.
 
         Raises:
             NoPath: no feasible sequence (with the reasons nodes failed).
@@ -276,6 +289,8 @@ class RegraspGraph:
         start_ok = [(gi, arm) for gi in range(len(self.grasps)) for arm in self.arms
                     if self.reach((start, gi, arm)) is not None
                     and (start, gi, arm) not in self.blocked_nodes]
+        if held is not None:
+            start_ok = [(held[1], held[2])]
         if not start_ok:
             why = Counter(self.failure((start, gi, arm)) for gi in range(len(self.grasps))
                           for arm in self.arms)
@@ -291,8 +306,9 @@ class RegraspGraph:
         heap: list = []
         for gi, arm in start_ok:
             n = (start, gi, arm)
-            c = self.edge_cost(None, n, "pick")
-            heapq.heappush(heap, (c + h(n), counter, c, n, None, "pick", True))
+            first = "pick" if held is None else "held"
+            c = self.edge_cost(None, n, "pick") if held is None else 0.0
+            heapq.heappush(heap, (c + h(n), counter, c, n, None, first, True))
             counter += 1
         parents: dict[Node, tuple[Node | None, str]] = {}
         closed: set[Node] = set()

@@ -32,9 +32,14 @@ class TMSOptions:
         paper's TMS baseline); the four-arm method sets them so the cable can go
         up and the assistant can follow.
     graph: Regrasp graph options; motion: free-move options.
+    hold_at_goals: The tool is placed at each goal but not let go (the CSH
+        baseline: no placement under tension); the next goal starts from that grasp.
+    time_limit: Planning time [s] after which the search gives up (None: none).
     """
 
     max_repairs: int = 30
+    hold_at_goals: bool = False
+    time_limit: float | None = None
     carry: CarryLimits | None = None
     graph: GraphOptions = field(default_factory=GraphOptions)
     motion: MotionOptions = field(default_factory=MotionOptions)
@@ -72,10 +77,12 @@ def build_graph(world: World, grasps: list[Grasp], named: list[ToolPose],
                 options: TMSOptions | None = None,
                 arms: list[str] | None = None) -> RegraspGraph:
     """The master's regrasp graph over the task poses and the intermediate ones, for
-    the master arms that may hold the tool (default: both)."""
+    the master arms that may hold the tool (default: both); with carry limits that
+    have an ``extra`` test, nodes must pass it too."""
     opt = options or TMSOptions()
+    test = opt.carry.extra if opt.carry is not None else None
     return RegraspGraph(world, grasps, [*named, *via], arms or world.arms_of("master"), rng,
-                        opt.graph)
+                        opt.graph, test)
 
 
 def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPlan:
@@ -97,19 +104,24 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
     t_search = t_ground = 0.0
     repairs = 0
     cur = sc.task.start
+    held = None  # the node the tool is held at when goals are not let go
+    t_begin = time.perf_counter()
     for gi, goal in enumerate(sc.task.goals):
         where = f"goal {gi + 1} ({goal})"
         for _attempt in range(opt.max_repairs + 1):
+            if opt.time_limit is not None and time.perf_counter() - t_begin > opt.time_limit:
+                raise PlanningFailed(f"{where}: time limit of {opt.time_limit:g} s reached "
+                                     f"({repairs} failed motions routed around)")
             t0 = time.perf_counter()
             try:
-                steps = graph.search(cur, goal, via_names)
+                steps = graph.search(cur, goal, via_names, held)
             except NoPath as exc:
                 raise PlanningFailed(f"{where}: {exc.why}") from None
             finally:
                 t_search += time.perf_counter() - t0
             t0 = time.perf_counter()
             try:
-                new, new_edges, q_end = grounder.ground(steps, q)
+                new, new_edges, q_end = grounder.ground(steps, q, not opt.hold_at_goals)
             except GroundingFailed as exc:
                 prev, node = exc.edge
                 log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
@@ -126,6 +138,7 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
             actions.extend(new)
             edges.extend(new_edges)
             q = q_end
+            held = steps[-1].node if opt.hold_at_goals else None
             break
         else:
             raise PlanningFailed(f"{where}: every candidate sequence failed in motion planning; "

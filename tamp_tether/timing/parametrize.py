@@ -24,7 +24,7 @@ import toppra.algorithm as talgo
 import toppra.constraint as tcon
 from numpy.typing import NDArray
 
-ta.setup_logging("WARNING")
+ta.setup_logging("ERROR")
 
 #: Jerk limit used for ruckig moves: this many times the acceleration limit [1/s].
 JERK_PER_ACCEL = 10.0
@@ -108,8 +108,10 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
     if len(wp) == 2:
         m, wt = _ruckig(wp[0], wp[1], vmax, amax, dt)
     else:
+        dense, at = _densify(wp, DENSE_STEP)
         try:
-            m, wt = _toppra(wp, vmax, amax, dt)
+            m, wt = _toppra(dense, vmax, amax, dt)
+            wt = wt[at]
         except TimingFailed:  # badly conditioned: stop at every waypoint instead
             m, wt = _stop_and_go(wp, vmax, amax, dt)
         outside = lower is not None and upper is not None and (
@@ -119,6 +121,23 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
         if outside or m.duration > _stop_and_go_duration(wp, vmax, amax):
             m, wt = _stop_and_go(wp, vmax, amax, dt)
     return TimedMove(m.t, m.q, m.qd, m.qdd, m.method, wt[np.array(where)])
+
+
+#: Largest joint step [rad] between the waypoints the spline goes through: longer
+#: straight pieces get points in between, so the spline (which rounds corners
+#: joint by joint) stays within about this much of the checked polyline.
+DENSE_STEP = 0.05
+
+
+def _densify(wp: NDArray[np.float64], step: float) -> tuple[NDArray[np.float64], list[int]]:
+    """Waypoints with points added on the straight pieces longer than ``step``, and
+    the index of each given waypoint among them."""
+    out, at = [wp[0]], [0]
+    for a, b in itertools.pairwise(wp):
+        k = max(1, math.ceil(float(np.max(np.abs(b - a))) / step))
+        out.extend(a + (b - a) * (j / k) for j in range(1, k + 1))
+        at.append(len(out) - 1)
+    return np.array(out), at
 
 
 def _stop_and_go_duration(wp, vmax, amax) -> float:

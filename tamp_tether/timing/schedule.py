@@ -113,9 +113,6 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     vmax = np.asarray(kin.velocity_limits, dtype=float)
     amax = np.asarray(kin.acceleration_limits, dtype=float)
     task = sol.task
-    master_only = sum(time_move(seg.path, vmax[kin.arms[seg.arm].q_index],
-                                amax[kin.arms[seg.arm].q_index], dt).duration
-                      for a in task.actions for seg in a.segments)
     plan = sol.assistant
     q0 = np.array(task.q_start, dtype=float, copy=True)
     slider_idx = None
@@ -130,6 +127,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     free_at, tied = _tied_moves(sol, kin)
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
+    master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt)
     by_action: dict[int, list] = defaultdict(list)
     for s in samples:
         by_action[s.action].append(s)
@@ -179,6 +177,21 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
                      clock.t_now, master_only, clock.moves)
+
+
+def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
+    """The master's segments timed alone, through the same samples as in the plan
+    (so both durations follow the same checked path)."""
+    by_segment: dict[tuple[int, int], list] = defaultdict(list)
+    for s in samples:
+        by_segment[(s.action, s.segment)].append(s)
+    total = 0.0
+    for (ai, si), seg_samples in by_segment.items():
+        idx = kin.arms[actions[ai].segments[si].arm].q_index
+        path = np.array([s.q[idx] for s in seg_samples])
+        total += time_move(path, vmax[idx], amax[idx], dt, np.asarray(kin.lower)[idx],
+                           np.asarray(kin.upper)[idx]).duration
+    return total
 
 
 def _tied_moves(sol: Solution, kin) -> tuple[dict[int, tuple[NDArray[np.int64],
