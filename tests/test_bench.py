@@ -93,3 +93,13 @@ def test_bench_refuses_an_unknown_method(capsys):
     assert main(["bench", str(TASKS["iii"]), "--methods", "tms,magic"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--methods" in err[0] and "magic" in err[0]
+
+
+def test_a_run_past_its_time_out_is_killed_and_recorded(tmp_path):
+    code = main(["bench", str(TASKS["iii"]), "--methods", "tms", "--runs", "1",
+                 "--timeout", "0.2", "--out", str(tmp_path)])
+    assert code == 0
+    doc = json.loads((tmp_path / "bench.json").read_text())
+    (run,) = doc["runs"]
+    assert run["status"] == "timeout" and run["symbol"] == "×"
+    assert doc["table"]["iii"]["tms"]["statuses"] == {"timeout": 1}
