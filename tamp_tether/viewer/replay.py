@@ -173,8 +173,8 @@ def _draw(target, poses, pieces, tag: str, live: bool) -> None:
 
 def _timeline(plan: dict) -> str:
     rows = "".join(
-        f"<tr><td>{a.get('start_time', 0.0):7.1f} s</td><td>{html.escape(a['description'])}"
-        "</td></tr>" for a in plan["actions"])
+        f"<tr><td>{a.get('start_time', 0.0):6.1f}–{a.get('end_time', 0.0):.1f} s</td>"
+        f"<td>{html.escape(a['description'])}</td></tr>" for a in plan["actions"])
     m = plan["metrics"]
     head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
             f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "
