@@ -65,13 +65,20 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
           + f" (total {sum(t.values()):.2f} s)")
     extra = timed.duration - timed.master_only
-    if sol.assistant is None or sol.assistant.free_arm is None:  # one robot moves
+    if sol.assistant is None or sol.assistant.grasp.arm.startswith("master."):  # one robot
         print(f"execution: {timed.duration:.1f} s, {timed.moves} rest-to-rest moves")
     else:
         print(f"execution: {timed.duration:.1f} s with both robots, {timed.master_only:.1f} s "
               f"for the master alone (+{extra:.1f} s waiting for the assistant), "
               f"{timed.moves} rest-to-rest moves")
     print(f"cable: {sol.cable.summary()}")
+    if sol.commands:
+        moved = sum(c.command.length for c in sol.commands)
+        print(f"gadget: {len(sol.commands)} motor commands "
+              f"({sum(c.command.kind == 'wind' for c in sol.commands)} wind, "
+              f"{sum(c.command.kind == 'unwind' for c in sol.commands)} unwind, "
+              f"{moved:.3f} m of cable moved, "
+              f"{sum(c.command.duration for c in sol.commands):.1f} s)")
     if sol.assistant is not None:
         a = sol.assistant
         who = f"free hand {a.free_arm}: {sol.n_holds} cable holds" if a.free_arm else \

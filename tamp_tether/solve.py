@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -22,6 +23,7 @@ from tamp_tether.cable.hold import (
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable, straight_cable_clear
 from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.room import roomy_grasps, upright_poses
+from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import load_gadget
@@ -80,6 +82,8 @@ class Solution:
         slider_holds_cable: The hand holding the slider also holds the cable's
             tension (CMS: "the robot always holds the cable with one of its hands"),
             so no tension holds are needed.
+        gadget_state: The gadget's state at the start (e.g. cable paid out [m]).
+        commands: The gadget's motor commands at slider steps (``over_extension``).
         cable: The cable verdict (judged straight cable for TMS; AMS clearance otherwise).
     """
 
@@ -96,6 +100,8 @@ class Solution:
     holds: tuple[HoldMotion, ...] = ()
     feedback: int = 0
     slider_holds_cable: bool = False
+    gadget_state: Any = None
+    commands: tuple[StepCommand, ...] = ()
 
     @property
     def n_handovers(self) -> int:
@@ -208,13 +214,15 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         t = time.perf_counter()
         holds = tie_free_moves(ams, plan, samples, holds)
         timings["holds"] += time.perf_counter() - t
+        state0, commands = plan_commands(ams, plan, samples)
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"
         verdict = CableVerdict(status, (), (), clearance, len(plan.steps))
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
                         plan, tuple(holds), feedback,
-                        slider_holds_cable=gadget.tension_on_release and not by_free_hand)
+                        slider_holds_cable=gadget.tension_on_release and not by_free_hand,
+                        gadget_state=state0, commands=commands)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
 

@@ -20,7 +20,10 @@ the cable runs (tool attach point → slider → gadget source). It reports:
 - the tension invariant of a gadget with the ``tension_hold`` policy: the tool
   is never let go without a cable hold, and the holding hand is on the slider →
   source segment;
-- the gadget's own constraints (``check_shape``) on every cable.
+- the gadget's own constraints (``check_shape``) on every cable, and for a
+  gadget with state (a pulley's cable paid out) its ``check_state``: the state
+  replayed from the plan's motor commands (wind / unwind, linear while they run)
+  against the cable at every step (e.g. paid out ≈ geometric length).
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ from numpy.typing import NDArray
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.errors import ScenarioError
 from tamp_tether.export.planread import joint_table
+from tamp_tether.gadgets.api import GadgetCommand
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import (
     angle_between,
@@ -58,6 +62,9 @@ GRASP_POS, GRASP_ROT = 2e-3, 1e-2
 DIST_SLACK = 0.01
 #: The hand holding the cable must be this close to the slider -> source segment [m].
 HOLD_DIST = 0.01
+#: The gadget's state is checked against the cable allowing this much change of the
+#: cable's length since the planner's last step (≤ 2 cm of slider, 0.02 rad of master) [m].
+STATE_SLACK = 0.03
 
 
 @dataclass(frozen=True)
@@ -158,6 +165,10 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
         T_tcp_box = inv(np.asarray(assistant["T_slider_tcp"], float))
         T_tcp_box[:3, 3] += T_tcp_box[:3, :3] @ np.array([0.0, 0.0, b / 2])
     holds = _hold_intervals(plan)
+    motor = _Motor(gadget, plan.get("gadget") or {})
+    # a plan that manages the gadget's state (a master-only plan does not: its cable
+    # is only judged, straight from the source to the tool)
+    stateful = "over_extension" in gadget.policies and motor.state0 is not None
     # the tension invariant, unless the slider's hand holds the cable all along (CMS)
     tension = "tension_hold" in gadget.policies and not (
         assistant and assistant.get("slider_holds_cable"))
@@ -211,7 +222,12 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
         touching = frozenset()
         if holding_cable or _inside(grabbing, t):
             touching = frozenset({free_arm})
-        cable_pts, why = _cable(world, gadget, q, T_tool, slider_arm, b)
+        shape, why = _cable(world, gadget, q, T_tool, slider_arm, b)
+        cable_pts = shape.points
+        if stateful:
+            why_state = gadget.check_state(motor.state_at(t), shape, STATE_SLACK)
+            if why_state:
+                why.append(f"gadget: {why_state}")
         for w in why:
             out.append(Violation(t, w))
         cable = ()
@@ -252,6 +268,28 @@ def _limits(tl: _Timeline, kin) -> list[Violation]:
             for j in np.flatnonzero(np.abs(dq[k]) > LIMIT * v):
                 out.append(Violation(t, "joint velocity limit (positions)", names[j]))
     return out
+
+
+class _Motor:
+    """The gadget's state over time, replayed from the plan's motor commands."""
+
+    def __init__(self, gadget, block: dict) -> None:
+        self.gadget = gadget
+        self.state0 = block.get("initial_state")
+        self.cmds = sorted((e for e in block.get("events", []) if e["kind"] in ("wind", "unwind")
+                            and e.get("time") is not None), key=lambda e: e["time"])
+
+    def state_at(self, t: float):
+        state = self.state0
+        for e in self.cmds:
+            cmd = GadgetCommand(e["kind"], float(e["length"]), float(e["speed"]))
+            if t >= e["time"] + e["duration"]:
+                state = self.gadget.apply(state, cmd)
+            else:
+                if t > e["time"]:
+                    state = self.gadget.apply(state, cmd, (t - e["time"]) / e["duration"])
+                break
+        return state
 
 
 def _timeline(plan: dict, free_arm: str | None) -> list[tuple[dict, dict]]:
@@ -325,4 +363,4 @@ def _cable(world: World, gadget, q, T_tool, slider_arm, b):
     refused = gadget.check_shape(shape)
     if refused:
         why.append(f"gadget: {refused}")
-    return shape.points, why
+    return shape, why

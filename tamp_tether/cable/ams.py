@@ -198,7 +198,9 @@ class AMSPlanner:
         """``slider_arms``: the arms that may hold the slider (default: the
         assistant's; the CMS baseline gives the master's left arm)."""
         self.w = world
-        self.slider_arms = tuple(slider_arms or world.arms_of("assistant"))
+        held = gadget.holding_arm()  # a hand-held gadget keeps its hand
+        self.slider_arms = tuple(a for a in (slider_arms or world.arms_of("assistant"))
+                                 if a != held)
         self.rng = rng
         self.gadget = gadget
         self.opt = options or AMSOptions()
@@ -409,7 +411,8 @@ class AMSPlanner:
         """The assistant's other arm when it holds the slider (None otherwise)."""
         if g.arm not in self.w.arms_of("assistant"):
             return None
-        return next(a for a in self.w.arms_of("assistant") if a != g.arm)
+        other = next(a for a in self.w.arms_of("assistant") if a != g.arm)
+        return None if other == self.gadget.holding_arm() else other
 
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
              n: int, hold_ok: HoldCheck | None = None):

@@ -109,11 +109,18 @@ PLAN_SCHEMA: dict[str, Any] = {
         "gadget": _obj({
             "type": {"type": "string"},
             "params": {"type": "object"},
-            "events": {"type": "array", "items": _obj({
-                "kind": {"type": "string"}, "action": {"type": "integer"}, "time": _TIME,
-                "arm": {"type": "string"}, "point": _VEC3}, required=["kind", "action"],
-                extra=True)},
-        }),
+            "initial_state": {},
+            "events": {"type": "array", "items": {"oneOf": [
+                _obj({"kind": {"enum": ["cable_hold", "cable_release"]},
+                      "action": {"type": "integer"}, "time": _TIME,
+                      "arm": {"type": "string"}, "point": _VEC3},
+                     required=["kind", "action"]),
+                _obj({"kind": {"enum": ["wind", "unwind"]}, "time": _TIME,
+                      "duration": _NUM, "length": _NUM, "speed": _NUM,
+                      "master_sample": {"type": "integer"}, "state": {},
+                      "cable_length": _NUM},
+                     required=["kind", "time", "duration", "length", "speed", "state"])]}},
+        }, required=["type", "params", "events"]),
         "reason": {"type": "string"},
         "metrics": {"type": "object", "required": ["planning_time"]},
     }, required=_COMMON),

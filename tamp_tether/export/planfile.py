@@ -91,7 +91,8 @@ def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
 
 
 def _events(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
-    """The gadget's events: the tension holds (grab and let go of the cable)."""
+    """The gadget's events: the tension holds (grab and let go of the cable), then
+    its motor's commands (wind / unwind) in time order."""
     out = []
     index = {id(a): i for i, a in enumerate(sol.actions)}
     for h in sol.holds:
@@ -103,7 +104,14 @@ def _events(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
                                                                    else 0])
             out.append({"kind": kind, "action": i, "time": t, "arm": act.arm,
                         "point": np.round(h.point, 6).tolist()})
-    return sorted(out, key=lambda e: e["action"])
+    out.sort(key=lambda e: e["action"])
+    for k, c in enumerate(sol.commands):  # the motor's commands, the robots waiting
+        t0 = timed.command_times[k][0] if timed is not None else None
+        out.append({"kind": c.command.kind, "time": None if t0 is None else _r(t0),
+                    "duration": _r(c.command.duration), "length": _r(c.command.length),
+                    "speed": c.command.speed, "master_sample": c.sample, "state": c.state,
+                    "cable_length": _r(c.length)})
+    return out
 
 
 def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any]:
@@ -179,6 +187,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
         "samples": _samples(sol, timed),
         "gadget": {"type": sol.scenario.gadget.type,
                    "params": {k: v for k, v in sol.scenario.gadget.params.items()},
+                   "initial_state": sol.gadget_state,
                    "events": _events(sol, timed)},
         "metrics": {
             "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},

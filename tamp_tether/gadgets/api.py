@@ -1,4 +1,4 @@
-"""The gadget plugin interface (version 1).
+"""The gadget plugin interface (version 2).
 
 A gadget keeps the cable straight: a tool balancer (spring reel at a fixed
 anchor) or a motorized pulley (held by an assistant hand, winding on command).
@@ -15,7 +15,20 @@ group ``tamp_tether.gadgets`` with its scenario name, and implements:
 - :meth:`Gadget.check_shape` (optional): the constraints it adds on a predicted
   cable (e.g. a cable budget); the assistant planner rejects a slider pose whose
   cable it refuses, with the reason it gives;
-- :meth:`Gadget.viewer_shapes` (optional): what a viewer should draw for it.
+- :meth:`Gadget.viewer_shapes` (optional): what a viewer should draw for it;
+- :meth:`Gadget.holding_arm` (optional): the assistant arm that holds the gadget
+  (a hand-held pulley): the core leaves that arm where it is and uses the
+  other one for the slider;
+- :meth:`Gadget.command`, :meth:`Gadget.apply`, :meth:`Gadget.check_state`
+  (optional, for gadgets with state such as the cable paid out): at every
+  planned slider step the core asks for a command (the ``over_extension``
+  policy: the master and the slider wait while it runs), replays the commands
+  to know the state at any time, and lets the validator check the state
+  against the cable.
+
+Version 2 added ``holding_arm``, ``command``, ``apply``, ``check_state``,
+``GadgetCommand`` and the ``over_extension`` policy, and ``initial_state``
+now receives the cable at the start.
 
 The core never imports a plugin by name; it only calls these methods.
 """
@@ -23,21 +36,56 @@ The core never imports a plugin by name; it only calls these methods.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether.errors import ScenarioError
+
 #: Version of this interface; a plugin declares the version it implements.
-API_VERSION = 1
+API_VERSION = 2
 
 #: Policies the core implements, by the name a gadget declares in ``policies``.
 POLICIES = {
     "tension_hold": "the cable pulls a tool no hand holds: before every release of the "
                     "tool the assistant's free hand holds the cable, and lets go after",
+    "over_extension": "the gadget pays cable out and winds it in on command: when it asks "
+                      "(the cable's length and the length paid out differ too much), the "
+                      "master and the slider wait while the command runs",
 }
+
+
+def check_keys(params: Mapping[str, Any], allowed: Sequence[str], gadget: str,
+               file: str) -> None:
+    """For a plugin's ``from_params``: raise the ScenarioError that names the first
+    key of ``params`` not in ``allowed`` (``gadget.<key>``)."""
+    for k in params:
+        if k not in allowed:
+            raise ScenarioError(file, f"gadget.{k}",
+                                f"a {gadget} parameter (one of: {', '.join(allowed)})",
+                                "an unknown key")
+
+
+@dataclass(frozen=True)
+class GadgetCommand:
+    """A command to the gadget's motor.
+
+    Attributes:
+        kind: ``wind`` (cable in) or ``unwind`` (cable out).
+        length: Cable moved [m] (> 0).
+        speed: Cable speed [m/s] (> 0).
+    """
+
+    kind: str
+    length: float
+    speed: float
+
+    @property
+    def duration(self) -> float:
+        return self.length / self.speed
 
 
 @dataclass(frozen=True)
@@ -111,8 +159,31 @@ class Gadget(ABC):
                 held by a hand (a fixed anchor ignores them).
         """
 
-    def initial_state(self) -> Any:
-        """Gadget state at the start of a plan (None for a stateless gadget)."""
+    def initial_state(self, shape: CableShape | None = None) -> Any:
+        """Gadget state at the start of a plan, given the cable there (None for a
+        stateless gadget). A state must be JSON-serialisable (it goes into the plan
+        file)."""
+        return None
+
+    def holding_arm(self) -> str | None:
+        """The assistant arm holding the gadget (``assistant.larm`` …), or None for a
+        gadget fixed in the world."""
+        return None
+
+    def command(self, state: Any, shape: CableShape) -> tuple[Any, GadgetCommand | None]:
+        """Called at every planned slider step, in order, with the state so far and
+        the cable there: the state after this step and the command to run before
+        the motion continues (None: nothing to do)."""
+        return state, None
+
+    def apply(self, state: Any, command: GadgetCommand, fraction: float = 1.0) -> Any:
+        """The state once ``fraction`` of ``command`` has run."""
+        return state
+
+    def check_state(self, state: Any, shape: CableShape, slack: float = 0.0) -> str | None:
+        """The validator's check of the state against the cable (``slack``: how much
+        the cable may have changed since the planner's last step [m]): None when
+        they agree, else why not."""
         return None
 
     def predict(self, attach: NDArray[np.float64], slider: tuple[NDArray[np.float64],

@@ -7,13 +7,21 @@ and on a fake gadget.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from tamp_tether.errors import ScenarioError
-from tamp_tether.gadgets.api import API_VERSION, POLICIES, CableShape, Gadget, ViewerShape
+from tamp_tether.gadgets.api import (
+    API_VERSION,
+    POLICIES,
+    CableShape,
+    Gadget,
+    GadgetCommand,
+    ViewerShape,
+)
 
 
 def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
@@ -44,8 +52,10 @@ def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
     hands = {"assistant.larm": np.eye(4), "assistant.rarm": np.eye(4)}
     h = np.asarray(g.source(hands), dtype=float)
     assert h.shape == (3,) and np.all(np.isfinite(h)), "source() is a 3-vector [m]"
-    state = g.initial_state()
     attach = h + np.array([0.1, -0.2, -0.6])
+    straight = g.predict(attach, None, h, None)
+    state = g.initial_state(straight)
+    json.dumps(state)  # a state goes into the plan file
     straight = g.predict(attach, None, h, state)
     assert isinstance(straight, CableShape)
     assert np.allclose(straight.points[0], attach) and np.allclose(straight.points[-1], h)
@@ -60,6 +70,20 @@ def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
     assert not unknown, f"unknown policies {sorted(unknown)} (known: {sorted(POLICIES)})"
     why = g.check_shape(bent)
     assert why is None or (isinstance(why, str) and why), "check_shape: None or a reason"
+    arm = g.holding_arm()
+    assert arm is None or arm in hands, "holding_arm: None or an assistant arm"
+    assert g.check_state(state, straight) is None, "the initial state agrees with the cable"
+    for k in range(1, 6):  # stretch the cable: a stateful gadget commands and catches up
+        far = attach + np.array([0.0, 0.0, -0.05 * k])
+        longer = g.predict(far, None, h, state)
+        new, cmd = g.command(state, longer)
+        json.dumps(new)
+        if cmd is not None:
+            assert isinstance(cmd, GadgetCommand) and cmd.kind in ("wind", "unwind")
+            assert cmd.length > 0 and cmd.speed > 0 and cmd.duration > 0
+            assert g.check_state(g.apply(state, cmd), longer) is None, \
+                "after its command the state agrees with the cable"
+        state = new
     shapes = g.viewer_shapes(hands)
     assert shapes and all(isinstance(v, ViewerShape) for v in shapes)
     for v in shapes:

@@ -70,11 +70,14 @@ def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
 
 def _merge(base: dict[str, Any], over: dict[str, Any], origins: dict[str, str], file: str,
            prefix: str = "") -> dict[str, Any]:
-    """Deep-merge mappings (``over`` wins; lists are replaced); record key origins."""
+    """Deep-merge mappings (``over`` wins; lists are replaced, and so is a mapping
+    whose ``type`` differs from the base's: a gadget of another type keeps none of
+    the other's parameters); record key origins."""
     out = dict(base)
     for k, v in over.items():
         key = f"{prefix}.{k}" if prefix else str(k)
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
+        if isinstance(v, dict) and isinstance(out.get(k), dict) and (
+                "type" not in v or v["type"] == out[k].get("type")):
             out[k] = _merge(out[k], v, origins, file, key)
         else:
             out[k] = v

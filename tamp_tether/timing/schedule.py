@@ -48,6 +48,8 @@ class TimedPlan:
     duration: Execution time of the four-arm plan [s].
     master_only: Execution time of the master's segments timed alone [s].
     moves: Number of rest-to-rest moves.
+    command_times: (start, end) [s] of each gadget command (``Solution.commands``):
+        the robots wait while it runs.
     """
 
     joint_names: tuple[str, ...]
@@ -61,6 +63,7 @@ class TimedPlan:
     duration: float
     master_only: float
     moves: int
+    command_times: tuple[tuple[float, float], ...] = ()
 
 
 class _Clock:
@@ -76,6 +79,17 @@ class _Clock:
         self.qds = [np.zeros((1, len(q0)))]
         self.qdds = [np.zeros((1, len(q0)))]
         self.moves = 0
+
+    def wait(self, duration: float) -> tuple[float, float]:
+        """Stand still for ``duration`` seconds; returns (start, end)."""
+        t0 = self.t_now
+        if duration > 0:
+            self.ts.append(np.array([t0 + duration]))
+            self.qs.append(self.q[None, :].copy())
+            self.qds.append(np.zeros((1, len(self.q))))
+            self.qdds.append(np.zeros((1, len(self.q))))
+            self.t_now += duration
+        return t0, self.t_now
 
     def move(self, configs: list[NDArray[np.float64]]) -> NDArray[np.float64]:
         """Move through full configurations (the first is where we are); returns the
@@ -125,6 +139,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
                    dt)
     free_at, tied = _tied_moves(sol, kin)
+    waits = _Waits(sol)
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
     master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt)
@@ -161,7 +176,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                 st.append((ts, clock.t_now))
         else:
             st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
-                                sample_times, free_at)
+                                sample_times, free_at, waits)
         times.append((t0, clock.t_now))
         seg_times.append(st)
     for ai, k, last in late:  # a let-go's move home, done with the master's next samples
@@ -176,7 +191,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
-                     clock.t_now, master_only, clock.moves)
+                     clock.t_now, master_only, clock.moves, waits.times())
 
 
 def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
@@ -217,8 +232,33 @@ def _tied_moves(sol: Solution, kin) -> tuple[dict[int, tuple[NDArray[np.int64],
     return free_at, tied
 
 
+class _Waits:
+    """The gadget's commands by slider step; records when each ran."""
+
+    def __init__(self, sol: Solution) -> None:
+        steps = sol.assistant.steps if sol.assistant is not None else ()
+        self.at = {id(steps[c.step]): k for k, c in enumerate(sol.commands)}
+        self.commands = sol.commands
+        self.done: dict[int, tuple[float, float]] = {}
+
+    def after(self, clock: _Clock, step) -> bool:
+        """Run the command due at ``step`` (True if there was one)."""
+        k = self.at.get(id(step))
+        if k is None:
+            return False
+        self.done[k] = clock.wait(self.commands[k].command.duration)
+        return True
+
+    def __contains__(self, step) -> bool:
+        return id(step) in self.at
+
+    def times(self) -> tuple[tuple[float, float], ...]:
+        return tuple(self.done[k] for k in range(len(self.commands)))
+
+
 def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
-                   sample_times: NDArray[np.float64], free_at) -> list[tuple[float, float]]:
+                   sample_times: NDArray[np.float64], free_at,
+                   waits: _Waits) -> list[tuple[float, float]]:
     """The master's samples of one action, segment by segment, with the slider;
     fills in when each sample is reached; returns each segment's (start, end)."""
     by_segment: dict[int, list] = defaultdict(list)
@@ -248,6 +288,10 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
                     cs = slider[-1].copy()
                     cs[slider_idx] = st.q_arm
                     slider.append(cs)
+                    if st in waits:  # the gadget's motor runs at this step
+                        clock.move(slider)
+                        waits.after(clock, st)
+                        slider = [clock.q.copy()]
                 clock.move(slider)
                 configs = [clock.q.copy()]
                 continue
@@ -255,6 +299,10 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
                 c[slider_idx] = steps[-1].q_arm
             configs.append(c)
             pending.append(s.index)
+            if steps and steps[-1] in waits:  # the gadget's motor runs: stop here
+                _flush(clock, configs, pending, sample_times)
+                waits.after(clock, steps[-1])
+                configs = [clock.q.copy()]
         _flush(clock, configs, pending, sample_times)
         seg_times.append((t_seg, clock.t_now))
     return seg_times

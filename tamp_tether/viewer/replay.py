@@ -172,9 +172,15 @@ def _draw(target, poses, pieces, tag: str, live: bool) -> None:
 
 
 def _timeline(plan: dict) -> str:
-    rows = "".join(
-        f"<tr><td>{a.get('start_time', 0.0):6.1f}–{a.get('end_time', 0.0):.1f} s</td>"
-        f"<td>{html.escape(a['description'])}</td></tr>" for a in plan["actions"])
+    items = [(a.get("start_time") or 0.0, a.get("end_time") or 0.0, a["description"])
+             for a in plan["actions"]]
+    for e in (plan.get("gadget") or {}).get("events", []):  # the motor's commands
+        if e["kind"] in ("wind", "unwind") and e.get("time") is not None:
+            items.append((e["time"], e["time"] + e["duration"],
+                          f"pulley: {e['kind']} {e['length'] * 1000:.0f} mm"))
+    items.sort(key=lambda x: x[0])
+    rows = "".join(f"<tr><td>{b:6.1f}–{e:.1f} s</td><td>{html.escape(d)}</td></tr>"
+                   for b, e, d in items)
     m = plan["metrics"]
     head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
             f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.errors import ScenarioError
-from tamp_tether.gadgets.api import Gadget, ViewerShape
+from tamp_tether.gadgets.api import Gadget, ViewerShape, check_keys
 
 __version__ = "0.1.0"
 
@@ -36,6 +36,7 @@ class Balancer(Gadget):
     """Constant-tension tool balancer at a fixed anchor."""
 
     name: ClassVar[str] = "balancer"
+    api_version: ClassVar[int] = 2
     policies: ClassVar[frozenset[str]] = frozenset({"tension_hold"})
     KEYS: ClassVar[tuple[str, ...]] = ("anchor", "tension")
 
@@ -45,11 +46,7 @@ class Balancer(Gadget):
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any], file: str) -> Balancer:
-        for k in params:
-            if k not in cls.KEYS:
-                raise ScenarioError(file, f"gadget.{k}",
-                                    f"a balancer parameter (one of: {', '.join(cls.KEYS)})",
-                                    "an unknown key")
+        check_keys(params, cls.KEYS, "balancer", file)
         if "anchor" not in params:
             raise ScenarioError(file, "gadget.anchor", "the balancer anchor [x, y, z] [m]",
                                 "nothing")

@@ -1,0 +1,65 @@
+"""The ``over_extension`` policy: the gadget's motor commands along the slider's steps.
+
+For a gadget with state (a motorized pulley: the cable paid out), the cable
+predicted at every step of the slider plan, in execution order (transition steps
+included), is given to :meth:`Gadget.command` with the state so far; a command it
+returns runs at that step before the motion continues (the master and the
+slider wait; the timing stage inserts the wait). The state at the start comes
+from :meth:`Gadget.initial_state` with the cable at the first step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.gadgets.api import GadgetCommand
+from tamp_tether.task.trajectory import Sample
+
+
+@dataclass(frozen=True)
+class StepCommand:
+    """A gadget command at one slider step.
+
+    Attributes:
+        step: Index into ``AssistantPlan.steps``.
+        sample: The master sample of that step.
+        command: What the gadget does.
+        state: The gadget state once it is done (JSON-serialisable).
+        length: The cable's geometric length there [m].
+    """
+
+    step: int
+    sample: int
+    command: GadgetCommand
+    state: Any
+    length: float
+
+
+def plan_commands(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample]
+                  ) -> tuple[Any, tuple[StepCommand, ...]]:
+    """(initial state, commands in step order)."""
+    gadget = ams.gadget
+    if "over_extension" not in gadget.policies:
+        return gadget.initial_state(None), ()
+    w = ams.w
+    idx = w.kin.arms[plan.grasp.arm].q_index
+    state = None
+    out: list[StepCommand] = []
+    for k, st in enumerate(plan.steps):
+        s = samples[st.sample]
+        q = s.q.copy()
+        q[idx] = st.q_arm
+        shape = ams.cable_shape(ams.attach(s)[0], st.slider, ams.source(q))
+        if state is None:
+            state = gadget.initial_state(shape)
+            initial = state
+        state, cmd = gadget.command(state, shape)
+        if cmd is not None:
+            out.append(StepCommand(k, st.sample, cmd, state, float(shape.length)))
+    if state is None:
+        return gadget.initial_state(None), ()
+    return initial, tuple(out)
+

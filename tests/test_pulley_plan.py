@@ -1,0 +1,84 @@
+"""The pulley in a plan: motor commands exactly where the cable's length and the length
+paid out part by the threshold, the budget kept, the validator replaying them."""
+
+import copy
+import itertools
+
+import numpy as np
+import pytest
+
+from conftest import SCENARIOS
+from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.scenario import load_scenario
+from tamp_tether.solve import SolveOptions, solve
+from tamp_tether.timing.schedule import time_plan
+from tamp_tether.validate import validate_plan
+
+pytestmark = pytest.mark.slow
+
+SCENARIO = SCENARIOS / "pulley" / "power_cord.yaml"
+
+
+@pytest.fixture(scope="module")
+def pulley_plan():
+    sc = load_scenario(SCENARIO)
+    sol = solve(sc)
+    return sc, sol, plan_to_dict(sol, time_plan(sol))
+
+
+def _length(points) -> float:
+    p = np.asarray(points)
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+
+
+def test_winding_commands_come_exactly_when_the_mismatch_crosses_the_threshold(pulley_plan):
+    sc, sol, plan = pulley_plan
+    assert sol.status == "success"
+    g = sc.gadget.params
+    thr, budget = g["threshold"], g["cable_length"] - g["min_on_reel"]
+    # the slider is in the hand that does not hold the pulley; no tension holds
+    assert plan["assistant"]["slider_arm"] == "assistant.larm" and sol.n_holds == 0
+    events = [e for e in plan["gadget"]["events"] if e["kind"] in ("wind", "unwind")]
+    assert events, "the tool's moves need the cable wound and paid out"
+    # replay the paid-out length over the slider steps from the plan file alone
+    paid = plan["gadget"]["initial_state"]
+    expected = []
+    for st in plan["assistant"]["samples"]:
+        length = _length(st["cable"])
+        assert length <= budget + 1e-9
+        if abs(length - paid) >= thr:
+            expected.append(("unwind" if length > paid else "wind", st["master_sample"],
+                             round(abs(length - paid), 4)))
+            paid = length
+        assert abs(length - paid) < thr
+    got = [(e["kind"], e["master_sample"], round(e["length"], 4)) for e in events]
+    assert got == expected
+    times = [e["time"] for e in events]
+    assert all(b >= a for a, b in itertools.pairwise(times))
+
+
+def test_the_robots_wait_while_the_motor_runs(pulley_plan):
+    _, sol, _ = pulley_plan
+    tp = time_plan(sol)
+    for (t0, t1), c in zip(tp.command_times, sol.commands, strict=True):
+        assert t1 - t0 == pytest.approx(c.command.duration)
+        k = (tp.t > t0 + 1e-9) & (tp.t < t1 - 1e-9)
+        assert np.all(np.abs(tp.qd[k]) < 1e-9)  # nothing moves meanwhile
+
+
+def test_the_validator_replays_the_commands(pulley_plan):
+    sc, _, plan = pulley_plan
+    report = validate_plan(sc, plan)
+    assert report.ok, report.summary()
+    bad = copy.deepcopy(plan)
+    ev = bad["gadget"]["events"]
+    first = next(i for i, e in enumerate(ev) if e["kind"] in ("wind", "unwind"))
+    del ev[first]  # the motor skips one command: the cable is off from then on
+    whats = {v.what for v in validate_plan(sc, bad).violations}
+    assert any(w.startswith("gadget: cable") for w in whats), whats
+
+
+def test_tms_alone_is_judged_against_the_pulley_cable():
+    sol = solve(load_scenario(SCENARIO), SolveOptions(method="tms"))
+    assert sol.status == "cable_collision"
+    assert sol.cable.hits and not sol.cable.releases_under_tension  # the pulley does not pull
