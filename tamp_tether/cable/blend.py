@@ -2,18 +2,22 @@
 
 Where Alg. 1 finds no slider pose near the last one, it moves the slider to a
 far candidate in small IK steps with the master standing at that sample (a
-transition): the master has to stop there. Here each transition's steps are
-handed, one per sample, to the master's samples just before it, so the slider
-starts its move earlier and the master does not stop: the same slider
-configurations (nothing new is solved), now paired with other tool poses.
+transition): the master has to stop there. Here the slider arm's joint path
+through a transition (from where it is a few samples earlier, through Alg. 1's
+transition steps, to the new pose) is spread over the master's samples just
+before it, about ``BLEND_STEP`` of the slider arm per sample, so the slider
+starts its move earlier and the master does not stop. The in-between
+configurations are points on that joint path (interpolated between Alg. 1's
+IK-solved steps, which are at most 0.25 rad apart), paired with other tool poses.
 
 Each pairing must pass what Alg. 1 asks of a reused pose at that sample
 (slider height, tool-slider distance ω ± tolerance, bends, the gadget's shape
-check, collisions of everything incl. both cable segments) and the slider arm's
-sweep from the previous step (every ``AMSOptions.sweep_step`` rad). Samples the
-slider must keep (inside a tension hold, the sample before one, the first
-sample, samples with transitions of their own) are never given away; a
-transition that cannot be handed over whole stays as it was.
+check, collisions of everything incl. both cable segments), the slider arm's
+sweep from the previous step (every ``AMSOptions.sweep_step`` rad), and keep
+the slider within ``UPRIGHT`` of vertical. Samples the slider must keep (inside
+a tension hold, the sample before one, the first sample, samples changed for
+an earlier transition) are never used; a transition that cannot be spread
+over the samples available stays as it was.
 """
 
 from __future__ import annotations

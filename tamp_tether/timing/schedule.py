@@ -12,6 +12,8 @@ plan's actions:
   while the master and the slider stand still, except the free moves the hold
   planner tied to the master's samples (``HoldMotion.lead`` / ``trail``): those
   run with the master's segments, one path row per sample.
+- a gadget's motor command (``Solution.commands``: the pulley winds or pays
+  out) runs at its slider step while both robots stand still.
 
 Every move is timed by :func:`tamp_tether.timing.parametrize.time_move` under
 the joint velocity and acceleration limits of the URDF. The master-only
