@@ -39,20 +39,30 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     assert not tie._free(h.lead, detour)
 
 
-def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions, monkeypatch):
-    """With the transitions spread over the samples before them the master stops less
-    often and the plan is shorter, and it still validates clean."""
-    import tamp_tether.solve as solve_mod
-    from tamp_tether.export.planfile import plan_to_dict
-    from tamp_tether.timing.schedule import time_plan
-    from tamp_tether.validate import validate_plan
+def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
+    """On one master plan: Alg. 1's slider plan, and the same with its transitions
+    spread over the samples before them. The blended one has fewer transition steps,
+    the master stops less often and the plan (master and slider) is shorter; every
+    blended step is re-checked like the planner's own (tests/test_four_arm.py)."""
+    from dataclasses import replace
 
-    blended = solutions["iii"]
-    monkeypatch.setattr(solve_mod, "blend_transitions", lambda ams, plan, samples, held: plan)
-    sc = blended.scenario
-    raw = solve_mod.solve(sc)
-    n_trans = [sum(st.transition for st in s.assistant.steps) for s in (raw, blended)]
+    from tamp_tether.cable.blend import blend_transitions
+    from tamp_tether.cable.hold import HoldTest, held_flags, hold_windows
+    from tamp_tether.timing.schedule import time_plan
+
+    sol = solutions["iii"]
+    w, sc, task = sol.world, sol.scenario, sol.task
+    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
+    ams = AMSPlanner(w, gadget, np.random.default_rng(0))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    windows = hold_windows(task.actions)
+    held = held_flags(samples, windows)
+    raw = ams.plan(samples, task.q_start, held, hold_ok=HoldTest(ams, samples, windows))
+    blended = blend_transitions(ams, raw, samples, held)
+    n_trans = [sum(st.transition for st in p.steps) for p in (raw, blended)]
     assert n_trans[1] < n_trans[0]
-    t_raw, t_blend = time_plan(raw), time_plan(blended)
+    # the master and the slider alone (no holds): the same master plan in both
+    t_raw, t_blend = (time_plan(replace(sol, assistant=p, holds=(), actions=task.actions))
+                      for p in (raw, blended))
     assert t_blend.moves < t_raw.moves and t_blend.duration < t_raw.duration
-    assert validate_plan(sc, plan_to_dict(blended, t_blend)).ok
