@@ -82,3 +82,12 @@ def test_tms_alone_is_judged_against_the_pulley_cable():
     sol = solve(load_scenario(SCENARIO), SolveOptions(method="tms"))
     assert sol.status == "cable_collision"
     assert sol.cable.hits and not sol.cable.releases_under_tension  # the pulley does not pull
+    assert sol.cable.uncommanded > 0  # nor does it wind the cable for it
+
+
+def test_a_master_only_plan_with_a_clear_cable_still_leaves_the_pulley_unwound():
+    """CSH keeps its straight cable clear, but plans no motor command: the cable would
+    go slack or over-extend, so it is not a success."""
+    sol = solve(load_scenario(SCENARIO), SolveOptions(method="csh"))
+    assert not sol.cable.hits and sol.cable.uncommanded > 0
+    assert sol.status == "cable_collision" and "motor commands" in sol.cable.summary()

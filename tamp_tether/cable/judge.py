@@ -2,9 +2,11 @@
 
 The cable is one straight segment from the gadget's source to the tool's
 attach point. It is checked at every sample against every robot link, the
-table, the obstacles and the tool; and every release of the tool while the
-gadget pulls on it (no tension hold) is a placement under tension. Either
-makes the verdict ``cable_collision`` (the paper's Δ).
+table, the obstacles and the tool; every release of the tool while the
+gadget pulls on it (no tension hold) is a placement under tension; and for a
+gadget that must be commanded (a pulley) every motor command the moving cable
+would need is one the plan does not make. Any of these makes the verdict
+``cable_collision`` (the paper's Δ).
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ class CableVerdict:
     releases_under_tension: Actions releasing the tool while the cable pulls on it.
     min_clearance: Smallest cable clearance over the samples [m].
     samples: Samples checked.
+    uncommanded: For a gadget with motor commands (a pulley): the commands the
+        straight cable would have needed that this plan does not carry out.
     """
 
     status: str
@@ -43,6 +47,7 @@ class CableVerdict:
     releases_under_tension: tuple[int, ...] = field(default_factory=tuple)
     min_clearance: float = float("inf")
     samples: int = 0
+    uncommanded: int = 0
 
     def summary(self) -> str:
         if self.status == "success":
@@ -56,6 +61,9 @@ class CableVerdict:
         if self.releases_under_tension:
             parts.append(f"{len(self.releases_under_tension)} placement(s) under tension "
                          f"(actions {', '.join(map(str, self.releases_under_tension))})")
+        if self.uncommanded:
+            parts.append(f"the gadget would need {self.uncommanded} motor commands the plan "
+                         "does not make (the cable goes slack or over-extends)")
         return "cable_collision: " + "; ".join(parts)
 
 
@@ -81,11 +89,19 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
     """Check the straight cable at every sample and the releases under tension."""
     T_attach = world.tool.T_tool_attach
     hits, clearance, n = [], float("inf"), 0
+    motor = "over_extension" in gadget.policies
+    state, uncommanded = None, 0
     for s in samples:
         n += 1
         hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
         source = gadget.source(hands)
         attach = (s.T_world_tool @ T_attach)[:3, 3]
+        if motor:  # the plan makes no motor command: count those the cable needs
+            shape = gadget.predict(attach, None, source, state)
+            if state is None:
+                state = gadget.initial_state(shape)
+            state, cmd = gadget.command(state, shape)
+            uncommanded += cmd is not None
         p0, p1 = trim_segment(attach, source, TRIM_TOOL, TRIM_SOURCE)
         scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=not s.holders)
         c = world.collision.segment_clearance(s.q, scene, p0, p1)
@@ -96,5 +112,5 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
     releases = ()
     if gadget.tension_on_release:
         releases = tuple(i for i, a in enumerate(actions) if isinstance(a, (Release, Regrasp)))
-    status = "cable_collision" if hits or releases else "success"
-    return CableVerdict(status, tuple(hits), releases, clearance, n)
+    status = "cable_collision" if hits or releases or uncommanded else "success"
+    return CableVerdict(status, tuple(hits), releases, clearance, n, uncommanded)

@@ -161,6 +161,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "hits": [{"sample": h.sample, "action": h.action, "bodies": list(h.bodies)}
                      for h in v.hits],
             "releases_under_tension": list(v.releases_under_tension),
+            "uncommanded_gadget_commands": v.uncommanded,
         },
         "assistant": None if sol.assistant is None else {
             "slider_arm": sol.assistant.grasp.arm,
