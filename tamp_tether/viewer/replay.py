@@ -3,8 +3,9 @@
 Reads the scenario and the plan file only (never the planner): both robots'
 collision shapes moved by the plan's timed trajectories, the table, the tool
 at the pose the plan's samples give, the slider in its hand, the cable
-segments (green, orange under 1 cm of clearance, red when touching), and a
-list of the actions with their start times beside meshcat's time slider.
+segments (green, orange under 1 cm of clearance, red when touching), the
+gadget's own shapes (where they are at the start), and a list of the actions
+and motor commands with their times beside meshcat's time slider.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import pinocchio as pin
 
 from tamp_tether.export.atomic import write_atomically
 from tamp_tether.export.planread import index_at, joint_table
+from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.world.world import build_world
 
@@ -60,6 +62,26 @@ def _segment_transform(p0, p1):
     return T, n
 
 
+def _draw_gadget(vis, scenario: Scenario, world, q0) -> None:
+    """The gadget's own shapes (``Gadget.viewer_shapes``), where they are at the start."""
+    import meshcat.geometry as mg
+
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    hands = {a: world.kin.tcp_pose(q0, a) for a in world.arms_of("assistant")}
+    for k, v in enumerate(gadget.viewer_shapes(hands)):
+        R = np.eye(4)
+        if v.kind == "box":
+            shape = mg.Box(list(v.size))
+        elif v.kind == "cylinder":  # ViewerShape: axis z; meshcat: axis y
+            shape = mg.Cylinder(v.size[1], v.size[0])
+            R[:3, :3] = pin.utils.rotate("x", math.pi / 2)
+        else:
+            shape = mg.Sphere(v.size[0])
+        color = int(v.color[0] * 255) << 16 | int(v.color[1] * 255) << 8 | int(v.color[2] * 255)
+        vis[f"scene/gadget_{k}"].set_object(shape, mg.MeshLambertMaterial(color=color))
+        vis[f"scene/gadget_{k}"].set_transform(np.asarray(v.T_world_shape, float) @ R)
+
+
 def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
     """The replay page for ``plan`` (a parsed plan file of ``scenario``)."""
     import meshcat
@@ -95,6 +117,8 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             path = f"scene/tool_{k}"
             vis[path].set_object(shape, mg.MeshLambertMaterial(color=0x333333))
             tool.append((path, s.T_parent_shape @ R))
+    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
+    _draw_gadget(vis, scenario, world, Q[0])
     assistant = plan.get("assistant")
     if assistant:
         vis["scene/slider"].set_object(mg.Box(list(scenario.cable.slider.size)),
@@ -105,7 +129,6 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             vis[f"scene/cable_{j}_{tag}"].set_object(
                 mg.Cylinder(1.0, 0.006), mg.MeshLambertMaterial(color=color))
 
-    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
     samples = plan["samples"]
     s_times = np.array([s["time"] for s in samples])
     clear = {}
