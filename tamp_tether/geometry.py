@@ -106,6 +106,23 @@ def angle_between(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
     return math.acos(max(-1.0, min(1.0, c)))
 
 
+def joint_arclength(path: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cumulative length of a joint path (K, n), measured as the largest joint change
+    of each piece [rad]; starts at 0."""
+    steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
+    return np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def along_joint_path(path: NDArray[np.float64], fractions) -> NDArray[np.float64]:
+    """Points of the joint polyline at the given fractions of its
+    :func:`joint_arclength` (0 = first row, 1 = last)."""
+    d = joint_arclength(path)
+    f = np.asarray(fractions, dtype=float)
+    if d[-1] <= 0.0:
+        return np.repeat(path[:1], len(f), axis=0)
+    return np.column_stack([np.interp(f * d[-1], d, path[:, j]) for j in range(path.shape[1])])
+
+
 def point_segment_distance(p: NDArray[np.float64], a: NDArray[np.float64],
                            b: NDArray[np.float64]) -> float:
     """Distance [m] from point p to the segment a -> b."""

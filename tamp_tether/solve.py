@@ -214,7 +214,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         t = time.perf_counter()
         holds = tie_free_moves(ams, plan, samples, holds)
         timings["holds"] += time.perf_counter() - t
-        state0, commands = plan_commands(ams, plan, samples)
+        state0, commands = plan_commands(ams, plan)
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"

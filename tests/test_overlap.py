@@ -4,8 +4,9 @@ slider transitions are checked, not assumed."""
 import numpy as np
 
 from tamp_tether.cable.ams import AMSPlanner
-from tamp_tether.cable.lockstep import _resample, _Tie
+from tamp_tether.cable.lockstep import _Tie
 from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.geometry import along_joint_path
 from tamp_tether.solve import AMS_SAMPLE_STEP
 from tamp_tether.task.trajectory import walk
 
@@ -34,7 +35,7 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
             break
     else:
         raise AssertionError("no colliding configuration of the free arm found")
-    detour = _resample(np.vstack([rows[0], q_bad, rows[-1]]), len(h.lead))
+    detour = along_joint_path(np.vstack([rows[0], q_bad, rows[-1]]), np.linspace(0, 1, len(h.lead)))
     detour[k] = q_bad  # the bad configuration itself is a row, at that sample
     assert not tie._free(h.lead, detour)
 

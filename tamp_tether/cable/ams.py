@@ -147,6 +147,13 @@ class AssistantPlan:
     grasps_tried: int
     min_clearance: float
 
+    def by_sample(self) -> dict[int, list[AssistantSample]]:
+        """The steps of each master sample: its transitions first, then its own."""
+        out: dict[int, list[AssistantSample]] = {}
+        for st in self.steps:
+            out.setdefault(st.sample, []).append(st)
+        return out
+
 
 @dataclass(frozen=True)
 class AMSOptions:
@@ -223,6 +230,12 @@ class AMSPlanner:
     def source(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         hands = {a: self.w.kin.tcp_pose(q, a) for a in self.w.arms_of("assistant")}
         return self.gadget.source(hands)
+
+    def slider_point(self, q: NDArray[np.float64], g: SliderGrasp) -> NDArray[np.float64]:
+        """The slider's bottom point s with the slider hand at ``q`` (the box hangs
+        b / 2 below the TCP)."""
+        T = self.w.kin.tcp_pose(q, g.arm)
+        return T[:3, 3] - np.array([0.0, 0.0, self.b / 2])
 
     def cable_shape(self, t, s, h) -> CableShape:
         """The gadget's cable from the attach point t through the slider at s to h."""

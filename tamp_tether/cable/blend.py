@@ -22,13 +22,13 @@ over the samples available stays as it was.
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 
 from tamp_tether.cable.ams import AMSPlanner, AssistantPlan, AssistantSample
+from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 
 #: Largest joint change [rad] of the slider arm per master sample in a handed-over
@@ -43,9 +43,7 @@ def blend_transitions(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sa
                       held: Sequence[bool]) -> AssistantPlan:
     """The plan with as many transitions as possible spread over the samples before
     them (``held``: per sample, the cable is held there, so the slider stays)."""
-    steps_at: dict[int, list[AssistantSample]] = defaultdict(list)
-    for st in plan.steps:
-        steps_at[st.sample].append(st)
+    steps_at = plan.by_sample()
     n = len(samples)
     keep = [bool(held[k]) or (k + 1 < n and bool(held[k + 1])) or k == 0 for k in range(n)]
     busy_until = 0  # samples before this one were changed or are a transition
@@ -79,28 +77,24 @@ def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, he
     if avail < 2 or prev is None:
         return None
     path = np.vstack([prev, *(st.q_arm for st in steps)])  # from before to the final pose
-    d = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(path, axis=0)), axis=1))])
-    need = int(np.ceil(d[-1] / BLEND_STEP))
+    need = int(np.ceil(joint_arclength(path)[-1] / BLEND_STEP))
     m = min(avail, max(need - 1, 1))
     lo = k - m
     q_prev = samples[lo - 1].q.copy()
     q_prev[arm.q_index] = steps_at[lo - 1][-1].q_arm
     # the slider leaves from where it is at lo - 1 (not where it was before the window)
     path[0] = q_prev[arm.q_index]
-    d = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(path, axis=0)), axis=1))])
     free = plan.free_arm
     out: list[AssistantSample] = []
-    for j in range(1, m + 1):
-        i = lo + j - 1
-        u = d[-1] * j / (m + 1)
-        q_arm = np.array([np.interp(u, d, path[:, c]) for c in range(path.shape[1])])
+    rows = along_joint_path(path, np.arange(1, m + 1) / (m + 1))
+    for j, q_arm in enumerate(rows):
+        i = lo + j
         s = samples[i]
         q = s.q.copy()
         q[arm.q_index] = q_arm
-        T = kin.tcp_pose(q, g.arm)
-        if abs(T[2, 0]) < UPRIGHT:
+        if abs(kin.tcp_pose(q, g.arm)[2, 0]) < UPRIGHT:
             return None
-        s_pt = T[:3, 3] - np.array([0.0, 0.0, ams.b / 2])
+        s_pt = ams.slider_point(q, g)
         touching = frozenset({free}) if held[i] and free else frozenset()
         c = ams.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
         if not c.ok or ams.sweep_collides(q_prev, c.q, arm, ams.scene(s, g, c.cable, touching)):

@@ -23,7 +23,6 @@ fails the move is tied to fewer samples (halved, while the hand moves at most
 from __future__ import annotations
 
 import math
-from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -32,6 +31,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
 from tamp_tether.cable.hold import HoldMotion
+from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene
 
@@ -87,9 +87,7 @@ class _Tie:
         kin = ams.w.kin
         self.free_idx = kin.arms[plan.free_arm].q_index
         self.slider_idx = kin.arms[plan.grasp.arm].q_index
-        self.steps: dict[int, list] = defaultdict(list)
-        for st in plan.steps:
-            self.steps[st.sample].append(st)
+        self.steps = plan.by_sample()
         robot, side = plan.free_arm.split(".")
         self.free_bodies = (f"{robot}/{side.upper()}_", f"{robot}/{side}_hand")
 
@@ -98,13 +96,12 @@ class _Tie:
         """The samples (from the window's end for a lead, its start for a trail) a
         path is tied to, and the path resampled to one row per sample; () when it
         cannot be tied."""
-        steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
-        length = float(np.sum(steps))
+        length = float(joint_arclength(path)[-1])
         m = min(len(window), math.ceil(length / FREE_STEP) + 1)
         fewest = max(MIN_SAMPLES, math.ceil(length / MAX_FREE_STEP) + 1)
         while m >= fewest:
             idx = tuple(window[-m:]) if where == "lead" else tuple(window[:m])
-            rows = _resample(path, m)
+            rows = along_joint_path(path, np.linspace(0.0, 1.0, m))
             if self._free(idx, rows):
                 return idx, rows
             m //= 2
@@ -134,9 +131,8 @@ class _Tie:
         return steps[-1].q_arm
 
     def _scene(self, s: Sample, q: NDArray[np.float64]) -> Scene:
-        ams, kin = self.ams, self.ams.w.kin
-        T = kin.tcp_pose(q, self.plan.grasp.arm)
-        slider = T[:3, 3] - np.array([0.0, 0.0, ams.b / 2])
+        ams = self.ams
+        slider = ams.slider_point(q, self.plan.grasp)
         pts = ams.cable_shape(ams.attach(s)[0], slider, ams.source(q)).points
         return ams.scene(s, self.plan.grasp, pts)
 
@@ -162,14 +158,4 @@ class _Tie:
                 if name.startswith(self.free_bodies):
                     return True
         return False
-
-
-def _resample(path: NDArray[np.float64], m: int) -> NDArray[np.float64]:
-    """m rows evenly spaced (in the largest joint change) along a joint path, ends kept."""
-    steps = np.max(np.abs(np.diff(path, axis=0)), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(steps)])
-    if s[-1] <= 0.0:
-        return np.repeat(path[:1], m, axis=0)
-    u = np.linspace(0.0, s[-1], m)
-    return np.column_stack([np.interp(u, s, path[:, j]) for j in range(path.shape[1])])
 

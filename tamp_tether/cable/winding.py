@@ -10,13 +10,11 @@ from :meth:`Gadget.initial_state` with the cable at the first step.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
-from tamp_tether.gadgets.api import GadgetCommand
-from tamp_tether.task.trajectory import Sample
+from tamp_tether.gadgets.api import CableShape, GadgetCommand
 
 
 @dataclass(frozen=True)
@@ -38,28 +36,20 @@ class StepCommand:
     length: float
 
 
-def plan_commands(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample]
-                  ) -> tuple[Any, tuple[StepCommand, ...]]:
+def plan_commands(ams: AMSPlanner, plan: AssistantPlan) -> tuple[Any, tuple[StepCommand, ...]]:
     """(initial state, commands in step order)."""
     gadget = ams.gadget
     if "over_extension" not in gadget.policies:
         return gadget.initial_state(None), ()
-    w = ams.w
-    idx = w.kin.arms[plan.grasp.arm].q_index
-    state = None
+    if not plan.steps:
+        return gadget.initial_state(None), ()
+    # each step carries the cable the slider planner predicted there
+    initial = state = gadget.initial_state(CableShape(plan.steps[0].cable))
     out: list[StepCommand] = []
     for k, st in enumerate(plan.steps):
-        s = samples[st.sample]
-        q = s.q.copy()
-        q[idx] = st.q_arm
-        shape = ams.cable_shape(ams.attach(s)[0], st.slider, ams.source(q))
-        if state is None:
-            state = gadget.initial_state(shape)
-            initial = state
+        shape = CableShape(st.cable)
         state, cmd = gadget.command(state, shape)
         if cmd is not None:
             out.append(StepCommand(k, st.sample, cmd, state, float(shape.length)))
-    if state is None:
-        return gadget.initial_state(None), ()
     return initial, tuple(out)
 

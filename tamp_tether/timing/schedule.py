@@ -132,11 +132,10 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     plan = sol.assistant
     q0 = np.array(task.q_start, dtype=float, copy=True)
     slider_idx = None
-    steps_at: dict[int, list] = defaultdict(list)
+    steps_at: dict[int, list] = {}
     if plan is not None:
         slider_idx = kin.arms[plan.grasp.arm].q_index
-        for st in plan.steps:
-            steps_at[st.sample].append(st)  # transitions first, then the sample's own
+        steps_at = plan.by_sample()  # transitions first, then the sample's own
         q0[slider_idx] = steps_at[0][-1].q_arm
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
                    dt)
