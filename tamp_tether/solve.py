@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from tamp_tether.cable.ams import AMSOptions, AMSPlanner, AssistantFailed, AssistantPlan
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
 from tamp_tether.cable.blend import blend_transitions
 from tamp_tether.cable.hold import (
     HoldFailed,
@@ -23,6 +23,7 @@ from tamp_tether.cable.hold import (
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable, straight_cable_clear
 from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.room import roomy_grasps, upright_poses
+from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget

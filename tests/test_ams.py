@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check, nexti
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check
+from tamp_tether.cable.slider import nexti
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -103,7 +104,7 @@ def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):
     planner takes another one from the start instead of waiting to be cornered."""
     from dataclasses import replace
 
-    from tamp_tether.cable.ams import AMSOptions
+    from tamp_tether.cable.slider import AMSOptions
 
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
     samples = _resting_samples(world, scenario, 6)

@@ -24,18 +24,26 @@ which keeps it close to the previous step.
 
 from __future__ import annotations
 
-import functools
 import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
+from tamp_tether.cable.slider import (
+    AMSOptions,
+    AssistantPlan,
+    AssistantSample,
+    SliderGrasp,
+    hold_directions,
+    nexti,
+    slider_grasps,
+)
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
@@ -65,118 +73,6 @@ BEND_MARGIN_DEG = 3.0
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
 
 
-def _hold_directions(dirs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Extra slider directions tried at the last sample before a hold window, when
-    none of the scenario's candidates lets the free hand grab the cable: theta in
-    15 deg steps up to the largest candidate theta, gamma in 30 deg steps, without
-    the candidates themselves."""
-    top = max(math.acos(max(-1.0, min(1.0, float(d[2])))) for d in dirs)
-    out = []
-    for th in np.arange(math.radians(15), top + 1e-9, math.radians(15)):
-        for ga in np.arange(0.0, 2 * math.pi - 1e-9, math.radians(30)):
-            d = np.array([math.sin(th) * math.cos(ga), math.sin(th) * math.sin(ga),
-                          math.cos(th)])
-            if min(float(np.linalg.norm(d - e)) for e in dirs) > 1e-6:
-                out.append(d)
-    return np.array(out).reshape(-1, 3)
-
-
-def nexti(i_last: int, n: int) -> Iterator[int]:
-    """Candidate order of Algorithm 1: i_last, i_last+1, i_last-1, i_last+2, ... (mod n)."""
-    yield i_last % n
-    for k in range(1, n // 2 + 1):
-        yield (i_last + k) % n
-        if (i_last - k) % n != (i_last + k) % n:
-            yield (i_last - k) % n
-
-
-@dataclass(frozen=True)
-class SliderGrasp:
-    """Attributes: index; arm holding the slider; up: +1 when the TCP x axis points
-    up, -1 down; T_slider_tcp: the TCP in the slider frame at zero rotation about
-    the vertical (the slider box turns with the hand about the vertical)."""
-
-    index: int
-    arm: str
-    up: float
-    b: float  # slider height [m]
-
-    @functools.cached_property
-    def T_slider_tcp(self) -> Mat4:
-        T = np.eye(4)
-        x = np.array([0.0, 0.0, self.up])
-        z = np.array([-1.0, 0.0, 0.0])  # approach, horizontal
-        T[:3, 0], T[:3, 1], T[:3, 2] = x, np.cross(z, x), z
-        T[:3, 3] = (0.0, 0.0, self.b / 2)
-        return T
-
-
-@dataclass(frozen=True)
-class AssistantSample:
-    """The assistant at one master sample (or a transition step between two).
-
-    Attributes:
-        sample: Index of the master sample.
-        transition: True for an inserted step (the master waits meanwhile).
-        q_arm: Joints of the slider arm [rad].
-        slider: Slider bottom point s [m].
-        cable: Cable polyline tool -> slider bottom, slider top -> source [m].
-        candidate: Candidate index (-1 when reused).
-        clearance: Cable clearance at this step [m].
-    """
-
-    sample: int
-    transition: bool
-    q_arm: NDArray[np.float64]
-    slider: NDArray[np.float64]
-    cable: NDArray[np.float64]
-    candidate: int
-    clearance: float
-
-
-@dataclass(frozen=True)
-class AssistantPlan:
-    """The slider's motion: its grasp (and so the arm holding it), the other arm
-    of that robot when it is free for tension holds (None when the slider is in
-    the master's own hand, the CMS baseline), one step per sample or transition."""
-
-    grasp: SliderGrasp
-    free_arm: str | None
-    steps: tuple[AssistantSample, ...]
-    reused: int
-    grasps_tried: int
-    min_clearance: float
-
-    def by_sample(self) -> dict[int, list[AssistantSample]]:
-        """The steps of each master sample: its transitions first, then its own."""
-        out: dict[int, list[AssistantSample]] = {}
-        for st in self.steps:
-            out.setdefault(st.sample, []).append(st)
-        return out
-
-
-@dataclass(frozen=True)
-class AMSOptions:
-    """Attributes:
-    step: Largest slider move between two checked steps [m].
-    lookahead: Samples ahead at which a candidate, kept still, must also pass; one
-        that does not is taken only when nothing else (not even reuse) works.
-    margin: Cable clearance a newly chosen candidate must have [m] (a reused pose
-        only needs to be collision-free): the slider then changes side while
-        there is still room to move, before a hand closes in on the cable.
-    max_joint_step: Largest joint change of the slider arm between steps [rad].
-    sweep_step: Resolution [rad] of the check of the slider arm's move between steps.
-    min_height: Lowest slider bottom above the table top [m].
-    """
-
-    step: float = 0.02
-    max_joint_step: float = 0.25
-    sweep_step: float = 0.02
-    margin: float = 0.015
-    lookahead: int = 25
-    min_height: float = 0.05
-
-
 @dataclass
 class _Check:
     ok: bool
@@ -184,16 +80,6 @@ class _Check:
     q: NDArray[np.float64] | None = None
     clearance: float | None = None  # cable clearance [m], when the check computed it
     cable: NDArray[np.float64] | None = None
-
-
-def slider_grasps(world: World, arms: Sequence[str]) -> list[SliderGrasp]:
-    """Slider grasps: each of ``arms`` x hand turned up / down (deterministic order)."""
-    out = []
-    b = world.scenario.cable.slider.offset
-    for arm in arms:
-        for up in (1.0, -1.0):
-            out.append(SliderGrasp(len(out), arm, up, b))
-    return out
 
 
 class AMSPlanner:
@@ -218,7 +104,7 @@ class AMSPlanner:
         self.max_bend = sc.cable.max_bend - math.radians(BEND_MARGIN_DEG)
         self.b = sc.cable.slider.offset
         self.dirs = sc.candidate_directions()
-        self.hold_dirs = _hold_directions(self.dirs)
+        self.hold_dirs = hold_directions(self.dirs)
         self.T_attach = world.tool.T_tool_attach
         self._tcp_box: dict[int, Mat4] = {}
 

@@ -27,7 +27,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantPlan, AssistantSample
+from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.slider import AssistantPlan, AssistantSample
 from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 

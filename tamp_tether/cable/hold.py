@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantPlan, SliderGrasp
+from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.slider import AssistantPlan, SliderGrasp
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
 from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line

@@ -29,8 +29,9 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.cable.ams import AMSPlanner
 from tamp_tether.cable.hold import HoldMotion
+from tamp_tether.cable.slider import AssistantPlan
 from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene

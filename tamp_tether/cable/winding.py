@@ -13,7 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantPlan
+from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.slider import AssistantPlan
 from tamp_tether.gadgets.api import CableShape, GadgetCommand
 
 
