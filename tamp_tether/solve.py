@@ -201,8 +201,9 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             timings[k] += v
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                             max_step=AMS_SAMPLE_STEP))
-        windows = hold_windows(task.actions) \
-            if gadget.tension_on_release and by_free_hand else []
+        # a cable fixed to a master hand does not pull on the tool it lets go of
+        tension = gadget.tension_on_release and world.cable_end.on_tool
+        windows = hold_windows(task.actions) if tension and by_free_hand else []
         held = held_flags(samples, windows)
         try:
             plan, holds = _assistant(ams, samples, task, windows, held, opt, timings)
@@ -222,7 +223,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         verdict = CableVerdict(status, (), (), clearance, len(plan.steps))
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
                         plan, tuple(holds), feedback,
-                        slider_holds_cable=gadget.tension_on_release and not by_free_hand,
+                        slider_holds_cable=tension and not by_free_hand,
                         gadget_state=state0, commands=commands)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")

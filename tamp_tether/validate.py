@@ -170,7 +170,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
     # is only judged, straight from the source to the tool)
     stateful = "over_extension" in gadget.policies and motor.state0 is not None
     # the tension invariant, unless the slider's hand holds the cable all along (CMS)
-    tension = "tension_hold" in gadget.policies and not (
+    tension = "tension_hold" in gadget.policies and world.cable_end.on_tool and not (
         assistant and assistant.get("slider_holds_cable"))
     T_rest = scenario.tool_pose(scenario.task.start)
     grasp_of: dict[str, int] = {}
@@ -340,7 +340,7 @@ def _inside(intervals, t: float) -> bool:
 def _cable(world: World, gadget, q, T_tool, slider_arm, b):
     """The cable polyline from the joints (and what breaks the cable constraints)."""
     kin, sc = world.kin, world.scenario
-    T_att = T_tool @ world.tool.T_tool_attach
+    T_att = world.attach_frame(q, T_tool)
     t = T_att[:3, 3]
     hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
     h = gadget.source(hands)

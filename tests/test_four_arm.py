@@ -54,7 +54,7 @@ def test_cable_is_clear_at_every_sample(solutions, task):
         assert np.linalg.norm(T_tcp[:3, 3] - (step.slider + [0, 0, b / 2])) < 1e-3
         assert abs(T_tcp[2, 0]) > 0.999
         # the cable runs tool attach -> slider -> gadget source
-        attach = (s.T_world_tool @ w.tool.T_tool_attach)[:3, 3]
+        attach = w.attach_frame(s.q, s.T_world_tool)[:3, 3]
         hands = {a: w.kin.tcp_pose(q, a) for a in w.arms_of("assistant")}
         assert np.allclose(step.cable[0], attach, atol=1e-6)
         assert np.allclose(step.cable[1], step.slider, atol=1e-6)

@@ -105,12 +105,11 @@ class AMSPlanner:
         self.b = sc.cable.slider.offset
         self.dirs = sc.candidate_directions()
         self.hold_dirs = hold_directions(self.dirs)
-        self.T_attach = world.tool.T_tool_attach
         self._tcp_box: dict[int, Mat4] = {}
 
     # --- geometry ---------------------------------------------------------------
     def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        T = s.T_world_tool @ self.T_attach
+        T = self.w.attach_frame(s.q, s.T_world_tool)
         return T[:3, 3], T[:3, :3]
 
     def source(self, q: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -71,12 +71,11 @@ def straight_cable_clear(world: World, gadget: Gadget):
     """A test ``ok(q, T_world_tool, holder)`` that the straight cable from the
     source to the carried tool touches nothing (for the CSH baseline's motion
     constraints), with the same trimmed capsule as the judge."""
-    T_attach = world.tool.T_tool_attach
     kin = world.kin
 
     def ok(q, T_world_tool, holder: str) -> bool:
         hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
-        attach = (T_world_tool @ T_attach)[:3, 3]
+        attach = world.attach_frame(q, T_world_tool)[:3, 3]
         p0, p1 = trim_segment(attach, gadget.source(hands), TRIM_TOOL, TRIM_SOURCE)
         scene = Scene(tool=T_world_tool, tool_holders=frozenset({holder}))
         return world.collision.segment_clearance(q, scene, p0, p1).distance > 0.0
@@ -87,7 +86,6 @@ def straight_cable_clear(world: World, gadget: Gadget):
 def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
                          samples: Iterable[Sample]) -> CableVerdict:
     """Check the straight cable at every sample and the releases under tension."""
-    T_attach = world.tool.T_tool_attach
     hits, clearance, n = [], float("inf"), 0
     motor = "over_extension" in gadget.policies
     state, uncommanded = None, 0
@@ -95,7 +93,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
         n += 1
         hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
         source = gadget.source(hands)
-        attach = (s.T_world_tool @ T_attach)[:3, 3]
+        attach = world.attach_frame(s.q, s.T_world_tool)[:3, 3]
         if motor:  # the plan makes no motor command: count those the cable needs
             shape = gadget.predict(attach, None, source, state)
             if state is None:
@@ -110,7 +108,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
             bodies = world.collision.segment_contacts(s.q, scene, p0, p1)
             hits.append(CableHit(s.index, s.action, tuple(bodies)))
     releases = ()
-    if gadget.tension_on_release:
+    if gadget.tension_on_release and world.cable_end.on_tool:
         releases = tuple(i for i, a in enumerate(actions) if isinstance(a, (Release, Regrasp)))
     status = "cable_collision" if hits or releases or uncommanded else "success"
     return CableVerdict(status, tuple(hits), releases, clearance, n, uncommanded)

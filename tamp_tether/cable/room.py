@@ -18,6 +18,10 @@ Poses. A tool resting or held with its cable exit pointing sideways or down
 sends the cable into the table or around the tool; intermediate placements and
 handover poses are kept only when the exit axis is within ``max_tilt`` of the
 vertical (the limit the master's carries keep, ``CarryLimits.max_exit_tilt``).
+
+A cable fixed to a master hand (a suction cup's tube) is neither covered by a
+grasp nor pointed by a tool pose: with it, every grasp and pose is kept, and the
+carries keep that hand's exit axis upright instead.
 """
 
 from __future__ import annotations
@@ -64,7 +68,8 @@ def grasp_room(world: World, arm: str, grasps: list[Grasp], margin: float = 0.02
                trim: float = 0.02) -> list[GraspRoom]:
     """The free candidate directions of every grasp of ``arm`` (tool frame)."""
     sc = world.scenario
-    T_att = world.tool.T_tool_attach
+    T_att = world.cable_end.T
+    assert world.cable_end.on_tool, "grasp room is about a cable leaving the tool"
     dirs = (T_att[:3, :3] @ sc.candidate_directions().T).T
     t = T_att[:3, 3]
     cables = [_capsule(t + trim * d, t + sc.cable.omega * d, sc.cable.radius) for d in dirs]
@@ -96,7 +101,10 @@ def roomy_grasps(world: World, arm: str, grasps: list[Grasp], min_share: float =
                  ) -> list[Grasp]:
     """The grasps that keep the straight-up direction (theta = 0) and at least
     ``min_share`` of the candidate directions free, re-indexed from 0 in order.
-    All grasps when none qualifies (the planner then reports the cable trouble)."""
+    All grasps when none qualifies (the planner then reports the cable trouble), or
+    when the cable leaves a hand, not the tool."""
+    if not world.cable_end.on_tool:
+        return list(grasps)
     rooms = grasp_room(world, arm, grasps)
     keep = [r.grasp for r in rooms if r.free[0] and r.share >= min_share]
     if not keep:
@@ -106,10 +114,14 @@ def roomy_grasps(world: World, arm: str, grasps: list[Grasp], min_share: float =
 
 def exit_tilt(world: World, T_world_tool: Mat4) -> float:
     """Angle [rad] between the tool's cable exit axis and the vertical."""
-    z = (T_world_tool @ world.tool.T_tool_attach)[:3, 2]
+    assert world.cable_end.on_tool, "exit tilt is about a cable leaving the tool"
+    z = (T_world_tool @ world.cable_end.T)[:3, 2]
     return math.acos(max(-1.0, min(1.0, float(z[2]))))
 
 
 def upright_poses(world: World, poses: list[ToolPose], max_tilt: float) -> list[ToolPose]:
-    """The poses whose cable exit axis is within ``max_tilt`` of the vertical."""
+    """The poses whose cable exit axis is within ``max_tilt`` of the vertical (all
+    of them when the cable leaves a hand, not the tool)."""
+    if not world.cable_end.on_tool:
+        return list(poses)
     return [p for p in poses if exit_tilt(world, p.T_world_tool) <= max_tilt + 1e-9]

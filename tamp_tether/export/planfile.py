@@ -77,7 +77,7 @@ def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
         cable = own.get(s.index)
         if cable is None:  # master alone: the straight cable to the source
             hands = {a: w.kin.tcp_pose(s.q, a) for a in w.arms_of("assistant")}
-            cable = np.array([(s.T_world_tool @ w.tool.T_tool_attach)[:3, 3],
+            cable = np.array([w.attach_frame(s.q, s.T_world_tool)[:3, 3],
                               gadget.source(hands)])
         out.append({
             "index": s.index,

@@ -139,6 +139,13 @@ def _check_cross_fields(sc: Scenario, origin) -> None:
             raise ScenarioError(origin("task.goals"), f"task.goals[{i}]",
                                 f"the name of a pose in task.poses (one of: {', '.join(names)})",
                                 repr(g))
+    if (sc.tool.cable_attach is None) == (sc.cable.hand is None):
+        key = "tool.cable_attach" if sc.cable.hand is None else "cable.hand"
+        raise ScenarioError(origin(key), key,
+                            "exactly one cable end: tool.cable_attach (the cable leaves the "
+                            "tool) or cable.hand (it leaves a master end effector; then "
+                            "tool.cable_attach: null)",
+                            "neither" if sc.cable.hand is None else "both")
     shape_sets = [("tool.shapes", sc.tool.shapes), ("workcell.obstacles", sc.workcell.obstacles)]
     if not sc.tool.shapes:
         raise ScenarioError(origin("tool.shapes"), "tool.shapes", "at least one shape", "[]")

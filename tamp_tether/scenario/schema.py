@@ -95,14 +95,17 @@ class Workcell:
 
 @dataclass(frozen=True)
 class ToolSpec:
-    """The tethered tool. Shapes, centre of mass and cable attach frame are in the tool frame."""
+    """The tethered tool. Shapes, centre of mass and cable attach frame are in the tool frame.
+    A tool without a cable (a block picked by a suction cup whose vacuum tube is the
+    cable) leaves ``cable_attach`` out and the scenario names ``cable.hand`` instead."""
 
     name: str = spec("tool name")
     shapes: tuple[Shape, ...] = spec("collision and grasping geometry")
     mass: float = spec("tool mass", unit="kg", gt=0.0)
     com: Vec3 = spec("centre of mass in the tool frame", unit="m")
-    cable_attach: Pose = spec(
-        "T_tool_attach: where the cable leaves the tool; its z axis is the cable exit direction")
+    cable_attach: Pose | None = spec(
+        "T_tool_attach: where the cable leaves the tool; its z axis is the cable exit direction "
+        "(null when the cable is fixed to a master hand: cable.hand)", default=None)
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,16 @@ class SliderSpec:
     size: Vec3 = spec("slider box edges", default=(0.03, 0.03, 0.03), unit="m", gt=0.0)
     offset: float = spec("b: from the slider bottom (cable in) to its top (cable out)",
                          default=0.03, unit="m", ge=0.0, le=0.5)
+
+
+@dataclass(frozen=True)
+class CableHand:
+    """A cable fixed to a master end effector (a suction cup's vacuum tube) rather
+    than to the tool: it moves with that hand whether or not the hand holds the tool."""
+
+    arm: Literal["rarm", "larm"] = spec("the master arm whose end effector the cable leaves")
+    attach: Pose = spec("T_tcp_attach: where the cable leaves the end effector, in its TCP "
+                        "frame; its z axis is the cable exit direction")
 
 
 @dataclass(frozen=True)
@@ -132,6 +145,8 @@ class CableSpec:
                                     ge=-2 * math.pi, le=2 * math.pi)
     max_bend: float = spec("largest bend at the tool and at the slider", default=math.pi / 2,
                            unit="rad", gt=0.0, le=math.pi)
+    hand: CableHand | None = spec("the cable leaves a master end effector instead of the tool "
+                                  "(then tool.cable_attach is null)", default=None)
 
 
 @dataclass(frozen=True)

@@ -97,7 +97,13 @@ class Grounder:
             return None
         arm = node[2]
         T_tcp_tool = inv(self.g.grasps[node[1]].T_tool_tcp)
-        z_tcp = (T_tcp_tool @ self.w.tool.T_tool_attach)[:3, 2]  # exit axis, TCP frame
+        end = self.w.cable_end
+        if end.on_tool:
+            z_tcp = (T_tcp_tool @ end.T)[:3, 2]  # exit axis, TCP frame
+        elif end.arm == arm:
+            z_tcp = end.T[:3, 2]
+        else:  # the cable leaves the other hand: nothing of it to keep up in this one
+            z_tcp = None
         p_tcp = T_tcp_tool[:3, 3]  # tool origin, TCP frame
         min_up = math.cos(lim.max_exit_tilt)
         t = self.w.table
@@ -108,7 +114,7 @@ class Grounder:
 
         def ok(q: NDArray[np.float64]) -> bool:
             T = kin.tcp_pose(q, arm)
-            if float(T[2, :3] @ z_tcp) < min_up:
+            if z_tcp is not None and float(T[2, :3] @ z_tcp) < min_up:
                 return False
             if m is not None:
                 p = T[:3, :3] @ p_tcp + T[:3, 3]

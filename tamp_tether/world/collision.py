@@ -117,11 +117,15 @@ class CollisionWorld:
         tool: Tool shapes in the tool frame.
         slider_size: Slider box edges [m].
         cable_radius: Cable radius [m].
+        cable_hand: The arm whose end effector the cable leaves (a suction cup's tube),
+            if any: the cable is never checked against that hand (it starts on it).
     """
 
     def __init__(self, kin: Kinematics, env: list[Solid], tool: list[Solid],
-                 slider_size: tuple[float, float, float], cable_radius: float) -> None:
+                 slider_size: tuple[float, float, float], cable_radius: float,
+                 cable_hand: str | None = None) -> None:
         self.kin = kin
+        self.cable_hand = cable_hand
         self.model = kin.model
         self._data = self.model.createData()
         gm = pin.buildGeomFromUrdfString(self.model, kin.urdf, pin.COLLISION)
@@ -194,6 +198,9 @@ class CollisionWorld:
                 if "probe" in kinds and kinds & {"cable", "slider"}:
                     continue
                 if kinds == {"cable"}:
+                    continue
+                if kinds & {"cable", "probe"} and self.cable_hand and (
+                        self.cable_hand in (ba.arm_hand, bb.arm_hand)):
                     continue
                 fixed_a = ba.kind == "env" or (ba.kind == "robot" and ba.joint == 0)
                 fixed_b = bb.kind == "env" or (bb.kind == "robot" and bb.joint == 0)

@@ -35,7 +35,8 @@ class Tool:
         hull_points: Points whose convex hull bounds the tool [m].
         mass: [kg]
         com: Centre of mass in the tool frame [m].
-        T_tool_attach: Cable attach frame (z = cable exit direction).
+
+    Where the cable leaves it (if it does) is the World's :class:`CableEnd`.
     """
 
     name: str
@@ -43,7 +44,25 @@ class Tool:
     hull_points: NDArray[np.float64]
     mass: float
     com: NDArray[np.float64]
-    T_tool_attach: Mat4
+
+
+@dataclass(frozen=True)
+class CableEnd:
+    """Where the cable is fixed at the master's side.
+
+    Attributes:
+        arm: None: on the tool, ``T`` = T_tool_attach. Else the master arm (e.g.
+            ``master.rarm``) whose end effector it leaves, ``T`` = T_tcp_attach: it
+            moves with that hand, holding the tool or not.
+        T: The attach frame in the tool or TCP frame (z = cable exit direction).
+    """
+
+    arm: str | None
+    T: Mat4
+
+    @property
+    def on_tool(self) -> bool:
+        return self.arm is None
 
 
 @dataclass(frozen=True)
@@ -68,8 +87,9 @@ class World:
 
     def __init__(self, scenario: Scenario, kin: Kinematics, collision: CollisionWorld,
                  ik: IKSolver, tool: Tool, table: TableGeometry,
-                 models: dict[str, RobotModel]) -> None:
+                 models: dict[str, RobotModel], cable_end: CableEnd) -> None:
         self.scenario = scenario
+        self.cable_end = cable_end
         self.kin = kin
         self.collision = collision
         self.ik = ik
@@ -85,6 +105,15 @@ class World:
     def arms_of(self, robot: str) -> list[str]:
         return [a for a, arm in self.kin.arms.items() if arm.robot == robot]
 
+    def attach_frame(self, q: NDArray[np.float64], T_world_tool: Mat4) -> Mat4:
+        """T_world_attach: where the cable leaves the tool (or the master hand it is
+        fixed to) with the robots at ``q`` and the tool at ``T_world_tool``; z is the
+        cable exit direction. The one place every stage takes the cable's end from."""
+        end = self.cable_end
+        if end.arm is None:
+            return T_world_tool @ end.T
+        return self.kin.tcp_pose(q, end.arm) @ end.T
+
 
 def _table_solid(sc: Scenario) -> Solid:
     t = sc.workcell.table
@@ -98,8 +127,15 @@ def build_tool(sc: Scenario) -> Tool:
     solids = tuple(solid_from_shape(s, f"{sc.tool.name}/{i}")
                    for i, s in enumerate(sc.tool.shapes))
     hull = np.vstack([s.hull_points for s in solids])
-    return Tool(sc.tool.name, solids, hull, sc.tool.mass, np.array(sc.tool.com),
-                sc.tool.cable_attach.matrix())
+    return Tool(sc.tool.name, solids, hull, sc.tool.mass, np.array(sc.tool.com))
+
+
+def cable_end(sc: Scenario) -> CableEnd:
+    hand = sc.cable.hand
+    if hand is None:
+        assert sc.tool.cable_attach is not None  # the loader checks one of the two is given
+        return CableEnd(None, sc.tool.cable_attach.matrix())
+    return CableEnd(f"master.{hand.arm}", hand.attach.matrix())
 
 
 def _load_models(sc: Scenario) -> dict[str, tuple[RobotModel, Mat4]]:
@@ -144,7 +180,9 @@ def build_world(sc: Scenario) -> World:
         dataclasses.replace(solid_from_shape(s, ""), name=f"obstacle/{s.name or i}")
         for i, s in enumerate(sc.workcell.obstacles)]
     tool = build_tool(sc)
-    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius)
+    end = cable_end(sc)
+    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius,
+                               cable_hand=end.arm)
     static = collision.static_contacts()
     if static:
         raise WorldError(f"{sc.source}: fixed bodies intersect: "
@@ -158,4 +196,5 @@ def build_world(sc: Scenario) -> World:
                           (t.center[1] - t.size[1] / 2, t.center[1] + t.size[1] / 2))
     ik = IKSolver(kin)
     log.debug("world: %d joints, %d bodies", kin.nq, len(collision.body_names))
-    return World(sc, kin, collision, ik, tool, table, {r: m for r, (m, _) in robots.items()})
+    return World(sc, kin, collision, ik, tool, table, {r: m for r, (m, _) in robots.items()},
+                 end)
