@@ -92,7 +92,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"validation: {len(report.violations)} violations; first ones:")
         for line in report.summary(limit=5):
             print("  " + line)
-    print(f"status: {sol.status}; plan written to {out}")
+    if sol.status == "success" and not report.ok:
+        print(f"status: invalid (the planner claimed success, the re-check above rejects "
+              f"the plan); plan written to {out}")
+    else:
+        print(f"status: {sol.status}; plan written to {out}")
     if args.html:
         from tamp_tether.viewer.replay import write_replay
 

@@ -45,9 +45,9 @@ def test_keyframe_strip_has_a_picture_per_action(solutions, tmp_path):
 
     sol = solutions["iii"]
     plan = plan_to_dict(sol, time_plan(sol))
-    png = write_keyframes(sol.scenario, plan, tmp_path / "k.png", cols=6)
+    png = write_keyframes(sol.scenario, plan, tmp_path / "k.png", cols=3)
     img = image.imread(png)[..., :3]
-    rows = -(-len(plan["actions"]) // 6)
-    assert img.shape[0] == pytest.approx(rows * 240, abs=2) and img.shape[1] == 6 * 240
+    rows = -(-len(plan["actions"]) // 3)
+    assert img.shape[0] == pytest.approx(rows * 450, abs=2) and img.shape[1] == 3 * 450
     green = (img[..., 1] > img[..., 0] + 0.15) & (img[..., 1] > img[..., 2] + 0.1)
     assert green.sum() > 20 * len(plan["actions"])  # a cable in every picture

@@ -80,6 +80,13 @@ BAD = {
     "unknown home joint": ("robots: {master: {home: {ELBOW: 0.1}}}\n",
                            "robots.master.home.ELBOW", "a joint of nextage"),
     "bad schema version": ("schema_version: 2\n", "schema_version", "one of 1"),
+    "two cable ends": ("cable: {hand: {arm: rarm, attach: {xyz: [0, 0, -0.06]}}}\n",
+                       "cable.hand", "exactly one cable end"),
+    "no cable end": ("tool: {cable_attach: null}\n", "tool.cable_attach",
+                     "exactly one cable end"),
+    "cable on an unknown hand": (
+        "tool: {cable_attach: null}\ncable: {hand: {arm: head, attach: {xyz: [0, 0, 0]}}}\n",
+        "cable.hand.arm", "one of 'rarm'"),
 }
 
 

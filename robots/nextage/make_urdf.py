@@ -74,6 +74,12 @@ SUCTION_CYLINDERS = {
     "stem": (-0.02, -0.13, 0.018),
     "cup": (-0.13, -TCP_OFFSET, 0.022),
 }
+# The suction model's wrist (J5): a cylinder about the J5 axis (x from, x to, radius: the
+# box's inscribed radius) instead of the box. With the box, its corners met the forearm
+# (J3) at most rolls of the hand about the approach axis, so a top-down cup could only
+# turn within about +-10 deg of every 90 deg; a cup is symmetric about that axis and
+# the real wrist is round. The gripper model keeps the box (benchmark figures).
+SUCTION_WRIST = (-0.02, 0.038, 0.045)
 # TCP axes: z = approach (J5 -x), y = jaw closing axis (J5 y), x = J5 z.
 TCP_RPY = (0.0, -math.pi / 2, 0.0)
 
@@ -142,7 +148,10 @@ def _arm(side: str, end_effector: str) -> str:
                 lim = (-lim[1], -lim[0])
         par = parent if parent == "CHEST" else f"{p}_{parent}"
         box = ARM_BOXES[child] if left else _mirror_box(ARM_BOXES[child])
-        out.append(_link(f"{p}_{child}", mass, _box_xml(box)))
+        geo = _box_xml(box)
+        if child == "J5" and end_effector == "suction":
+            geo = _cyl_xml(*SUCTION_WRIST)
+        out.append(_link(f"{p}_{child}", mass, geo))
         out.append(_joint(f"{p}_{name}", par, f"{p}_{child}", xyz, rpy, axis, lim, vel, acc))
     lo = side.lower()
     if end_effector == "gripper":

@@ -78,7 +78,7 @@
   </joint>
   <link name="RARM_J5">
     <inertial><mass value="1.052"/><origin xyz="0 0 0"/><inertia ixx="0.001052" iyy="0.001052" izz="0.001052" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0.009 0 0" rpy="0 0 0"/><geometry><box size="0.058 0.09 0.09"/></geometry></collision>
+    <collision><origin xyz="0.009 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.045" length="0.058"/></geometry></collision>
   </link>
   <joint name="RARM_JOINT5" type="revolute">
     <parent link="RARM_J4"/><child link="RARM_J5"/>
@@ -146,7 +146,7 @@
   </joint>
   <link name="LARM_J5">
     <inertial><mass value="1.052"/><origin xyz="0 0 0"/><inertia ixx="0.001052" iyy="0.001052" izz="0.001052" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="0.009 0 0" rpy="0 0 0"/><geometry><box size="0.058 0.09 0.09"/></geometry></collision>
+    <collision><origin xyz="0.009 0 0" rpy="0 1.570796327 0"/><geometry><cylinder radius="0.045" length="0.058"/></geometry></collision>
   </link>
   <joint name="LARM_JOINT5" type="revolute">
     <parent link="LARM_J4"/><child link="LARM_J5"/>

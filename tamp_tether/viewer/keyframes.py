@@ -38,7 +38,7 @@ def _faces(geom, T):
     return []
 
 
-def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int = 6) -> Path:
+def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int = 3) -> Path:
     """Write the strip atomically; returns its path."""
     import matplotlib
 
@@ -55,7 +55,7 @@ def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int 
     s_times = np.array([s["time"] for s in samples])
     actions = plan["actions"]
     rows = math.ceil(len(actions) / cols)
-    fig = plt.figure(figsize=(3.0 * cols, 3.0 * rows), dpi=80)
+    fig = plt.figure(figsize=(4.5 * cols, 4.5 * rows), dpi=100)
     for n, act in enumerate(actions):
         t = act["end_time"]
         q = Q[int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))]
@@ -70,22 +70,21 @@ def write_keyframes(scenario: Scenario, plan: dict, path: str | Path, cols: int 
                 continue
             f = _faces(go.geometry, gdata.oMg[i].homogeneous)
             polys += f
-            colors += [{"master": "#8899aa", "assistant": "#aa9988"}.get(root, "#c8b68e")] * len(f)
-        T_tool = np.asarray(smp["T_world_tool"], float)
-        for s in world.tool.solids:
-            f = _faces(s.geometry, T_tool @ s.T_parent_shape)
-            polys += f
-            colors += ["#222222"] * len(f)
+            colors += [{"master": "#8899aa", "assistant": "#aa9988",
+                        "obstacle": "#b04a3a"}.get(root, "#c8b68e")] * len(f)
         ax.add_collection3d(Poly3DCollection(polys, facecolors=colors, edgecolors="none",
-                                             alpha=0.55))
+                                             alpha=0.45))
+        T_tool = np.asarray(smp["T_world_tool"], float)
+        tool = [f for s in world.tool.solids for f in _faces(s.geometry, T_tool @ s.T_parent_shape)]
+        ax.add_collection3d(Poly3DCollection(tool, facecolors="#222222", edgecolors="none"))
         cable = np.asarray(smp["cable"], float)
         ax.plot(cable[:, 0], cable[:, 1], cable[:, 2], color="#22aa44", linewidth=2)
-        ax.set_xlim(-0.2, 1.2)
-        ax.set_ylim(-0.7, 0.7)
-        ax.set_zlim(0.6, 2.0)
-        ax.view_init(elev=25, azim=-60)
+        ax.set_xlim(-0.1, 1.1)  # the table and the arms over it
+        ax.set_ylim(-0.6, 0.6)
+        ax.set_zlim(0.7, 1.9)
+        ax.view_init(elev=45, azim=-70)
         ax.set_axis_off()
-        ax.set_title(f"{act['index']}: {act['description']}\n{t:.1f} s", fontsize=7)
+        ax.set_title(f"{act['index']}: {act['description']}\n{t:.1f} s", fontsize=9)
     fig.tight_layout()
 
     def save(tmp: str) -> None:

@@ -213,15 +213,19 @@ class CollisionWorld:
         return pairs
 
     def _touching_at_home(self) -> set[tuple[int, int]]:
-        """Geometry pairs of the same robot that touch at the home pose."""
+        """Geometry pairs of the same robot that touch at the robot model's home pose
+        or at the scenario's (the coarse torso boxes overlap the upper arms there).
+        The model's home counts too, so that a scenario moving an arm out of the way
+        at home does not make its links newly collide with the torso box everywhere."""
         gm = pin.buildGeomFromUrdfString(self.model, self.kin.urdf, pin.COLLISION)
         gm.addAllCollisionPairs()
-        gd = gm.createData()
-        pin.computeCollisions(self.model, self._data, gm, gd, self.kin.home, False)
         out = set()
-        for k, cp in enumerate(gm.collisionPairs):
-            if gd.collisionResults[k].isCollision():
-                out.add((min(cp.first, cp.second), max(cp.first, cp.second)))
+        for q in (self.kin.model_home, self.kin.home):
+            gd = gm.createData()
+            pin.computeCollisions(self.model, self._data, gm, gd, q, False)
+            for k, cp in enumerate(gm.collisionPairs):
+                if gd.collisionResults[k].isCollision():
+                    out.add((min(cp.first, cp.second), max(cp.first, cp.second)))
         return out
 
     def static_contacts(self, tolerance: float = 1e-3) -> list[Contact]:

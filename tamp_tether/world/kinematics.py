@@ -124,15 +124,18 @@ class Kinematics:
                     velocity=self.model.velocityLimit[idx].copy(),
                     acceleration=self._accel[idx].copy(),
                 )
-        self.home = np.zeros(self.nq)
         overrides = home_overrides or {}
+        #: the robot models' own home poses (robot.yaml), without the scenario's overrides
+        self.model_home = np.zeros(self.nq)
+        self.home = np.zeros(self.nq)
         for role, m in self.robots.items():
-            values = {**m.home, **overrides.get(role, {})}
-            for jn, v in values.items():
-                full = f"{role}/{jn}"
-                if not self.model.existJointName(full):
-                    raise RobotModelError(f"{m.name}: home names unknown joint {jn!r}")
-                self.home[self.q_index(full)] = v
+            for q, values in ((self.model_home, m.home),
+                              (self.home, {**m.home, **overrides.get(role, {})})):
+                for jn, v in values.items():
+                    full = f"{role}/{jn}"
+                    if not self.model.existJointName(full):
+                        raise RobotModelError(f"{m.name}: home names unknown joint {jn!r}")
+                    q[self.q_index(full)] = v
         bad = (self.home < self.model.lowerPositionLimit - 1e-9) | (
             self.home > self.model.upperPositionLimit + 1e-9)
         if bad.any():
