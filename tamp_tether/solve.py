@@ -265,7 +265,7 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: Sol
 def _block(graph, edge) -> None:
     """Keep the master's next plan away from the graph edge where the assistant failed."""
     prev, node = edge
-    if graph.poses[node[0]].kind == "air":
+    if graph.poses[node[0]].kind == "air" and graph.world.cable_end.on_tool:
         graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
     elif prev is None:
         graph.blocked_nodes.add(node)

@@ -8,7 +8,7 @@ import pytest
 from conftest import SCENARIOS
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import AMS_SAMPLE_STEP, SolveOptions, solve
+from tamp_tether.solve import AMS_SAMPLE_STEP, CABLE_CARRY, SolveOptions, solve
 from tamp_tether.task.actions import Handover
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import time_plan
@@ -124,3 +124,15 @@ def test_the_handover_variant_hands_the_block_to_the_left_cup(handover):
     for st in after:
         q = by_index[st["master_sample"]].q
         assert np.allclose(st["cable"][0], _cup_attach(w, q), atol=1e-5)
+
+
+@pytest.mark.parametrize("which", ["stack", "handover"])
+def test_the_tube_leaves_upwards_in_every_move_of_its_hand(which, request):
+    """With the tube on the right cup, every move of that hand (free, approach, carry,
+    depart) keeps the tube's exit within the carry limit of the vertical (free moves of
+    that hand are planned under the limit too, not only the carries)."""
+    _, sol, _ = request.getfixturevalue(which)
+    limit = np.degrees(CABLE_CARRY.max_exit_tilt)
+    tilts = [np.degrees(np.arccos(np.clip(sol.world.attach_frame(s.q, s.T_world_tool)[2, 2],
+                                          -1, 1))) for s in _samples(sol)]
+    assert max(tilts) <= limit + 1.0, max(tilts)

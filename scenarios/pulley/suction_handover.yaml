@@ -19,3 +19,5 @@ planner:
     # goes from the right cup to the left one in the air
     spots_x: [0.40, 0.50]
     spots_y: [-0.35, 0.35]
+    handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20], [0.45, 0.0, 1.05],
+                         [0.50, 0.0, 1.10]]

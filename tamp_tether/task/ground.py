@@ -42,6 +42,7 @@ from tamp_tether.task.actions import (
 )
 from tamp_tether.task.regrasp import Node, RegraspGraph, Step
 from tamp_tether.world.collision import Attached, Scene
+from tamp_tether.world.world import World
 
 
 class GroundingFailed(Exception):
@@ -82,6 +83,33 @@ class CarryLimits:
     extra: Callable[[NDArray[np.float64], NDArray[np.float64], str], bool] | None = None
 
 
+def carry_test(world: World, lim: CarryLimits):
+    """The carry limits at one configuration: ``why(q, T_world_tool, arm)`` is "" when
+    the arm may carry the tool there, else what it breaks. The OMPL carries use it as
+    their path constraint, the regrasp graph on every node (a node that breaks it
+    cannot be carried to or from)."""
+    min_up = math.cos(lim.max_exit_tilt)
+    end = world.cable_end
+    t, m, extra = world.table, lim.table_margin, lim.extra
+
+    def why(q: NDArray[np.float64], T_world_tool: NDArray[np.float64], arm: str) -> str:
+        # the exit of a cable on the tool, or on this hand (a cable on the other hand is
+        # not this carry's business)
+        if (end.on_tool or end.arm == arm) and \
+                float(world.attach_frame(q, T_world_tool)[2, 2]) < min_up:
+            return "cable exit tilted"
+        if m is not None:
+            p = T_world_tool[:3, 3]
+            if not (t.x_range[0] + m <= p[0] <= t.x_range[1] - m
+                    and t.y_range[0] + m <= p[1] <= t.y_range[1] - m):
+                return "tool off the table"
+        if extra is not None and not extra(q, T_world_tool, arm):
+            return "straight cable blocked"
+        return ""
+
+    return why
+
+
 class Grounder:
     def __init__(self, graph: RegraspGraph, motion: MotionOptions | None = None,
                  carry: CarryLimits | None = None) -> None:
@@ -92,36 +120,15 @@ class Grounder:
 
     def _carry_constraint(self, node: Node):
         """Path constraint of a carry with ``node``'s grasp (None: no limits)."""
-        lim = self.carry
-        if lim is None:
+        if self.carry is None:
             return None
         arm = node[2]
         T_tcp_tool = inv(self.g.grasps[node[1]].T_tool_tcp)
-        end = self.w.cable_end
-        if end.on_tool:
-            z_tcp = (T_tcp_tool @ end.T)[:3, 2]  # exit axis, TCP frame
-        elif end.arm == arm:
-            z_tcp = end.T[:3, 2]
-        else:  # the cable leaves the other hand: nothing of it to keep up in this one
-            z_tcp = None
-        p_tcp = T_tcp_tool[:3, 3]  # tool origin, TCP frame
-        min_up = math.cos(lim.max_exit_tilt)
-        t = self.w.table
-        m = lim.table_margin
+        test = carry_test(self.w, self.carry)
         kin = self.w.kin
 
-        extra = lim.extra
-
         def ok(q: NDArray[np.float64]) -> bool:
-            T = kin.tcp_pose(q, arm)
-            if z_tcp is not None and float(T[2, :3] @ z_tcp) < min_up:
-                return False
-            if m is not None:
-                p = T[:3, :3] @ p_tcp + T[:3, 3]
-                if not (t.x_range[0] + m <= p[0] <= t.x_range[1] - m
-                        and t.y_range[0] + m <= p[1] <= t.y_range[1] - m):
-                    return False
-            return extra is None or extra(q, T @ T_tcp_tool, arm)
+            return not test(q, kin.tcp_pose(q, arm) @ T_tcp_tool, arm)
 
         return ok
 
@@ -130,6 +137,13 @@ class Grounder:
               kind: str, holding: frozenset[str], edge, what: str,
               constraint=None) -> Segment:
         idx = self.w.kin.arms[arm].q_index
+        if constraint is None and self.carry is not None and self.w.cable_end.arm == arm:
+            # a cable on this hand: its exit stays upright in every move, carrying or not
+            test = carry_test(self.w, CarryLimits(self.carry.max_exit_tilt))
+            T_any = np.eye(4)  # the exit of a cable on the hand does not depend on the tool
+
+            def constraint(q: NDArray[np.float64]) -> bool:
+                return not test(q, T_any, arm)
         try:
             path = plan_free_move(self.w, cur.q, arm, q_target[idx], scene, self.motion,
                                   constraint)

@@ -107,8 +107,10 @@ class RegraspGraph:
         poses: Every pose a node may use (start, goals, placements, handovers).
         arms: Master arms.
         rng: Random generator (IK restarts).
-        node_test: A further test of a feasible node ``node_test(q, T_world_tool, arm)``
-            at its grasp configuration (the CSH baseline: the straight cable is clear).
+        node_test: A further test ``node_test(q, T_world_tool, arm)`` of a feasible node
+            at its grasp and lift configurations: "" when it passes, else why not (the
+            carry limits: the cable exit upright, the tool over the table, the CSH
+            baseline's straight cable clear).
     """
 
     def __init__(self, world: World, grasps: list[Grasp], poses: list[ToolPose],
@@ -208,12 +210,14 @@ class RegraspGraph:
                 return "collision at lift"
             q_lift = lift.q
         if self.node_test is not None:
-            if not self.node_test(res.q, tp.T_world_tool, arm):
-                return "straight cable blocked at grasp"
+            why = self.node_test(res.q, tp.T_world_tool, arm)
+            if why:
+                return f"{why} at grasp"
             T_lifted = w.kin.tcp_pose(q_lift, arm) @ inv(g.T_tool_tcp) \
                 if q_lift is not None else None
-            if T_lifted is not None and not self.node_test(q_lift, T_lifted, arm):
-                return "straight cable blocked at lift"
+            why = self.node_test(q_lift, T_lifted, arm) if T_lifted is not None else ""
+            if why:
+                return f"{why} at lift"
         return NodeReach(res.q, pre.q, q_lift)
 
     def _tcp_offset(self, arm: str) -> float:

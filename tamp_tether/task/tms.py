@@ -16,7 +16,7 @@ from tamp_tether.geometry import Mat4
 from tamp_tether.motion.rrt import MotionOptions
 from tamp_tether.task.actions import Action, SymbolicState, apply_all
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.ground import CarryLimits, Grounder, GroundingFailed
+from tamp_tether.task.ground import CarryLimits, Grounder, GroundingFailed, carry_test
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.task.regrasp import GraphOptions, Node, NoPath, RegraspGraph
 from tamp_tether.world.world import World
@@ -77,10 +77,10 @@ def build_graph(world: World, grasps: list[Grasp], named: list[ToolPose],
                 options: TMSOptions | None = None,
                 arms: list[str] | None = None) -> RegraspGraph:
     """The master's regrasp graph over the task poses and the intermediate ones, for
-    the master arms that may hold the tool (default: both); with carry limits that
-    have an ``extra`` test, nodes must pass it too."""
+    the master arms that may hold the tool (default: both); with carry limits, nodes
+    must keep them too (a node that breaks them cannot be carried to or from)."""
     opt = options or TMSOptions()
-    test = opt.carry.extra if opt.carry is not None else None
+    test = carry_test(world, opt.carry) if opt.carry is not None else None
     return RegraspGraph(world, grasps, [*named, *via], arms or world.arms_of("master"), rng,
                         opt.graph, test)
 
