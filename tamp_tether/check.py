@@ -3,8 +3,9 @@
 For every named pose in the task (start, then goals), for each master arm, every
 grasp is tried: IK at the grasp, at the pre-grasp (backed off along the approach
 axis) and at the lift, each collision-free with the tool resting there. The tool at
-each pose is also checked: it must rest on the table (lowest point at the table
-top, inside its edges) and collide with nothing while the robots are at home.
+each pose is also checked: it must rest on the table or on an obstacle (a block to
+stack on: lowest point at its top, its footprint inside that top's edges) and
+collide with nothing while the robots are at home.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.regrasp import GraphOptions, NodeReach, RegraspGraph
 from tamp_tether.world.collision import Contact, Scene
+from tamp_tether.world.shapes import solid_from_shape
 from tamp_tether.world.world import World
 
 
@@ -27,7 +29,7 @@ from tamp_tether.world.world import World
 class CheckOptions:
     """Attributes:
     pregrasp_distance: Back-off along the approach axis [m].
-    rest_tolerance: Allowed gap or penetration between tool and table [m].
+    rest_tolerance: Allowed gap or penetration between the tool and what it rests on [m].
     ik_restarts: Random restarts per IK.
     """
 
@@ -91,17 +93,36 @@ class CheckReport:
         return all(p.ok for p in self.poses)
 
 
+def _supports(world: World) -> list[tuple[str, float, tuple[float, float],
+                                          tuple[float, float]]]:
+    """What a tool may rest on: (name, top height, x range, y range of the top)."""
+    t = world.table
+    out = [("the table top", t.top, t.x_range, t.y_range)]
+    for i, s in enumerate(world.scenario.workcell.obstacles):
+        p = solid_from_shape(s, f"obstacle {i}").hull_points
+        if len(p):
+            top = float(p[:, 2].max())
+            rim = p[p[:, 2] > top - 1e-6]  # the points of its top (a box's top face)
+            out.append((f"the top of {s.name or f'obstacle {i}'}", top,
+                        (float(rim[:, 0].min()), float(rim[:, 0].max())),
+                        (float(rim[:, 1].min()), float(rim[:, 1].max()))))
+    return out
+
+
 def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
     pts = (T_world_tool[:3, :3] @ world.tool.hull_points.T).T + T_world_tool[:3, 3]
     low = float(pts[:, 2].min())
-    gap = low - world.table.top
-    if abs(gap) > tol:
+    foot = pts[pts[:, 2] < low + tol]
+    supports = _supports(world)
+    # the support nearest below (or just above) the tool's lowest point
+    name, top, (x0, x1), (y0, y1) = min(supports, key=lambda s: abs(low - s[1]))
+    gap = low - top
+    if abs(gap) > tol + 1e-9:
         side = "above" if gap > 0 else "below"
-        return f"lowest tool point {abs(gap) * 1000:.1f} mm {side} the table top"
-    (x0, x1), (y0, y1) = world.table.x_range, world.table.y_range
-    if not (x0 <= pts[:, 0].min() and pts[:, 0].max() <= x1 and y0 <= pts[:, 1].min()
-            and pts[:, 1].max() <= y1):
-        return "tool not inside the table edges"
+        return f"lowest tool point {abs(gap) * 1000:.1f} mm {side} {name}"
+    if not (x0 <= foot[:, 0].min() and foot[:, 0].max() <= x1 and y0 <= foot[:, 1].min()
+            and foot[:, 1].max() <= y1):
+        return f"tool not inside the edges of {name}"
     return ""
 
 
@@ -155,7 +176,7 @@ def format_report(report: CheckReport) -> str:
                                                               key=lambda kv: -kv[1]))
                 lines.append(f"  {side}: NOT graspable ({top})")
         if p.rest_problem:
-            lines.append(f"  tool: does not rest on the table: {p.rest_problem}")
+            lines.append(f"  tool: does not rest on anything: {p.rest_problem}")
         for c in p.contacts:
             lines.append(f"  tool: COLLIDES {c}")
         verdict = "ok" if p.ok else "PROBLEM"

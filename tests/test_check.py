@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import TASKS, WORKCELL
+from conftest import SCENARIOS, TASKS, WORKCELL
 from tamp_tether.check import check_scenario
 from tamp_tether.scenario import load_scenario
 
@@ -108,3 +108,20 @@ def test_goal_inside_an_obstacle_reports_the_colliding_pair(tmp_path):
                             "task: {goals: [goal1]}\n"))
     assert out.returncode == 1
     assert "COLLIDES obstacle/block <-> tool" in out.stdout
+
+
+def test_a_block_stacked_on_an_obstacle_rests_on_it(tmp_path):
+    stack = SCENARIOS / "pulley" / "suction_stack.yaml"
+    out = _check(stack)
+    assert out.returncode == 0, out.stdout
+    high = tmp_path / "high.yaml"
+    high.write_text(f"extends: {stack}\ntask:\n  poses:\n"
+                    "    stacked: {xyz: [0.50, -0.15, 1.02]}\n")
+    out = _check(high)
+    assert out.returncode == 1
+    assert "30.0 mm above the top of lower_block" in out.stdout
+    beside = tmp_path / "beside.yaml"
+    beside.write_text(f"extends: {stack}\ntask:\n  poses:\n"
+                      "    stacked: {xyz: [0.53, -0.15, 0.992]}\n")
+    out = _check(beside)
+    assert out.returncode == 1 and "not inside the edges of the top of lower_block" in out.stdout
