@@ -15,7 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tamp_tether.cable.room import home_exit_problem
 from tamp_tether.geometry import Mat4
+from tamp_tether.solve import CABLE_CARRY
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.placements import task_poses
@@ -85,12 +87,17 @@ class PoseReport:
 
 @dataclass(frozen=True)
 class CheckReport:
+    """Attributes:
+    cable_problem: Why the cable's hand (a cable fixed to a master end effector)
+        cannot start moving from home ("" if it can, or the cable is on the tool)."""
+
     scenario: str
     poses: tuple[PoseReport, ...] = field(default_factory=tuple)
+    cable_problem: str = ""
 
     @property
     def ok(self) -> bool:
-        return all(p.ok for p in self.poses)
+        return all(p.ok for p in self.poses) and not self.cable_problem
 
 
 def _supports(world: World) -> list[tuple[str, float, tuple[float, float],
@@ -123,6 +130,9 @@ def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
     if not (x0 <= foot[:, 0].min() and foot[:, 0].max() <= x1 and y0 <= foot[:, 1].min()
             and foot[:, 1].max() <= y1):
         return f"tool not inside the edges of {name}"
+    com = T_world_tool[:3, :3] @ world.tool.com + T_world_tool[:3, 3]
+    if not (x0 <= com[0] <= x1 and y0 <= com[1] <= y1):
+        return f"the tool's centre of mass is not over {name}"
     return ""
 
 
@@ -158,7 +168,8 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
                     why[graph.failure((name, g.index, arm))] += 1
             hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why)))
         reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
-    return CheckReport(sc.source, tuple(reports))
+    return CheckReport(sc.source, tuple(reports),
+                       home_exit_problem(world, CABLE_CARRY.max_exit_tilt))
 
 
 def format_report(report: CheckReport) -> str:
@@ -182,5 +193,7 @@ def format_report(report: CheckReport) -> str:
         verdict = "ok" if p.ok else "PROBLEM"
         arms = ", ".join(a.split(".")[1] for a in p.reachable_arms()) or "none"
         lines.append(f"  -> {verdict}: graspable by {arms}")
+    if report.cable_problem:
+        lines.append(f"cable: PROBLEM: {report.cable_problem}")
     lines.append("check: all poses fine" if report.ok else "check: problems found")
     return "\n".join(lines)

@@ -22,7 +22,7 @@ from tamp_tether.cable.hold import (
 )
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable, straight_cable_clear
 from tamp_tether.cable.lockstep import tie_free_moves
-from tamp_tether.cable.room import roomy_grasps, upright_poses
+from tamp_tether.cable.room import home_exit_problem, roomy_grasps, upright_poses
 from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, ScenarioError
@@ -137,6 +137,9 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     gadget: Gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params),
                                  scenario.source)
     timings["world"] = time.perf_counter() - t
+    if method == "cms" and world.cable_end.arm == CMS_SLIDER_ARM:
+        raise ScenarioError(scenario.source, "cable.hand.arm",
+                            "rarm with method cms (its left hand holds the slider)", "larm")
     seed_ompl(seed)
     rng = np.random.default_rng(seed)
 
@@ -152,6 +155,9 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
             tms_opt = replace(tms_opt, carry=CABLE_CARRY)
         grasps = roomy_grasps(world, "master.rarm", grasps)
         via = upright_poses(world, via, tms_opt.carry.max_exit_tilt)
+        why = home_exit_problem(world, tms_opt.carry.max_exit_tilt)
+        if why:
+            raise PlanningFailed(f"start: {why}")
     if method == "csh":
         # the straight cable kept clear in every carry, grasps that leave its exit
         # free; goals reached without letting go (no placement under tension), so

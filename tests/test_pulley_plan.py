@@ -53,6 +53,9 @@ def test_winding_commands_come_exactly_when_the_mismatch_crosses_the_threshold(p
         assert abs(length - paid) < thr
     got = [(e["kind"], e["master_sample"], round(e["length"], 4)) for e in events]
     assert got == expected
+    # commands are made at the steps: no step changes the cable by a threshold itself
+    lengths = [_length(st["cable"]) for st in plan["assistant"]["samples"]]
+    assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) < thr
     times = [e["time"] for e in events]
     assert all(b >= a for a, b in itertools.pairwise(times))
 

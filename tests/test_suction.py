@@ -2,10 +2,15 @@
 the cable, stacked on another block; and the variant that hands the block from the
 right cup to the left one. The tube leaves the right cup, not the block."""
 
+import itertools
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from conftest import SCENARIOS
+from tamp_tether.cable.ends import TRIM_TOOL
+from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
 from tamp_tether.solve import AMS_SAMPLE_STEP, CABLE_CARRY, SolveOptions, solve
@@ -83,27 +88,55 @@ def test_the_tube_leaves_the_cup_not_the_block(stack):
     assert d > 0.05 * np.sqrt(3) / 2
 
 
-def test_the_cable_is_not_checked_against_the_cup_it_leaves(stack):
+def test_the_tube_is_checked_against_its_own_cup_beyond_the_fitting(stack):
+    """The tube's first centimetres are trimmed where it leaves the fitting; the rest is
+    checked against everything, its own cup and wrist included."""
     _, sol, _ = stack
     w = sol.world
     q = w.home
-    hand = w.kin.tcp_pose(q, "master.rarm")[:3, 3]
-    other = w.kin.tcp_pose(q, "master.larm")[:3, 3]
-    up = np.array([0.0, 0.0, 0.02])
-    # a short cable piece through the right cup touches nothing; through the left, the cup
-    assert w.collision.segment_contacts(q, Scene(), hand - up, hand + up) == []
-    assert any("larm" in b or "LARM" in b
-               for b in w.collision.segment_contacts(q, Scene(), other - up, other + up))
+    T_att = w.attach_frame(q, np.eye(4))
+    t, z = T_att[:3, 3], T_att[:3, 2]
+    # along the exit, from the end of the trimmed zone: clear
+    assert w.collision.segment_contacts(q, Scene(), t + TRIM_TOOL * z, t + 0.2 * z) == []
+    # through the cup it leaves (along the cup's axis): the cup
+    T_tcp = w.kin.tcp_pose(q, "master.rarm")
+    tip, back = T_tcp[:3, 3], T_tcp[:3, 3] - 0.1 * T_tcp[:3, 2]
+    assert "master/rarm_hand" in w.collision.segment_contacts(q, Scene(), tip, back)
 
 
-def test_tms_alone_lets_the_tube_touch_the_master(stack):
-    """The paper's comparison: without the assistant the tube, straight from the cup to
-    the pulley, runs into the master's own arm (Fig. 11 b)."""
+def test_tms_alone_is_judged_against_the_tube(stack):
+    """The paper's comparison: the master alone makes none of the motor commands its
+    moving tube needs (the tube goes slack or over-extends), so its plan is Δ."""
     sc, _, _ = stack
     sol = solve(sc, SolveOptions(method="tms"))
-    assert sol.status == "cable_collision"
-    assert any(b.startswith("master/") for h in sol.cable.hits for b in h.bodies)
-    assert not sol.cable.releases_under_tension  # the tube does not pull on the block
+    assert sol.status == "cable_collision" and sol.cable.uncommanded > 0
+
+
+def _with_balancer(tmp_path, cable_on_cup: bool):
+    """The stack with a balancer instead of the pulley (it pulls on what its cable is
+    fixed to), the cable on the cup or, for comparison, on the block."""
+    p = tmp_path / f"balancer_{cable_on_cup}.yaml"
+    text = (f"extends: {STACK}\n"
+            "gadget: {type: balancer, anchor: [0.70, 0.0, 1.80], tension: 10.0}\n")
+    if not cable_on_cup:
+        text += ("tool: {cable_attach: {xyz: [0, 0, 0.025]}}\n"
+                 "cable: {hand: null}\n")
+    p.write_text(text)
+    return load_scenario(p)
+
+
+def test_a_cable_on_the_cup_does_not_pull_on_the_block_it_lets_go(tmp_path):
+    """Placing the block is under tension only when the balancer's cable is fixed to
+    the block; with the cable on the cup the four-arm plan needs no tension hold."""
+    on_block = solve(_with_balancer(tmp_path, False), SolveOptions(method="tms"))
+    assert on_block.cable.releases_under_tension  # the control: the cable pulls the block
+    on_cup = solve(_with_balancer(tmp_path, True), SolveOptions(method="tms"))
+    assert on_cup.cable.releases_under_tension == ()
+    sc = _with_balancer(tmp_path, True)
+    sol = solve(sc)
+    assert sol.status == "success" and sol.n_holds == 0
+    report = validate_plan(sc, plan_to_dict(sol, time_plan(sol)))
+    assert report.ok, report.summary()  # and the validator asks for no hold either
 
 
 def test_the_handover_variant_hands_the_block_to_the_left_cup(handover):
@@ -136,3 +169,57 @@ def test_the_tube_leaves_upwards_in_every_move_of_its_hand(which, request):
     tilts = [np.degrees(np.arccos(np.clip(sol.world.attach_frame(s.q, s.T_world_tool)[2, 2],
                                           -1, 1))) for s in _samples(sol)]
     assert max(tilts) <= limit + 1.0, max(tilts)
+
+
+def test_the_slider_steps_change_the_tube_by_less_than_the_threshold(stack, handover):
+    """The pulley's commands are made at slider steps, so no step may change the tube's
+    length by the threshold on its own (a blended transition once moved the slider
+    12 cm in one step: the validator then found the tube 8 cm slack mid-step)."""
+    for sc, _, plan in (stack, handover):
+        thr = sc.gadget.params["threshold"]
+        lengths = [float(np.sum(np.linalg.norm(np.diff(np.asarray(st["cable"]), axis=0),
+                                               axis=1)))
+                   for st in plan["assistant"]["samples"]]
+        assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) < thr
+
+
+def _variant(tmp_path, name, text):
+    p = tmp_path / f"{name}.yaml"
+    p.write_text(f"extends: {STACK}\n{text}")
+    return load_scenario(p)
+
+
+def test_a_home_with_the_tube_tilted_is_refused_with_the_reason(tmp_path):
+    """Every move of the cup's hand keeps the tube's exit within 20 deg of the vertical;
+    from the model's home (cup pointing forward) no move can start: one clear line."""
+    import subprocess
+    import sys
+
+    sc = _variant(tmp_path, "tilted", "robots:\n  master:\n    home: {RARM_JOINT0: -0.261799,"
+                  " RARM_JOINT1: 0, RARM_JOINT2: -2.495821, RARM_JOINT3: 0, RARM_JOINT4: 0,"
+                  " RARM_JOINT5: 0}\n")
+    with pytest.raises(PlanningFailed, match=r"deg from the vertical at the home pose"):
+        solve(sc)
+    out = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", sc.source],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 1 and "cable: PROBLEM" in out.stdout
+
+
+def test_cms_with_the_tube_on_the_slider_hand_is_bad_input(tmp_path):
+    sc = _variant(tmp_path, "left", "cable: {hand: {arm: larm, attach: {xyz: [0, 0, -0.06]}}}\n")
+    with pytest.raises(ScenarioError) as err:
+        solve(sc, SolveOptions(method="cms"))
+    assert err.value.key == "cable.hand.arm"
+
+
+def test_a_stuck_handover_blocks_the_grasp_pair_not_the_pose(handover):
+    """With the tube on a hand, whether the slider can follow a handover depends on the
+    hands' grasps, not on where the block is: the replan avoids that pair only."""
+    from tamp_tether.solve import _block
+
+    _, sol, _ = handover
+    graph = SimpleNamespace(world=sol.world, poses={"h": SimpleNamespace(kind="air")},
+                            blocked=set(), blocked_poses=set(), blocked_nodes=set())
+    edge = (("h", 1, "master.rarm"), ("h", 2, "master.larm"))
+    _block(graph, edge)
+    assert graph.blocked == {edge} and not graph.blocked_poses

@@ -10,9 +10,10 @@ description: Suction-cup pick of a block and stack on another block, vacuum tube
 robots:
   master:
     end_effector: suction
-    # the right cup held straight down over the table (its tube then leaves upwards)
+    # the right cup held straight down over the table, wrist roll 0 (its tube then
+    # leaves upwards, away from the forearm)
     home: {RARM_JOINT0: 0.017, RARM_JOINT1: -0.730, RARM_JOINT2: -2.130,
-           RARM_JOINT3: 0.776, RARM_JOINT4: 1.192, RARM_JOINT5: -1.373}
+           RARM_JOINT3: 0.776, RARM_JOINT4: 1.192, RARM_JOINT5: 0.0}
 workcell:
   obstacles:
     # the lower (red) block, fixed on the table
@@ -30,8 +31,9 @@ cable:
   hand:
     arm: rarm
     # a side fitting on the cup body, 4 cm off its axis and 6 cm behind the tip, on
-    # the side away from the forearm; the tube leaves it 15 deg off the cup axis,
-    # outwards (TCP frame: z along the approach, x towards the forearm)
+    # its TCP -x side (away from the forearm at wrist roll 0; it turns with the
+    # wrist); the tube leaves it 15 deg off the cup axis, outwards (TCP frame: z
+    # along the approach)
     attach: {xyz: [-0.04, 0.0, -0.06], rpy: [0, -165 deg, 0]}
 task:
   poses:

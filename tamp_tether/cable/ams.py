@@ -126,6 +126,15 @@ class AMSPlanner:
         """The gadget's cable from the attach point t through the slider at s to h."""
         return self.gadget.predict(t, (s, s + np.array([0.0, 0.0, self.b])), h)
 
+    def cable_jump(self, before: NDArray[np.float64], after: NDArray[np.float64]) -> bool:
+        """The cable changes so much from one slider step to the next (polylines) that a
+        gadget with motor commands (``over_extension``) would need one in between: its
+        commands are only made at the steps, so such a step is not allowed."""
+        if "over_extension" not in self.gadget.policies:
+            return False
+        state = self.gadget.initial_state(CableShape(before))
+        return self.gadget.command(state, CableShape(after))[1] is not None
+
     def scene(self, s: Sample, g: SliderGrasp, pts: NDArray[np.float64],
               touching: frozenset[str] = frozenset()) -> Scene:
         seg1 = trim_segment(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER)

@@ -14,7 +14,9 @@ Each pairing must pass what Alg. 1 asks of a reused pose at that sample
 (slider height, tool-slider distance ω ± tolerance, bends, the gadget's shape
 check, collisions of everything incl. both cable segments), the slider arm's
 sweep from the previous step (every ``AMSOptions.sweep_step`` rad), and keep
-the slider within ``UPRIGHT`` of vertical. Samples the slider must keep (inside
+the slider within ``UPRIGHT`` of vertical, and, with a gadget that winds the
+cable on command, change the cable by less than needs a command (commands are
+made at the steps, not within them). Samples the slider must keep (inside
 a tension hold, the sample before one, the first sample, samples changed for
 an earlier transition) are never used; a transition that cannot be spread
 over the samples available stays as it was.
@@ -87,6 +89,7 @@ def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, he
     path[0] = q_prev[arm.q_index]
     free = plan.free_arm
     out: list[AssistantSample] = []
+    cable_prev = steps_at[lo - 1][-1].cable
     rows = along_joint_path(path, np.arange(1, m + 1) / (m + 1))
     for j, q_arm in enumerate(rows):
         i = lo + j
@@ -100,12 +103,16 @@ def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, he
         c = ams.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
         if not c.ok or ams.sweep_collides(q_prev, c.q, arm, ams.scene(s, g, c.cable, touching)):
             return None
+        if ams.cable_jump(cable_prev, c.cable):  # a motor command would be needed mid-step
+            return None
+        cable_prev = c.cable
         out.append(AssistantSample(i, False, q_arm, s_pt, c.cable, -1,
                                    ams.clearance_of(c, s, g, touching)))
         q_prev = c.q
     final = steps[-1]
     q_to = samples[k].q.copy()
     q_to[arm.q_index] = final.q_arm
-    if ams.sweep_collides(q_prev, q_to, arm, ams.scene(samples[k], g, final.cable)):
+    if ams.sweep_collides(q_prev, q_to, arm, ams.scene(samples[k], g, final.cable)) or \
+            ams.cable_jump(cable_prev, final.cable):
         return None
     return out

@@ -112,11 +112,26 @@ def roomy_grasps(world: World, arm: str, grasps: list[Grasp], min_share: float =
     return [replace(g, index=i) for i, g in enumerate(keep)]
 
 
-def exit_tilt(world: World, T_world_tool: Mat4) -> float:
-    """Angle [rad] between the tool's cable exit axis and the vertical."""
-    assert world.cable_end.on_tool, "exit tilt is about a cable leaving the tool"
-    z = (T_world_tool @ world.cable_end.T)[:3, 2]
+def exit_tilt(world: World, q: NDArray[np.float64], T_world_tool: Mat4) -> float:
+    """Angle [rad] between the cable's exit axis (on the tool or on its hand) and the
+    vertical, with the robots at ``q`` and the tool at ``T_world_tool``."""
+    z = world.attach_frame(q, T_world_tool)[:3, 2]
     return math.acos(max(-1.0, min(1.0, float(z[2]))))
+
+
+def home_exit_problem(world: World, max_tilt: float) -> str:
+    """Why the moves of the hand a cable leaves cannot start from home ("" if they
+    can): every move of that hand keeps the exit within ``max_tilt`` of the vertical."""
+    end = world.cable_end
+    if end.on_tool:
+        return ""
+    tilt = exit_tilt(world, world.home, np.eye(4))
+    if tilt <= max_tilt + 1e-9:
+        return ""
+    return (f"the cable leaves {end.arm} {math.degrees(tilt):.1f} deg from the vertical at "
+            f"the home pose, and every move of that hand keeps it within "
+            f"{math.degrees(max_tilt):.0f} deg: give robots.master.home a pose with the "
+            "exit upright")
 
 
 def upright_poses(world: World, poses: list[ToolPose], max_tilt: float) -> list[ToolPose]:
@@ -124,4 +139,5 @@ def upright_poses(world: World, poses: list[ToolPose], max_tilt: float) -> list[
     of them when the cable leaves a hand, not the tool)."""
     if not world.cable_end.on_tool:
         return list(poses)
-    return [p for p in poses if exit_tilt(world, p.T_world_tool) <= max_tilt + 1e-9]
+    q = world.home  # the tool's exit does not depend on the robots
+    return [p for p in poses if exit_tilt(world, q, p.T_world_tool) <= max_tilt + 1e-9]

@@ -93,7 +93,8 @@ class CableShape:
     """The cable as straight segments, source side last.
 
     Attributes:
-        points: (K, 3) polyline from the tool attach point to the source [m].
+        points: (K, 3) polyline from the attach point (on the tool or on a master
+            hand) to the source [m].
         state: The gadget state after this shape (e.g. cable paid out).
     """
 
@@ -189,8 +190,9 @@ class Gadget(ABC):
     def predict(self, attach: NDArray[np.float64], slider: tuple[NDArray[np.float64],
                 NDArray[np.float64]] | None, source: NDArray[np.float64],
                 state: Any = None) -> CableShape:
-        """Straight cable from the tool attach point, through the slider if any, to the
-        source. ``slider`` is (bottom point s, top point s + b). Default: straight lines."""
+        """Straight cable from the attach point (tool or master hand), through the slider
+        if any, to the source. ``slider`` is (bottom point s, top point s + b). Default:
+        straight lines."""
         pts = [attach] if slider is None else [attach, slider[0], slider[1]]
         return CableShape(np.array([*pts, source], dtype=float), state)
 

@@ -5,10 +5,15 @@ cable slider and up to two cable segments (capsules). Robots move with ``q``;
 the tool, slider and cable are placed per query by a :class:`Scene`. Queries
 are stateless from the caller's view: configuration and scene in, answer out.
 
-Pairs never checked: links of one robot that are adjacent or touch at the home
-pose, bodies that are both fixed to the world, the tool against the hands that
-hold it (and the table while it rests on it), the slider against the hand that
-holds it, the cable against the slider and against the hands declared touching it.
+Pairs never checked: links of one robot that are adjacent or touch at the robot
+model's home pose or the scenario's (the coarse torso boxes overlap the upper
+arms there: arm-against-torso contacts go unchecked), bodies that are both
+fixed to the world, the tool against the hands that hold it (and the table while
+it rests on it), the slider against the hand that holds it, the cable against
+the slider and against the hands declared touching it.
+A cable leaving a hand (a suction cup's tube) is checked against that hand like
+against anything else: the first few centimetres from its fitting are trimmed
+by the caller, the rest must stay off the cup and the wrist.
 """
 
 from __future__ import annotations
@@ -117,15 +122,11 @@ class CollisionWorld:
         tool: Tool shapes in the tool frame.
         slider_size: Slider box edges [m].
         cable_radius: Cable radius [m].
-        cable_hand: The arm whose end effector the cable leaves (a suction cup's tube),
-            if any: the cable is never checked against that hand (it starts on it).
     """
 
     def __init__(self, kin: Kinematics, env: list[Solid], tool: list[Solid],
-                 slider_size: tuple[float, float, float], cable_radius: float,
-                 cable_hand: str | None = None) -> None:
+                 slider_size: tuple[float, float, float], cable_radius: float) -> None:
         self.kin = kin
-        self.cable_hand = cable_hand
         self.model = kin.model
         self._data = self.model.createData()
         gm = pin.buildGeomFromUrdfString(self.model, kin.urdf, pin.COLLISION)
@@ -198,9 +199,6 @@ class CollisionWorld:
                 if "probe" in kinds and kinds & {"cable", "slider"}:
                     continue
                 if kinds == {"cable"}:
-                    continue
-                if kinds & {"cable", "probe"} and self.cable_hand and (
-                        self.cable_hand in (ba.arm_hand, bb.arm_hand)):
                     continue
                 fixed_a = ba.kind == "env" or (ba.kind == "robot" and ba.joint == 0)
                 fixed_b = bb.kind == "env" or (bb.kind == "robot" and bb.joint == 0)

@@ -180,9 +180,7 @@ def build_world(sc: Scenario) -> World:
         dataclasses.replace(solid_from_shape(s, ""), name=f"obstacle/{s.name or i}")
         for i, s in enumerate(sc.workcell.obstacles)]
     tool = build_tool(sc)
-    end = cable_end(sc)
-    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius,
-                               cable_hand=end.arm)
+    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius)
     static = collision.static_contacts()
     if static:
         raise WorldError(f"{sc.source}: fixed bodies intersect: "
@@ -197,4 +195,4 @@ def build_world(sc: Scenario) -> World:
     ik = IKSolver(kin)
     log.debug("world: %d joints, %d bodies", kin.nq, len(collision.body_names))
     return World(sc, kin, collision, ik, tool, table, {r: m for r, (m, _) in robots.items()},
-                 end)
+                 cable_end(sc))
