@@ -108,7 +108,8 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             robots.append((i, path, R))
         elif go.parentJoint == 0 and name.split("/")[0] not in ("tool", "slider", "cable",
                                                                  "probe"):
-            vis[path].set_object(shape, mg.MeshLambertMaterial(color=0xC8B68E))
+            color = 0xB04A3A if name.startswith("obstacle/") else 0xC8B68E  # table: sand
+            vis[path].set_object(shape, mg.MeshLambertMaterial(color=color))
             vis[path].set_transform(go.placement.homogeneous @ R)
     tool = []
     for k, s in enumerate(world.tool.solids):
