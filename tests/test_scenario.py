@@ -6,7 +6,7 @@ import sys
 import pytest
 import yaml
 
-from conftest import TASKS, WORKCELL
+from conftest import SCENARIOS, TASKS, WORKCELL
 from tamp_tether.errors import ScenarioError
 from tamp_tether.scenario import load_scenario
 
@@ -173,5 +173,7 @@ def test_schema_command_prints_a_json_schema_of_the_format():
 
 def test_shipped_scenarios_validate_against_the_schema_shape():
     """Every shipped scenario loads (the loader is the schema's executable form)."""
-    for path in TASKS.values():
+    shipped = sorted(SCENARIOS.rglob("*.yaml"))
+    assert set(TASKS.values()) <= set(shipped) and len(shipped) >= 10
+    for path in shipped:
         load_scenario(path)

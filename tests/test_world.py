@@ -157,3 +157,15 @@ def test_mesh_tool_shape_loads_with_its_hull(tmp_path):
     T = w.scenario.tool_pose("start")
     assert not w.collision.in_collision(w.home, Scene(tool=T, tool_resting=True))
     assert w.collision.contacts(w.home, Scene(tool=pose((0.0, 0.2, 0.9)), tool_resting=True))
+
+
+def test_every_shipped_scenario_builds_its_world():
+    """Fixed bodies apart, robots free at their home poses, cable end known."""
+    from conftest import SCENARIOS
+    from tamp_tether.scenario import load_scenario
+    from tamp_tether.world import build_world
+
+    for path in sorted(SCENARIOS.rglob("*.yaml")):
+        w = build_world(load_scenario(path))
+        assert w.collision.contacts(w.home) == []
+        assert w.attach_frame(w.home, np.eye(4)).shape == (4, 4)
