@@ -223,3 +223,23 @@ def test_a_stuck_handover_blocks_the_grasp_pair_not_the_pose(handover):
     edge = (("h", 1, "master.rarm"), ("h", 2, "master.larm"))
     _block(graph, edge)
     assert graph.blocked == {edge} and not graph.blocked_poses
+
+
+def test_the_carry_limits_look_at_the_hand_the_tube_leaves(stack):
+    """The tube's exit limit binds the right hand (the tube's) and not the left one; the
+    tool must still stay over the table for both."""
+    from tamp_tether.task.ground import carry_test
+
+    _, sol, _ = stack
+    w = sol.world
+    why = carry_test(w, CABLE_CARRY)
+    q = w.home
+    rarm = w.kin.arms["master.rarm"]
+    q[rarm.q_index] = w.kin.model_home[rarm.q_index]  # the cup pointing forward: tilted
+    T_over = np.eye(4)
+    T_over[:3, 3] = (0.45, 0.0, 1.1)
+    assert why(q, T_over, "master.rarm") == "cable exit tilted"
+    assert why(q, T_over, "master.larm") == ""
+    T_off = T_over.copy()
+    T_off[1, 3] = 0.58  # 2 cm inside the table's edge, the margin is 10 cm
+    assert why(w.home, T_off, "master.larm") == "tool off the table"
