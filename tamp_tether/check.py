@@ -17,9 +17,9 @@ import numpy as np
 
 from tamp_tether.cable.room import home_exit_problem
 from tamp_tether.geometry import Mat4
-from tamp_tether.solve import CABLE_CARRY
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.ground import CABLE_CARRY
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.regrasp import GraphOptions, NodeReach, RegraspGraph
 from tamp_tether.world.collision import Contact, Scene
@@ -131,9 +131,33 @@ def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
             and foot[:, 1].max() <= y1):
         return f"tool not inside the edges of {name}"
     com = T_world_tool[:3, :3] @ world.tool.com + T_world_tool[:3, 3]
-    if not (x0 <= com[0] <= x1 and y0 <= com[1] <= y1):
-        return f"the tool's centre of mass is not over {name}"
+    if not _inside_hull(com[:2], foot[:, :2]):
+        return f"the tool's centre of mass is not over its footprint on {name}"
     return ""
+
+
+def _inside_hull(p: np.ndarray, pts: np.ndarray) -> bool:
+    """Whether the 2-D point p lies in the convex hull of pts (monotone chain)."""
+    P = sorted(map(tuple, np.round(pts, 9)))
+    if len(P) < 3:
+        return False
+
+    def cross(o, a, b) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    upper: list = []
+    for q in P:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    for q in reversed(P):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    hull = lower[:-1] + upper[:-1]
+    return len(hull) >= 3 and all(cross(hull[i], hull[(i + 1) % len(hull)], p) >= -1e-12
+                                  for i in range(len(hull)))
 
 
 def check_scenario(world: World, options: CheckOptions | None = None) -> CheckReport:
@@ -168,8 +192,10 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
                     why[graph.failure((name, g.index, arm))] += 1
             hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why)))
         reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
+    # the exit limit binds the methods with the assistant (the master alone has none)
+    limited = sc.planner.method in ("tms+ams", "cms")
     return CheckReport(sc.source, tuple(reports),
-                       home_exit_problem(world, CABLE_CARRY.max_exit_tilt))
+                       home_exit_problem(world, CABLE_CARRY.max_exit_tilt) if limited else "")
 
 
 def format_report(report: CheckReport) -> str:

@@ -32,7 +32,7 @@ from tamp_tether.motion.rrt import seed_ompl
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action
 from tamp_tether.task.grasp_cache import cached_grasps
-from tamp_tether.task.ground import CarryLimits
+from tamp_tether.task.ground import CABLE_CARRY, CarryLimits
 from tamp_tether.task.placements import handover_poses, table_placements, task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
@@ -51,10 +51,6 @@ MAX_AMS_FEEDBACK = 20
 #: Master joint step between two assistant samples [rad]: finer than the cable
 #: judge's, so the slider follows the tool in small moves.
 AMS_SAMPLE_STEP = 0.02
-#: For the four-arm method: the largest tilt [rad] of the tool's cable exit axis
-#: from the vertical in intermediate poses and carries of the master, and how far
-#: inside the table's edges the carried tool stays [m] (where the assistant reaches).
-CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10)
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
+from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
 from tamp_tether.errors import ScenarioError
 from tamp_tether.export.planread import joint_table
 from tamp_tether.gadgets.api import GadgetCommand
@@ -64,7 +64,7 @@ DIST_SLACK = 0.01
 HOLD_DIST = 0.01
 #: The gadget's state is checked against the cable allowing this much change of the
 #: cable's length since the planner's last step (≤ 2 cm of slider, 0.02 rad of master) [m].
-STATE_SLACK = 0.03
+STATE_SLACK = WINDING_SLACK
 
 
 @dataclass(frozen=True)

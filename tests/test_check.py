@@ -125,3 +125,7 @@ def test_a_block_stacked_on_an_obstacle_rests_on_it(tmp_path):
                       "    stacked: {xyz: [0.53, -0.15, 0.992]}\n")
     out = _check(beside)
     assert out.returncode == 1 and "not inside the edges of the top of lower_block" in out.stdout
+    heavy = tmp_path / "heavy.yaml"  # its centre of mass 4 cm off a 5 cm foot: it tips
+    heavy.write_text(f"extends: {stack}\ntool: {{com: [0.04, 0.0, 0.0]}}\n")
+    out = _check(heavy)
+    assert out.returncode == 1 and "centre of mass is not over its footprint" in out.stdout

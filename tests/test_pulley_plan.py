@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
+from tamp_tether.cable.ends import WINDING_SLACK
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
 from tamp_tether.solve import SolveOptions, solve
@@ -53,9 +54,9 @@ def test_winding_commands_come_exactly_when_the_mismatch_crosses_the_threshold(p
         assert abs(length - paid) < thr
     got = [(e["kind"], e["master_sample"], round(e["length"], 4)) for e in events]
     assert got == expected
-    # commands are made at the steps: no step changes the cable by a threshold itself
+    # commands are made at the steps: no step changes the cable by more than the slack
     lengths = [_length(st["cable"]) for st in plan["assistant"]["samples"]]
-    assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) < thr
+    assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) <= WINDING_SLACK + 1e-9
     times = [e["time"] for e in events]
     assert all(b >= a for a, b in itertools.pairwise(times))
 

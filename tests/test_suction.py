@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from tamp_tether.cable.ends import TRIM_TOOL
+from tamp_tether.cable.ends import TRIM_TOOL, WINDING_SLACK
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import AMS_SAMPLE_STEP, CABLE_CARRY, SolveOptions, solve
+from tamp_tether.solve import AMS_SAMPLE_STEP, SolveOptions, solve
 from tamp_tether.task.actions import Handover
+from tamp_tether.task.ground import CABLE_CARRY
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.validate import validate_plan
@@ -171,16 +172,16 @@ def test_the_tube_leaves_upwards_in_every_move_of_its_hand(which, request):
     assert max(tilts) <= limit + 1.0, max(tilts)
 
 
-def test_the_slider_steps_change_the_tube_by_less_than_the_threshold(stack, handover):
+def test_the_slider_steps_change_the_tube_by_at_most_the_slack(stack, handover):
     """The pulley's commands are made at slider steps, so no step may change the tube's
-    length by the threshold on its own (a blended transition once moved the slider
-    12 cm in one step: the validator then found the tube 8 cm slack mid-step)."""
-    for sc, _, plan in (stack, handover):
-        thr = sc.gadget.params["threshold"]
+    length by more than the slack the validator allows between commands (a blended
+    transition once moved the slider 12 cm in one step: the validator then found the
+    tube 8 cm slack mid-step)."""
+    for _, _, plan in (stack, handover):
         lengths = [float(np.sum(np.linalg.norm(np.diff(np.asarray(st["cable"]), axis=0),
                                                axis=1)))
                    for st in plan["assistant"]["samples"]]
-        assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) < thr
+        assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) <= WINDING_SLACK + 1e-9
 
 
 def _variant(tmp_path, name, text):

@@ -160,12 +160,13 @@ def test_mesh_tool_shape_loads_with_its_hull(tmp_path):
 
 
 def test_every_shipped_scenario_builds_its_world():
-    """Fixed bodies apart, robots free at their home poses, cable end known."""
+    """Every shipped scenario builds (build_world raises when fixed bodies intersect or
+    a robot collides at its home pose), with its cable end where the file says."""
     from conftest import SCENARIOS
     from tamp_tether.scenario import load_scenario
     from tamp_tether.world import build_world
 
     for path in sorted(SCENARIOS.rglob("*.yaml")):
-        w = build_world(load_scenario(path))
-        assert w.collision.contacts(w.home) == []
-        assert w.attach_frame(w.home, np.eye(4)).shape == (4, 4)
+        sc = load_scenario(path)
+        w = build_world(sc)
+        assert w.cable_end.arm == (None if sc.cable.hand is None else f"master.{sc.cable.hand.arm}")

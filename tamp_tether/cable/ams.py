@@ -34,7 +34,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
+from tamp_tether.cable.ends import (
+    MARGIN_EXIT,
+    TRIM_SLIDER,
+    TRIM_SOURCE,
+    TRIM_TOOL,
+    WINDING_SLACK,
+)
 from tamp_tether.cable.slider import (
     AMSOptions,
     AssistantPlan,
@@ -127,13 +133,13 @@ class AMSPlanner:
         return self.gadget.predict(t, (s, s + np.array([0.0, 0.0, self.b])), h)
 
     def cable_jump(self, before: NDArray[np.float64], after: NDArray[np.float64]) -> bool:
-        """The cable changes so much from one slider step to the next (polylines) that a
-        gadget with motor commands (``over_extension``) would need one in between: its
-        commands are only made at the steps, so such a step is not allowed."""
+        """The cable's length changes by more than ``WINDING_SLACK`` from one slider step
+        to the next (polylines), with a gadget that winds on command
+        (``over_extension``): its commands are made at the steps only, so within such
+        a step the cable would go slack or over-extend past what a command fixes."""
         if "over_extension" not in self.gadget.policies:
             return False
-        state = self.gadget.initial_state(CableShape(before))
-        return self.gadget.command(state, CableShape(after))[1] is not None
+        return abs(CableShape(after).length - CableShape(before).length) > WINDING_SLACK
 
     def scene(self, s: Sample, g: SliderGrasp, pts: NDArray[np.float64],
               touching: frozenset[str] = frozenset()) -> Scene:
@@ -349,9 +355,11 @@ class AMSPlanner:
                     # is left to the transition below
                     c = self.check(s_pt, sample, g, q_prev, touching=touching[k],
                                    first=s_prev is None, jump=not far)
+                    cable_prev = steps[-1].cable if steps else None
                     if c.ok and far:
                         # move the slider there in IK steps (the master waits)
-                        tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k])
+                        tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k],
+                                              cable_prev)
                         if tr is None:
                             tally["slider move between samples"] += 1
                             continue
@@ -359,6 +367,10 @@ class AMSPlanner:
                         if trans:
                             c = self.check(s_pt, sample, g, self._q_from(trans[-1], sample, g),
                                            touching=touching[k])
+                    last = trans[-1].cable if trans else cable_prev
+                    if c.ok and last is not None and self.cable_jump(last, c.cable):
+                        tally["cable length jump (winding)"] += 1
+                        continue
                     if c.ok and entering:
                         if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
                             fallback = fallback or (c, i, s_pt, trans)
@@ -387,6 +399,8 @@ class AMSPlanner:
                 if s_prev is None:
                     return None, (k, self._summary(tally))
                 c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[idx], touching=touching[k])
+                if c.ok and steps and self.cable_jump(steps[-1].cable, c.cable):
+                    c = _Check(False, "cable length jump (winding)")
                 if not c.ok:
                     why = c.why
                     if why == "collision":
@@ -425,8 +439,10 @@ class AMSPlanner:
         q[self.w.kin.arms[g.arm].q_index] = step.q_arm
         return q
 
-    def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching):
-        """Slider move s0 -> s1 in IK steps with the master at ``sample``: around the
+    def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching,
+                    cable_prev=None):
+        """Slider move s0 -> s1 in IK steps with the master at ``sample`` (``cable_prev``:
+        the cable at the step before, see :meth:`cable_jump`): around the
         tool's attach point t on the sphere (direction by SLERP, radius linear), so
         the slider keeps its distance from the tool instead of cutting past it."""
         t, _ = self.attach(sample)
@@ -449,8 +465,9 @@ class AMSPlanner:
             # a point of the move may sit inside the candidate sphere: only the
             # candidates themselves are bound to omega; no clearance margin either
             c = self.check(s_pt, sample, g, q, touching=touching, tol=self.omega, margin=False)
-            if not c.ok:
+            if not c.ok or (cable_prev is not None and self.cable_jump(cable_prev, c.cable)):
                 return None
+            cable_prev = c.cable
             q = c.q
             out.append(AssistantSample(sample.index, True, q[idx].copy(), s_pt.copy(), c.cable,
                                        -1, self.clearance_of(c, sample, g, touching)))

@@ -15,8 +15,8 @@ Each pairing must pass what Alg. 1 asks of a reused pose at that sample
 check, collisions of everything incl. both cable segments), the slider arm's
 sweep from the previous step (every ``AMSOptions.sweep_step`` rad), and keep
 the slider within ``UPRIGHT`` of vertical, and, with a gadget that winds the
-cable on command, change the cable by less than needs a command (commands are
-made at the steps, not within them). Samples the slider must keep (inside
+cable on command, change the cable's length by at most ``WINDING_SLACK`` per step
+(commands are made at the steps, not within them). Samples the slider must keep (inside
 a tension hold, the sample before one, the first sample, samples changed for
 an earlier transition) are never used; a transition that cannot be spread
 over the samples available stays as it was.

@@ -8,7 +8,8 @@ exit axis) keeps the cable off the tool, and a clearance measured there would
 only be the distance to the surface the cable leaves from.
 
 One set of numbers for every stage (the assistant planner, the cable judge,
-the holds), so they agree on what "the cable touches something" means.
+the holds, the validator), so they agree on what "the cable touches something"
+means; and, last, the slack a cable wound on command may have between commands.
 """
 
 #: Lengths [m] of the cable not collision-checked at the tool exit, at each end
@@ -18,3 +19,8 @@ TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE = 0.03, 0.005, 0.01
 #: clearance margin: at the largest candidate angle (60 deg from the exit axis) the
 #: cable is 3 cm off a flat exit face there.
 MARGIN_EXIT = 0.06
+#: With a gadget that winds the cable on command (``over_extension``), the cable may
+#: be off by the gadget's threshold plus this much [m] between two commands (the
+#: validator's slack). A command is made at a slider step, when the cable there is a
+#: threshold off; so no single step may change the cable's length by more than this.
+WINDING_SLACK = 0.03

@@ -83,6 +83,12 @@ class CarryLimits:
     extra: Callable[[NDArray[np.float64], NDArray[np.float64], str], bool] | None = None
 
 
+#: For the four-arm method: the largest tilt [rad] of the tool's cable exit axis
+#: from the vertical in intermediate poses and carries of the master, and how far
+#: inside the table's edges the carried tool stays [m] (where the assistant reaches).
+CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10)
+
+
 def carry_test(world: World, lim: CarryLimits):
     """The carry limits at one configuration: ``why(q, T_world_tool, arm)`` is "" when
     the arm may carry the tool there, else what it breaks. The OMPL carries use it as
