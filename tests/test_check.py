@@ -129,3 +129,12 @@ def test_a_block_stacked_on_an_obstacle_rests_on_it(tmp_path):
     heavy.write_text(f"extends: {stack}\ntool: {{com: [0.04, 0.0, 0.0]}}\n")
     out = _check(heavy)
     assert out.returncode == 1 and "centre of mass is not over its footprint" in out.stdout
+
+
+def test_every_shipped_scenario_passes_check():
+    from tamp_tether.check import check_scenario, format_report
+    from tamp_tether.world import build_world
+
+    for path in sorted(SCENARIOS.rglob("*.yaml")):
+        report = check_scenario(build_world(load_scenario(path)))
+        assert report.ok, format_report(report)
