@@ -132,7 +132,7 @@ def test_a_block_stacked_on_an_obstacle_rests_on_it(tmp_path):
 
 
 def test_every_shipped_scenario_passes_check():
-    from tamp_tether.check import check_scenario, format_report
+    from tamp_tether.check import format_report
     from tamp_tether.world import build_world
 
     for path in sorted(SCENARIOS.rglob("*.yaml")):
