@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tamp_tether.cable.room import home_exit_problem
-from tamp_tether.geometry import Mat4
+from tamp_tether.geometry import Mat4, hull_2d
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.ground import CABLE_CARRY
@@ -137,27 +137,12 @@ def _rest_problem(world: World, T_world_tool: Mat4, tol: float) -> str:
 
 
 def _inside_hull(p: np.ndarray, pts: np.ndarray) -> bool:
-    """Whether the 2-D point p lies in the convex hull of pts (monotone chain)."""
-    P = sorted(map(tuple, np.round(pts, 9)))
-    if len(P) < 3:
+    """Whether the 2-D point p lies in the convex hull of pts."""
+    hull = hull_2d(pts)
+    if len(hull) < 3:
         return False
-
-    def cross(o, a, b) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    upper: list = []
-    for q in P:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
-            lower.pop()
-        lower.append(q)
-    for q in reversed(P):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
-            upper.pop()
-        upper.append(q)
-    hull = lower[:-1] + upper[:-1]
-    return len(hull) >= 3 and all(cross(hull[i], hull[(i + 1) % len(hull)], p) >= -1e-12
-                                  for i in range(len(hull)))
+    return all((b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) >= -1e-12
+               for a, b in zip(hull, np.roll(hull, -1, axis=0), strict=True))
 
 
 def check_scenario(world: World, options: CheckOptions | None = None) -> CheckReport:

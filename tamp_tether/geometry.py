@@ -129,3 +129,25 @@ def point_segment_distance(p: NDArray[np.float64], a: NDArray[np.float64],
     d = b - a
     s = float(np.clip(np.dot(p - a, d) / (np.dot(d, d) + 1e-12), 0.0, 1.0))
     return float(np.linalg.norm(a + s * d - p))
+
+
+def hull_2d(pts: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
+    p = sorted(map(tuple, np.round(pts, 12)))
+    if len(p) <= 2:
+        return np.array(p)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for q in p:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    upper: list = []
+    for q in reversed(p):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])

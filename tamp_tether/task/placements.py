@@ -16,7 +16,7 @@ import coal
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.geometry import Mat4, pose, rpy_matrix
+from tamp_tether.geometry import Mat4, hull_2d, pose, rpy_matrix
 from tamp_tether.scenario.schema import RegraspSpec, Scenario
 from tamp_tether.world.world import Tool, World
 
@@ -51,28 +51,6 @@ class ToolPose:
     kind: str
 
 
-def _hull_2d(pts: np.ndarray) -> np.ndarray:
-    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
-    p = sorted(map(tuple, np.round(pts, 12)))
-    if len(p) <= 2:
-        return np.array(p)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    for q in p:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
-            lower.pop()
-        lower.append(q)
-    upper: list = []
-    for q in reversed(p):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
-            upper.pop()
-        upper.append(q)
-    return np.array(lower[:-1] + upper[:-1])
-
-
 def _rotation_to_down(n: np.ndarray) -> np.ndarray:
     """Smallest rotation taking unit vector n to -z."""
     target = np.array([0.0, 0.0, -1.0])
@@ -105,7 +83,7 @@ def stable_faces(tool: Tool, spec: RegraspSpec) -> list[StableFace]:
         u = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)
         v = np.cross(n, u)
-        poly = _hull_2d(np.c_[on @ u, on @ v])
+        poly = hull_2d(np.c_[on @ u, on @ v])
         c = np.array([tool.com @ u, tool.com @ v])
         h = d - float(tool.com @ n)  # com height above the support plane
         dists = []
