@@ -1,5 +1,6 @@
 """`check` on the benchmark tasks: the reachability Table I relies on."""
 
+import copy
 import subprocess
 import sys
 
@@ -138,3 +139,34 @@ def test_every_shipped_scenario_passes_check():
     for path in sorted(SCENARIOS.rglob("*.yaml")):
         report = check_scenario(build_world(load_scenario(path)))
         assert report.ok, format_report(report)
+
+
+@pytest.mark.parametrize("gadget, key", [
+    ({"type": "spring9"}, "gadget.type"),
+    ({"type": "balancer", "anchor": "up high"}, "gadget.anchor"),
+    ({"type": "balancer", "anchor": [0.7, 0.0, 1.8], "tension": -5}, "gadget.tension"),
+    ({"type": "balancer", "anchor": [0.7, 0.0, float("inf")]}, "gadget.anchor"),
+    ({"type": "balancer", "anchor": [0.7, 0.0, 1.8], "tenshun": 10}, "gadget.tenshun"),
+])
+def test_check_rejects_the_gadgets_solve_rejects(world, gadget, key):
+    """check loads the gadget through the call solve makes, before any IK."""
+    from dataclasses import replace
+    from types import MappingProxyType
+
+    from tamp_tether.errors import GadgetError, ScenarioError
+    from tamp_tether.gadgets.registry import load_gadget
+
+    sc = world.scenario
+    params = {k: v for k, v in gadget.items() if k != "type"}
+    bad = replace(sc, gadget=replace(sc.gadget, type=gadget["type"],
+                                     params=MappingProxyType(params)))
+    with pytest.raises((ScenarioError, GadgetError)) as solve_err:
+        load_gadget(bad.gadget.type, dict(bad.gadget.params), bad.source)  # what solve calls
+    other = copy.copy(world)  # the same world, another gadget
+    other.scenario = bad
+    with pytest.raises((ScenarioError, GadgetError)) as check_err:
+        check_scenario(other)
+    assert str(check_err.value) == str(solve_err.value)
+    assert key in str(check_err.value) and sc.source in str(check_err.value)
+    if key == "gadget.type":
+        assert "installed: balancer, pulley" in str(check_err.value)

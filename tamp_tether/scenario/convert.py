@@ -66,15 +66,19 @@ OriginFn = Callable[[str], str]
 
 
 def _short(v: Any) -> str:
-    s = repr(v)
+    try:
+        s = repr(v)
+    except ValueError:  # an integer too long to print (YAML 0x... has no digit limit)
+        return f"an integer of {v.bit_length()} bits" if isinstance(v, int) else "?"
     return s if len(s) <= 60 else s[:57] + "..."
 
 
 def _bounds_text(md: dict[str, Any]) -> str:
     parts = []
     for key, sym in (("gt", ">"), ("ge", ">="), ("le", "<="), ("lt", "<")):
-        if md.get(key) is not None:
-            parts.append(f"{sym} {md[key]:g}")
+        b = md.get(key)
+        if b is not None:
+            parts.append(f"{sym} {b}" if isinstance(b, int) else f"{sym} {b:g}")
     return " and ".join(parts)
 
 
@@ -120,7 +124,10 @@ def _number(raw: Any, md: dict[str, Any], key: str, origin: OriginFn, tp: Any) -
     if isinstance(raw, bool) or raw is None:
         raise ScenarioError(origin(key), key, _describe(tp, md), _short(raw))
     if isinstance(raw, (int, float)):
-        value = float(raw)
+        try:
+            value = float(raw)
+        except OverflowError:  # an integer beyond any float
+            raise ScenarioError(origin(key), key, _describe(tp, md), _short(raw)) from None
     elif isinstance(raw, str) and unit:
         m = _QUANTITY.match(raw)
         factors = _UNIT_FACTORS.get(unit, {unit: 1.0})

@@ -2,7 +2,9 @@
 
 Errors name the file the bad value came from, its dotted key path and what was
 expected. Relative file paths (robot URDFs, meshes, ``extends``) are resolved
-against the file that wrote them.
+against the file that wrote them, and must stay inside the folders of
+:mod:`tamp_tether.scenario.paths`. Every file is read within the bounds of
+:mod:`tamp_tether.scenario.safeyaml` (size, aliases, nesting, duplicate keys).
 """
 
 from __future__ import annotations
@@ -14,30 +16,24 @@ import types
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from tamp_tether.errors import ScenarioError
-from tamp_tether.scenario.convert import convert_dataclass
+from tamp_tether.scenario.convert import _short, convert_dataclass
+from tamp_tether.scenario.paths import MODEL_NAME, allowed_roots, check_inside, find_scenario
+from tamp_tether.scenario.safeyaml import read_yaml
 from tamp_tether.scenario.schema import Scenario
 
 MAX_EXTENDS_DEPTH = 8
 
 
 def _read_yaml(path: Path, key: str, referrer: str) -> dict[str, Any]:
-    if not path.is_file():
+    try:
+        exists = path.is_file()
+    except (OSError, ValueError):
+        exists = False
+    if not exists:
         where = referrer or str(path)
-        raise ScenarioError(where, key, f"an existing file, not found: {path}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(str(path), "", f"a readable UTF-8 text file ({exc})") from None
-    try:
-        raw = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        line = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ScenarioError(str(path), "", f"valid YAML{line}", problem) from None
+        raise ScenarioError(where, key, "an existing file", f"not found: {path}")
+    raw = read_yaml(path)
     if not isinstance(raw, dict):
         raise ScenarioError(str(path), "", "a YAML mapping at the top level",
                             type(raw).__name__)
@@ -48,24 +44,31 @@ def _looks_like_path(model: str) -> bool:
     return "/" in model or model.endswith(".urdf")
 
 
-def _resolve_paths(raw: dict[str, Any], base: Path) -> None:
-    """Make the file paths that ``raw`` (one file's content) writes absolute."""
+def _resolve_paths(raw: dict[str, Any], base: Path, roots: list[Path], file: str) -> None:
+    """Make the file paths that ``raw`` (one file's content) writes absolute; each must
+    lie inside ``roots`` (:func:`~tamp_tether.scenario.paths.allowed_roots`)."""
     robots = raw.get("robots")
     if isinstance(robots, dict):
-        for r in robots.values():
-            if isinstance(r, dict) and isinstance(r.get("model"), str) and _looks_like_path(
-                    r["model"]):
-                r["model"] = str((base / r["model"]).resolve())
+        for role, r in robots.items():
+            if not (isinstance(r, dict) and isinstance(r.get("model"), str)):
+                continue
+            key = f"robots.{role}.model"
+            if _looks_like_path(r["model"]):
+                r["model"] = str(check_inside(base / r["model"], roots, file, key))
+            elif not MODEL_NAME.match(r["model"]):
+                raise ScenarioError(file, key, "a robot model name (a folder name such as "
+                                    "nextage) or a path to a model folder or URDF",
+                                    repr(r["model"][:60]))
     shape_lists = []
-    if isinstance(raw.get("tool"), dict):
-        shape_lists.append(raw["tool"].get("shapes"))
-    if isinstance(raw.get("workcell"), dict):
-        shape_lists.append(raw["workcell"].get("obstacles"))
-    for shapes in shape_lists:
+    for top, sub in (("tool", "shapes"), ("workcell", "obstacles")):
+        if isinstance(raw.get(top), dict):
+            shape_lists.append((f"{top}.{sub}", raw[top].get(sub)))
+    for where, shapes in shape_lists:
         if isinstance(shapes, list):
-            for s in shapes:
+            for i, s in enumerate(shapes):
                 if isinstance(s, dict) and isinstance(s.get("file"), str):
-                    s["file"] = str((base / s["file"]).resolve())
+                    s["file"] = str(check_inside(base / s["file"], roots, file,
+                                                 f"{where}[{i}].file"))
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any], origins: dict[str, str], file: str,
@@ -87,8 +90,8 @@ def _merge(base: dict[str, Any], over: dict[str, Any], origins: dict[str, str], 
     return out
 
 
-def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], key: str = "",
-              referrer: str = "") -> dict[str, Any]:
+def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], roots: list[Path],
+              key: str = "", referrer: str = "") -> dict[str, Any]:
     path = path.resolve()
     if path in chain:
         names = " -> ".join(p.name for p in [*chain, path])
@@ -96,14 +99,15 @@ def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], key: str =
     if len(chain) >= MAX_EXTENDS_DEPTH:
         raise ScenarioError(str(path), "extends", f"at most {MAX_EXTENDS_DEPTH} levels")
     raw = _read_yaml(path, key, referrer)
-    _resolve_paths(raw, path.parent)
+    _resolve_paths(raw, path.parent, roots, str(path))
     merged: dict[str, Any] = {}
     ext = raw.get("extends")
     if ext is not None:
         if not isinstance(ext, str) or not ext:
             raise ScenarioError(str(path), "extends", "a relative path to a YAML file",
-                                repr(ext))
-        merged = _load_raw(path.parent / ext, origins, [*chain, path], "extends", str(path))
+                                _short(ext))
+        base = check_inside(path.parent / ext, roots, str(path), "extends")
+        merged = _load_raw(base, origins, [*chain, path], roots, "extends", str(path))
         merged.pop("extends", None)
     origins.setdefault("", str(path))
     return _merge(merged, raw, origins, str(path))
@@ -127,6 +131,9 @@ def _origin_fn(origins: dict[str, str], top: str):
 
 def _check_cross_fields(sc: Scenario, origin) -> None:
     """Checks that span several keys."""
+    if any(c in sc.name for c in "/\\\0") or sc.name in (".", ".."):
+        raise ScenarioError(origin("name"), "name", "a name without '/', '\\' or NUL (it "
+                            "names the default plan file)", repr(sc.name[:60]))
     names = list(sc.task.poses)
     if sc.task.start not in sc.task.poses:
         raise ScenarioError(origin("task.start"), "task.start",
@@ -146,6 +153,17 @@ def _check_cross_fields(sc: Scenario, origin) -> None:
                             "tool) or cable.hand (it leaves a master end effector; then "
                             "tool.cable_attach: null)",
                             "neither" if sc.cable.hand is None else "both")
+    if sc.cable.omega_range is not None:
+        lo, hi = sc.cable.omega_range
+        a, b = sc.cable.omega - sc.cable.omega_tolerance, sc.cable.omega + sc.cable.omega_tolerance
+        if not lo <= hi:
+            raise ScenarioError(origin("cable.omega_range"), "cable.omega_range",
+                                "[smallest, largest] tool -> slider distance, smallest <= "
+                                "largest", f"[{lo:g}, {hi:g}] (an empty range)")
+        if lo < a - 1e-9 or hi > b + 1e-9:
+            raise ScenarioError(origin("cable.omega_range"), "cable.omega_range",
+                                f"a range within cable.omega -+ cable.omega_tolerance "
+                                f"([{a:g}, {b:g}] m)", f"[{lo:g}, {hi:g}]")
     shape_sets = [("tool.shapes", sc.tool.shapes), ("workcell.obstacles", sc.workcell.obstacles)]
     if not sc.tool.shapes:
         raise ScenarioError(origin("tool.shapes"), "tool.shapes", "at least one shape", "[]")
@@ -168,15 +186,37 @@ def _check_cross_fields(sc: Scenario, origin) -> None:
                                     s.file)
 
 
+def _huge_int_key(obj: Any, key: str = "") -> str | None:
+    """The key path of the first integer Python cannot print (over 4300 digits)."""
+    if isinstance(obj, int) and not isinstance(obj, bool):
+        try:
+            repr(obj)
+        except ValueError:
+            return key
+        return None
+    items = obj.items() if isinstance(obj, dict) else enumerate(obj) if isinstance(
+        obj, list) else ()
+    for k, v in items:
+        sub = f"{key}[{k}]" if isinstance(obj, list) else f"{key}.{k}" if key else str(k)
+        found = _huge_int_key(v, sub)
+        if found is not None:
+            return found
+    return None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load, merge (``extends``) and validate a scenario file.
+
+    Args:
+        path: The scenario file, or the relative name of a shipped one
+            (``balancer/task_i.yaml``; see :func:`~tamp_tether.scenario.paths.find_scenario`).
 
     Raises:
         ScenarioError: naming the file, the key path and what was expected.
     """
-    path = Path(path)
+    path = find_scenario(path)
     origins: dict[str, str] = {}
-    raw = _load_raw(path, origins, [])
+    raw = _load_raw(path, origins, [], allowed_roots(path))
     top = str(path)
     origin = _origin_fn(origins, top)
     raw.pop("extends", None)
@@ -187,10 +227,15 @@ def load_scenario(path: str | Path) -> Scenario:
         raw["gadget"] = {k: v for k, v in gadget.items() if k == "type"}
     if "schema_version" not in raw:
         raise ScenarioError(top, "schema_version", "schema_version: 1", "nothing")
-    canonical = json.dumps({**raw, "gadget": {**raw.get("gadget", {}), **params}},
-                           sort_keys=True, default=str)
-    sc = convert_dataclass(Scenario, raw, "", origin, source=str(path),
-                           content_hash=hashlib.sha256(canonical.encode()).hexdigest())
+    sc = convert_dataclass(Scenario, raw, "", origin, source=str(path))
+    merged = {**raw, "gadget": {**raw["gadget"], **params}}  # a mapping: converted above
+    try:
+        canonical = json.dumps(merged, sort_keys=True, default=str)
+    except ValueError:  # an integer too long to print, in the untyped gadget parameters
+        key = _huge_int_key(merged) or ""
+        raise ScenarioError(origin(key), key, "a number of at most 4300 digits",
+                            "a longer integer") from None
+    sc = dataclasses.replace(sc, content_hash=hashlib.sha256(canonical.encode()).hexdigest())
     if params:
         sc = dataclasses.replace(
             sc, gadget=dataclasses.replace(sc.gadget, params=types.MappingProxyType(params)))

@@ -101,7 +101,12 @@ class Kinematics:
     def __init__(self, robots: dict[str, tuple[RobotModel, Mat4]],
                  home_overrides: dict[str, dict[str, float]] | None = None) -> None:
         self.urdf = compose_urdf(robots)
-        self.model = pin.buildModelFromXML(self.urdf)
+        try:  # each model passed its own checks (robot_model); this is their union
+            self.model = pin.buildModelFromXML(self.urdf)
+        except Exception as exc:
+            names = ", ".join(str(m.urdf_path) for m, _ in robots.values())
+            raise RobotModelError(f"{names}: Pinocchio cannot build the combined model: "
+                                  f"{(str(exc).strip().splitlines() or ['?'])[-1]}") from None
         self._data = self.model.createData()
         self.robots = {role: m for role, (m, _) in robots.items()}
         self.nq = self.model.nq

@@ -1,0 +1,2 @@
+- name: nextage
+- root_link: WAIST

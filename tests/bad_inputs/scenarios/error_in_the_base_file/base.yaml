@@ -1,0 +1,2 @@
+extends: ../../../../scenarios/balancer/workcell.yaml
+cable: {radius: big}

@@ -1,0 +1,1 @@
+extends: scenario.yaml

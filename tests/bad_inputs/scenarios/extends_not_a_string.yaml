@@ -1,0 +1,3 @@
+# extends: a list
+# expect: extends: expected a relative path
+extends: [a.yaml, b.yaml]

@@ -1,0 +1,5 @@
+# gadget: 5
+# expect: gadget
+# expect: a mapping with keys type
+extends: ../../../scenarios/balancer/workcell.yaml
+gadget: 5
