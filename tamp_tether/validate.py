@@ -29,7 +29,6 @@ the cable runs (tool attach point → slider → gadget source). It reports:
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,8 +36,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
-from tamp_tether.errors import ScenarioError
+from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
 from tamp_tether.gadgets.api import GadgetCommand
 from tamp_tether.gadgets.registry import load_gadget
@@ -109,18 +109,13 @@ class Report:
 
 
 def load_plan(path: str | Path) -> dict:
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text())
-    except FileNotFoundError:
-        raise ScenarioError(str(p), "(file)", "an existing plan file", "no such file") from None
-    except json.JSONDecodeError as exc:
-        raise ScenarioError(str(p), "(file)", "a JSON plan file", f"invalid JSON ({exc.msg})"
-                            ) from None
-    if not isinstance(data, dict) or data.get("format") != "tamp-tether-plan/1":
-        raise ScenarioError(str(p), "format", "tamp-tether-plan/1",
-                            repr(data.get("format") if isinstance(data, dict) else data))
-    return data
+    """The plan in the file ``path``, checked: format version, JSON Schema, finite
+    numbers, one value per joint (``tamp_tether.export.plan_reader``).
+
+    Raises:
+        PlanFileError: not a readable, well-formed plan file (names the first bad key).
+    """
+    return read_plan(path)
 
 
 class _Timeline:
@@ -180,6 +175,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
     was_held = False
     on_table = True  # the tool lies on the table (from the start until a lift)
     for t in tl.times():
+        deadline.check(f"the validator at t = {t:.3f} s")
         while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
             if segs[si][1]["kind"] == "lower":
                 on_table = True

@@ -77,8 +77,21 @@ def test_cli_plan_schema_is_the_one_the_file_follows(capsys):
 
 def test_master_only_plan_file_matches_the_schema(tmp_path):
     out = tmp_path / "tms.json"
-    assert main(["solve", str(TASKS["iii"]), "--method", "tms", "--out", str(out)]) == 0
+    # a Δ plan is written in full and exits 1 (only a validated success exits 0)
+    assert main(["solve", str(TASKS["iii"]), "--method", "tms", "--out", str(out)]) == 1
     plan = json.loads(out.read_text())
     jsonschema.validate(plan, PLAN_SCHEMA)
     assert plan["assistant"] is None and plan["status"] == "cable_collision"
     assert all(len(s["cable"]) == 2 for s in plan["samples"])  # the straight cable
+
+
+def test_plan_schema_is_a_valid_draft_2020_12_schema():
+    jsonschema.Draft202012Validator.check_schema(PLAN_SCHEMA)
+
+
+def test_the_written_plan_file_passes_the_plan_reader(plan_iii, tmp_path):
+    from tamp_tether.export.plan_reader import read_plan
+
+    sol, plan = plan_iii
+    path = write_plan(sol, tmp_path / "iii.json", time_plan(sol))
+    assert read_plan(path) == plan

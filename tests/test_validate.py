@@ -129,3 +129,29 @@ def test_every_shipped_task_plan_validates_clean(solutions, task):
     sol = solutions[task]
     report = validate_plan(sol.scenario, plan_to_dict(sol, time_plan(sol)))
     assert report.ok, report.summary(limit=5)
+
+
+def test_validate_refuses_nan_joint_positions_instead_of_passing_them(good, tmp_path, capsys):
+    """NaN compares false with every limit: the reader refuses it, naming the key."""
+    _, plan = good
+    bad = copy.deepcopy(plan)
+    bad["trajectories"]["master"]["points"][7]["positions"][1] = float("nan")
+    path = tmp_path / "nan.json"
+    path.write_text(json.dumps(bad))
+    capsys.readouterr()
+    assert main(["validate", str(TASKS["iii"]), str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.strip() == (
+        f"tamp-tether validate: {path}: trajectories.master.points[7].positions[1]: "
+        "expected a finite number, got NaN")
+
+
+def test_validate_refuses_a_plan_made_for_another_scenario(good, tmp_path, capsys):
+    _, plan = good
+    path = tmp_path / "iii.json"
+    path.write_text(json.dumps(plan))
+    capsys.readouterr()
+    assert main(["validate", str(TASKS["ii"]), str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scenario.content_hash: expected" in err[0]
+    assert "a plan made for scenario 'task_iii', not 'task_ii'" in err[0]

@@ -157,8 +157,10 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
         c = clear.get(smp["index"], math.inf)
         tag = "hit" if smp["index"] in hits or c <= 0 else ("close" if c < CLOSE else "ok")
         T_s = kin.tcp_pose(q, assistant["slider_arm"]) if assistant else None
-        pieces = [(cable[0], cable[1]), (cable[2], cable[-1])] if assistant else \
-            [(cable[0], cable[-1])]
+        # with a slider: attach, slider bottom, slider top, source (a plan file may
+        # hold a straight cable there too: then the one piece)
+        pieces = [(cable[0], cable[1]), (cable[2], cable[-1])] if assistant and len(cable) >= 4 \
+            else [(cable[0], cable[-1])]
         poses = [(path, gdata.oMg[i].homogeneous @ R) for i, path, R in robots]
         poses += [(path, T_tool @ T_rel) for path, T_rel in tool]
         if T_s is not None:
@@ -206,9 +208,10 @@ def _timeline(plan: dict) -> str:
     rows = "".join(f"<tr><td>{b:6.1f}–{e:.1f} s</td><td>{html.escape(d)}</td></tr>"
                    for b, e, d in items)
     m = plan["metrics"]
+    clear = m.get("min_cable_clearance")
     head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
             f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "
-            f"{m.get('min_cable_clearance', 0):.4f} m")
+            + ("-" if clear is None else f"{clear:.4f} m"))
     return ("<div id='tamp-tether-timeline' style='position:fixed;left:8px;bottom:8px;"
             "max-height:35%;overflow:auto;background:rgba(255,255,255,0.8);font:11px "
             "monospace;padding:4px;z-index:10'><b>" + head + "</b><table>" + rows

@@ -1,0 +1,683 @@
+"""Reading a plan file (``tamp-tether validate``, ``view``, and ``solve --html``).
+
+A plan file is accepted when it is UTF-8 JSON text, its ``format`` is
+``tamp-tether-plan/1``, it follows the JSON Schema (``plan_schema.PLAN_SCHEMA``,
+checked with ``jsonschema``), every number in it is finite, and it is consistent
+where a schema cannot say so (one value per joint, times that increase, grasps
+that exist). Anything else raises :class:`~tamp_tether.errors.PlanFileError`
+naming the file, the first bad key as a JSON path
+(``trajectories.master.points[3].positions[2]``) and what was expected.
+
+Speed: plan files are 5-30 MB, most of it a few long arrays of records (the
+trajectory points, the samples, the assistant's steps, the waypoints). Checking
+those value by value with ``jsonschema`` costs seconds, so ``jsonschema`` checks
+the file with a copy of the schema that does not look inside them (BULK), and
+:func:`_check_column` checks their records against the same subschemas one
+column at a time (Python's type of every value, then sums and numpy for the
+numbers).
+"""
+
+from __future__ import annotations
+
+import bisect
+import copy
+import itertools
+import json
+import math
+import operator
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal, NamedTuple
+
+import jsonschema
+import numpy as np
+
+from tamp_tether.errors import NoPlanInFile, PlanFileError
+from tamp_tether.export.plan_schema import FORMAT, NO_PLAN_STATUSES, PLAN_SCHEMA
+from tamp_tether.files import FileProblem, read_bounded
+
+#: Larger files are refused before they are read [bytes] (real plans: 5-30 MB).
+MAX_BYTES = 256 * 2**20
+#: The long arrays of records checked column by column (``*``: every key or item).
+BULK = (("trajectories", "*", "points"), ("samples",), ("assistant", "samples"),
+        ("grasps",), ("actions", "*", "segments"))
+#: Two robots' trajectories share their times up to this [s].
+TIME_TOLERANCE = 1e-9
+#: ``jsonschema`` errors looked at for the first in the file (a file that breaks
+#: the schema in many places need not be listed in full).
+MAX_SCHEMA_ERRORS = 500
+
+_Path = tuple[str | int, ...]
+
+
+class Fault(NamedTuple):
+    """Where a plan breaks the format: JSON path, what was expected, what was found."""
+
+    path: _Path
+    expected: str
+    got: str
+
+
+class _DuplicateKey(Exception):
+    def __init__(self, key: str) -> None:
+        self.key = key
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object; a key given twice is an error (json's default keeps the last)."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set[str] = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise _DuplicateKey(k)
+            seen.add(k)
+    return out
+
+
+def read_plan(path: str | Path) -> dict[str, Any]:
+    """The plan in the file ``path``, checked (see the module's docstring).
+
+    Raises:
+        PlanFileError: not a readable, well-formed plan file.
+    """
+    p = Path(path)
+    file = str(p)
+    try:
+        data = read_bounded(p, MAX_BYTES, "plan file")
+    except FileProblem as exc:
+        raise PlanFileError(file, "(file)", exc.expected, exc.got) from None
+    return parse_plan(data, file)
+
+
+def parse_plan(data: bytes | str, file: str = "plan") -> dict[str, Any]:
+    """The plan in ``data`` (the bytes or the text of a plan file), checked.
+
+    Raises:
+        PlanFileError: not a well-formed plan; ``file`` names it in the message.
+    """
+    plan = _parse_json(data, file)
+    if type(plan) is not dict:
+        raise PlanFileError(file, "(top level)", "a JSON object (a tamp-tether plan)",
+                            show(plan))
+    if "format" not in plan:
+        raise PlanFileError(file, "format", json.dumps(FORMAT), "no such key (not a plan file?)")
+    if plan["format"] != FORMAT:
+        raise PlanFileError(file, "format", json.dumps(FORMAT), show(plan["format"]))
+    fault = first_fault(plan)
+    if fault is not None:
+        raise PlanFileError(file, json_path(fault.path), fault.expected, fault.got)
+    return plan
+
+
+def require_plan(plan: dict[str, Any], file: str = "plan") -> dict[str, Any]:
+    """``plan`` if it holds a plan (any status but ``no_plan`` and ``timeout``).
+
+    Raises:
+        NoPlanInFile: the run that wrote it found no plan, or was stopped.
+    """
+    if plan["status"] in NO_PLAN_STATUSES:
+        raise NoPlanInFile(file, plan["status"], plan["reason"])
+    return plan
+
+
+def first_fault(plan: dict[str, Any]) -> Fault | None:
+    """The first place (in the file's order) where ``plan`` (a parsed JSON object)
+    breaks the format, or None."""
+    skeleton, bulk = _skeleton(plan)
+    faults = [_fault(e) for e in itertools.islice(_VALIDATOR.iter_errors(plan),
+                                                  MAX_SCHEMA_ERRORS)]
+    f = _first_non_finite(skeleton)
+    if f is not None:
+        faults.append(f)
+    for path, values, schema in bulk:
+        c = _check_column(schema, values)
+        if c is not None:
+            index, rel, expected, got = c
+            faults.append(Fault((*path, index, *rel), expected, got))
+    if faults:
+        return min(faults, key=lambda f: _order(plan, f.path))
+    if plan["status"] in NO_PLAN_STATUSES:
+        return None
+    return _consistency_fault(plan)
+
+
+def json_path(path: Sequence[str | int]) -> str:
+    """``("trajectories", "master", "points", 3)`` -> ``trajectories.master.points[3]``."""
+    out = ""
+    for k in path:
+        if isinstance(k, int):
+            out += f"[{k}]"
+        elif re.fullmatch(r"[A-Za-z0-9_+\-]+", k):
+            out += f".{k}" if out else k
+        else:
+            out += f"[{json.dumps(k)}]"
+    return out or "(top level)"
+
+
+def show(v: Any) -> str:
+    """A short rendering of a JSON value for a message (one line, printable)."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        if abs(v) < 10**30:
+            return str(v)
+        digits = f"an integer of {len(str(abs(v)))} digits"
+        return digits if _fits_float(v) else f"{digits} (beyond the range of numbers)"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "NaN"
+        if math.isinf(v):
+            return "Infinity" if v > 0 else "-Infinity"
+        return repr(float(v))  # (a numpy float too)
+    if isinstance(v, str):
+        text = json.dumps(v[:40]) + ("…" if len(v) > 40 else "")
+        return f"the string {text}"
+    if isinstance(v, list):
+        return f"an array of {len(v)} item{'' if len(v) == 1 else 's'}"
+    if isinstance(v, dict):
+        if not v:
+            return "an empty object"
+        keys = ", ".join(json_path((k,)) for k in itertools.islice(v, 4))
+        return f"an object (keys {keys}{', …' if len(v) > 4 else ''})"
+    return type(v).__name__
+
+
+# --- JSON text ---------------------------------------------------------------------
+
+
+def _parse_json(data: bytes | str, file: str) -> Any:
+    if isinstance(data, bytes):
+        if not data or data.isspace():
+            raise PlanFileError(file, "(file)", "a JSON plan file", "an empty file")
+        if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+            raise PlanFileError(file, "(file)", "a JSON plan file (UTF-8 text)",
+                                "UTF-16 or UTF-32 text")
+        if b"\x00" in data[:8192]:
+            raise PlanFileError(file, "(file)", "a JSON plan file (UTF-8 text)",
+                                "binary data (NUL bytes)")
+        try:
+            text = data.decode("utf-8-sig")  # a byte-order mark is harmless
+        except UnicodeDecodeError as exc:
+            raise PlanFileError(file, "(file)", "a JSON plan file (UTF-8 text)",
+                                f"bytes that are not UTF-8 (0x{data[exc.start]:02x} at byte "
+                                f"{exc.start})") from None
+    else:
+        text = data
+    if not text or text.isspace():
+        raise PlanFileError(file, "(file)", "a JSON plan file", "an empty file")
+    try:
+        # NaN and Infinity literals are read as floats here and refused by the
+        # finiteness check, which names their key
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys)
+    except _DuplicateKey as exc:
+        raise PlanFileError(file, exc.key, "each key once in an object",
+                            f"{exc.key!r} twice") from None
+    except json.JSONDecodeError as exc:
+        where = f"{exc.msg}{'' if exc.msg.endswith(' at') else ' at'} line {exc.lineno} " \
+                f"column {exc.colno}"
+        if exc.pos >= len(text.rstrip()) or exc.msg.startswith("Unterminated string"):
+            got = f"a text that ends early, a truncated file? ({where})"
+        else:
+            got = f"invalid JSON ({where})"
+        raise PlanFileError(file, "(file)", "a JSON plan file", got) from None
+    except RecursionError:
+        raise PlanFileError(file, "(file)", "a JSON plan file",
+                            "arrays or objects nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise PlanFileError(file, "(file)", "a JSON plan file",
+                            f"invalid JSON ({str(exc).split(':')[0]})") from None
+
+
+# --- the schema on the file without its long arrays --------------------------------
+
+
+def _fits_float(v: int) -> bool:
+    """An integer that a float can hold (numpy and the validator compute in floats)."""
+    try:
+        float(v)
+    except OverflowError:
+        return False
+    return True
+
+
+def _is_number(checker: Any, v: Any) -> bool:
+    return (type(v) is float and math.isfinite(v)) or (type(v) is int and _fits_float(v))
+
+
+def _is_integer(checker: Any, v: Any) -> bool:
+    return type(v) is int
+
+
+# numbers are finite; an integer is written as one (3, not 3.0), as _check_column has it
+_Validator = jsonschema.validators.extend(
+    jsonschema.Draft202012Validator,
+    type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many(
+        {"number": _is_number, "integer": _is_integer}))
+
+
+def _schema_at(path: Sequence[str | int], root: dict[str, Any] = PLAN_SCHEMA
+               ) -> dict[str, Any] | None:
+    """The subschema of ``root`` that applies at ``path`` (properties, items and
+    additionalProperties only; ``*``: any key or item), or None."""
+    s: Any = root
+    for k in path:
+        if not isinstance(s, dict):
+            return None
+        if isinstance(k, int) or (k == "*" and "items" in s):
+            s = s.get("items")
+        elif k in s.get("properties", {}):
+            s = s["properties"][k]
+        else:
+            s = s.get("additionalProperties")
+    return s if isinstance(s, dict) else None
+
+
+def _bulk_items(pattern: tuple[str, ...]) -> dict[str, Any]:
+    schema = _schema_at(pattern)
+    if schema is None or "items" not in schema:
+        raise TypeError(f"plan schema: no array of records at {'.'.join(pattern)}")
+    return schema["items"]
+
+
+def _shallow_schema() -> dict[str, Any]:
+    """PLAN_SCHEMA that does not look inside the BULK arrays (their type and length
+    it still checks)."""
+    out = copy.deepcopy(PLAN_SCHEMA)
+    for pattern in BULK:
+        del _schema_at(pattern, out)["items"]  # type: ignore[index]
+    return out
+
+
+_VALIDATOR = _Validator(_shallow_schema())
+
+
+def _skeleton(plan: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[_Path, list, dict]]]:
+    """``plan`` without the records of its BULK arrays (copies along the way:
+    ``plan`` is not changed), and those arrays with their item schemas."""
+    bulk: list[tuple[_Path, list, dict]] = []
+
+    def trim(node: Any, pattern: tuple[str, ...], path: _Path, item: dict) -> Any:
+        if not pattern:
+            if type(node) is list:
+                bulk.append((path, node, item))
+                return []
+            return node
+        key, rest = pattern[0], pattern[1:]
+        if key == "*":
+            if type(node) is dict:
+                return {k: trim(v, rest, (*path, k), item) for k, v in node.items()}
+            if type(node) is list:
+                return [trim(v, rest, (*path, i), item) for i, v in enumerate(node)]
+            return node
+        if type(node) is dict and key in node:
+            return {**node, key: trim(node[key], rest, (*path, key), item)}
+        return node
+
+    skeleton: Any = plan
+    for pattern in BULK:
+        skeleton = trim(skeleton, pattern, (), _bulk_items(pattern))
+    return skeleton, bulk
+
+
+def _fault(err: jsonschema.ValidationError) -> Fault:
+    path: _Path = tuple(err.absolute_path)
+    v, value, inst, schema = err.validator, err.validator_value, err.instance, err.schema
+    if v == "required":
+        key = next(k for k in value if k not in inst)
+        sub = schema.get("properties", {}).get(key) or _schema_at((*path, key)) or {}
+        return Fault((*path, key), describe(sub), "nothing (the key is missing)")
+    if v == "additionalProperties":
+        known = list(schema.get("properties", {}))
+        key = next(k for k in inst if k not in known)
+        names = ", ".join(known[:12]) + (", …" if len(known) > 12 else "")
+        return Fault((*path, key), f"only the keys {names}", "an unknown key")
+    if v in ("minItems", "maxItems"):
+        n = "at least" if v == "minItems" else "at most"
+        return Fault(path, schema.get("description") or f"an array of {n} {value} items",
+                     show(inst))
+    if v == "uniqueItems":
+        seen = []
+        for k, x in enumerate(inst):
+            if x in seen:
+                return Fault((*path, k), f"{describe(schema)} (this one repeats item "
+                             f"{seen.index(x)})", show(x))
+            seen.append(x)
+    if v == "minProperties":
+        return Fault(path, describe(schema), show(inst))
+    return Fault(path, describe(schema), show(inst))
+
+
+def describe(schema: dict[str, Any]) -> str:
+    """What a value of ``schema`` looks like, in words."""
+    if "description" in schema:
+        return schema["description"]
+    if "const" in schema:
+        return json.dumps(schema["const"])
+    if "enum" in schema:
+        return "one of " + ", ".join(json.dumps(x) for x in schema["enum"])
+    words = {"number": "a finite number", "integer": "an integer", "string": "a string",
+             "boolean": "true or false", "null": "null", "array": "an array",
+             "object": "an object"}
+    types = schema.get("type")
+    if types is None:
+        return "a valid value"
+    text = " or ".join(words[t] for t in ([types] if isinstance(types, str) else types))
+    for key, op in (("minimum", "≥"), ("exclusiveMinimum", ">"), ("maximum", "≤")):
+        if key in schema:
+            text += f" {op} {schema[key]}"
+    return text
+
+
+def _first_non_finite(node: Any) -> Fault | None:
+    """The first number (in the file's order) that is NaN, infinite or too large."""
+    stack: list[tuple[_Path, Any]] = [((), node)]
+    while stack:
+        path, x = stack.pop()
+        t = type(x)
+        if t is dict:
+            stack.extend(((*path, k), v) for k, v in reversed(x.items()))
+        elif t is list:
+            stack.extend(((*path, i), v) for i, v in reversed(list(enumerate(x))))
+        elif (t is float and not math.isfinite(x)) or (t is int and not _fits_float(x)):
+            return Fault(path, "a finite number", show(x))
+    return None
+
+
+def _order(doc: Any, path: _Path) -> tuple[int, ...]:
+    """Where ``path`` is in the file: the position of each key or item on the way
+    (a missing key comes after its object's keys)."""
+    out = []
+    node = doc
+    for k in path:
+        if type(node) is dict:
+            keys = list(node)
+            out.append(keys.index(k) if k in node else len(keys))
+            node = node.get(k)  # type: ignore[arg-type]
+        elif type(node) is list and isinstance(k, int):
+            out.append(k)
+            node = node[k] if k < len(node) else None
+        else:
+            out.append(0)
+            node = None
+    return tuple(out)
+
+
+# --- long arrays of records, a column at a time -------------------------------------
+
+_PY_TYPES: dict[str, tuple[type, ...]] = {
+    "number": (int, float), "integer": (int,), "string": (str,), "boolean": (bool,),
+    "null": (type(None),), "array": (list,), "object": (dict,)}
+_RANGE_KEYWORDS = {"minimum", "exclusiveMinimum", "maximum"}
+_COLUMN_KEYWORDS = {"type", "properties", "required", "additionalProperties", "items",
+                    "minItems", "maxItems", "minimum", "exclusiveMinimum", "maximum",
+                    "minLength", "enum", "description"}
+
+#: A failure in a column: (index of the value, path inside it, expected, got).
+_ColumnFault = tuple[int, _Path, str, str]
+
+
+def _check_column(schema: dict[str, Any], values: list) -> _ColumnFault | None:
+    """The first of ``values`` (in order; inside it, the first place in the file's
+    order) that breaks ``schema``, or None. ``schema`` uses only _COLUMN_KEYWORDS
+    and states its type; an object's properties are all required."""
+    own: _ColumnFault | None = None
+    kind = schema["type"]
+    allowed = _PY_TYPES[kind]
+    if not set(map(type, values)) <= set(allowed):
+        i = next(i for i, v in enumerate(values) if type(v) not in allowed)
+        own = (i, (), describe(schema), show(values[i]))
+        values = values[:i]
+    if kind in ("number", "integer"):
+        bad = _first_bad_number(schema, values)
+        if bad is not None:
+            return (bad, (), describe(schema), show(values[bad]))
+    elif kind == "string":
+        for i, v in enumerate(values):
+            if len(v) < schema.get("minLength", 0) or ("enum" in schema and v not in schema[
+                    "enum"]):
+                return (i, (), describe(schema), show(v))
+    elif kind == "array":
+        return _check_arrays(schema, values) or own
+    elif kind == "object":
+        return _check_objects(schema, values) or own
+    return own
+
+
+def _first_bad_number(schema: dict[str, Any], values: list) -> int | None:
+    """The index of the first of ``values`` (ints and floats) that is not finite or
+    out of the schema's range, or None."""
+    try:  # the common case, quickly: a finite sum means finite numbers
+        if math.isfinite(sum(values)) and _in_range(schema, values):
+            return None
+        a = np.asarray(values, dtype=float)
+    except OverflowError:  # an integer beyond float range (or a sum beyond it)
+        big = [i for i, v in enumerate(values) if not _fits_float(v)]
+        if big:
+            return big[0]
+        a = np.asarray(values, dtype=float)
+    return _first_bad_in(schema, a)
+
+
+def _in_range(schema: dict[str, Any], values: list) -> bool:
+    if not values or not _RANGE_KEYWORDS & schema.keys():
+        return True
+    lo, hi = min(values), max(values)
+    return (lo >= schema.get("minimum", -math.inf) and hi <= schema.get("maximum", math.inf)
+            and lo > schema.get("exclusiveMinimum", -math.inf))
+
+
+def _first_bad_in(schema: dict[str, Any], a: np.ndarray) -> int | None:
+    bad = ~np.isfinite(a)
+    if "minimum" in schema:
+        bad |= a < schema["minimum"]
+    if "exclusiveMinimum" in schema:
+        bad |= a <= schema["exclusiveMinimum"]
+    if "maximum" in schema:
+        bad |= a > schema["maximum"]
+    if "enum" in schema:
+        bad |= ~np.isin(a, schema["enum"])
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+def _check_arrays(schema: dict[str, Any], values: list[list]) -> _ColumnFault | None:
+    own: _ColumnFault | None = None
+    lens = list(map(len, values))
+    lo, hi = schema.get("minItems", 0), schema.get("maxItems", math.inf)
+    if lens and (min(lens) < lo or max(lens) > hi):
+        i = next(i for i, n in enumerate(lens) if not lo <= n <= hi)
+        own = (i, (), describe(schema) if "description" in schema else
+               f"an array of {lo} to {hi} items", show(values[i]))
+        values, lens = values[:i], lens[:i]
+    inner = _check_numbers_2d(schema["items"], values, lens)
+    if inner is False:  # not rows of numbers of one length: item by item
+        flat = list(itertools.chain.from_iterable(values))
+        inner = _check_column(schema["items"], flat) if flat else None
+    if inner is None:
+        return own
+    k, rel, expected, got = inner
+    ends = list(itertools.accumulate(lens))
+    j = bisect.bisect_right(ends, k)  # the value that holds flat item k
+    return (j, (k - (ends[j - 1] if j else 0), *rel), expected, got)
+
+
+def _check_numbers_2d(item: dict[str, Any], rows: list[list], lens: list[int]
+                      ) -> _ColumnFault | Literal[False] | None:
+    """Rows of numbers of one length without a range (positions, waypoints, poses),
+    checked at once; False when that does not apply (then item by item)."""
+    if item["type"] not in ("number", "integer") or not lens or min(lens) != max(lens):
+        return False
+    allowed = _PY_TYPES[item["type"]]
+    if not set(map(type, itertools.chain.from_iterable(rows))) <= set(allowed):
+        return False
+    if _RANGE_KEYWORDS & item.keys():
+        return False
+    try:  # the common case, quickly: a finite sum means finite numbers
+        if math.isfinite(sum(map(sum, rows))):
+            return None
+        a = np.asarray(rows, dtype=float)
+    except OverflowError:
+        return False
+    k = _first_bad_in(item, a.ravel())
+    if k is None:
+        return None
+    v = rows[k // lens[0]][k % lens[0]]
+    return (k, (), describe(item), show(v))
+
+
+def _check_objects(schema: dict[str, Any], values: list[dict]) -> _ColumnFault | None:
+    props: dict[str, dict] = schema["properties"]
+    keys = set(props)
+    own: _ColumnFault | None = None
+    if not all(map(operator.eq, map(dict.keys, values), itertools.repeat(keys))):
+        i = next(i for i, v in enumerate(values) if v.keys() != keys)
+        missing = [k for k in props if k not in values[i]]
+        if missing:
+            own = (i, (missing[0],), describe(props[missing[0]]), "nothing (the key is missing)")
+        else:
+            extra = next(k for k in values[i] if k not in keys)
+            own = (i, (extra,), f"only the keys {', '.join(props)}", "an unknown key")
+        values = values[:i]
+    best: tuple[tuple[int, int], _ColumnFault] | None = None
+    for name, sub in props.items():
+        c = _check_column(sub, list(map(operator.itemgetter(name), values)))
+        if c is not None:
+            j, rel, expected, got = c
+            rank = (j, list(values[j]).index(name))
+            if best is None or rank < best[0]:
+                best = (rank, (j, (name, *rel), expected, got))
+    return best[1] if best is not None else own
+
+
+def _assert_column_schema(schema: dict[str, Any], where: str) -> None:
+    """BULK item schemas must be ones _check_column knows how to check."""
+    unknown = set(schema) - _COLUMN_KEYWORDS
+    if unknown or not isinstance(schema.get("type"), str):
+        raise TypeError(f"plan schema at {where}: {sorted(unknown) or 'not one type'} is not "
+                        "checked column by column")
+    if "items" in schema:
+        _assert_column_schema(schema["items"], where + "[]")
+    if "properties" in schema:
+        if set(schema.get("required", ())) != set(schema["properties"]) or schema.get(
+                "additionalProperties", True) is not False:
+            raise TypeError(f"plan schema at {where}: a record's keys must all be required")
+        for k, sub in schema["properties"].items():
+            _assert_column_schema(sub, f"{where}.{k}")
+
+
+for _pattern in BULK:
+    _assert_column_schema(_bulk_items(_pattern), ".".join(_pattern))
+
+
+# --- what a schema cannot say -------------------------------------------------------
+
+
+def _consistency_fault(plan: dict[str, Any]) -> Fault | None:
+    """The first place where a (schema-valid) plan contradicts itself, or None."""
+    names = plan["joint_names"]
+    known = set(names)
+    if len(plan["q_start"]) != len(names):
+        return Fault(("q_start",), f"{len(names)} numbers (one per joint_names)",
+                     show(plan["q_start"]))
+    grasps: set[int] = set()
+    for k, g in enumerate(plan["grasps"]):
+        if g["index"] in grasps:
+            return Fault(("grasps", k, "index"), "an index no other grasp has", show(g["index"]))
+        grasps.add(g["index"])
+    for i, a in enumerate(plan["actions"]):
+        if a["index"] != i:
+            return Fault(("actions", i, "index"), f"{i} (its place in actions)", show(a["index"]))
+        if "grasp" in a and a["grasp"] not in grasps:
+            return Fault(("actions", i, "grasp"), "the index of one of grasps", show(a["grasp"]))
+        if a["end_time"] < a["start_time"]:
+            return Fault(("actions", i, "end_time"), f"a time ≥ its start_time "
+                         f"({a['start_time']} s)", show(a["end_time"]))
+        for j, s in enumerate(a["segments"]):
+            at = ("actions", i, "segments", j)
+            f = _joints_fault(s["joints"], known, (*at, "joints"))
+            if f is None:
+                f = _lengths_fault([s["waypoints"]], ("waypoints",), len(s["joints"]),
+                                   "segment's joints", at)
+            if f is not None:
+                return f
+    if not any(a["segments"] for a in plan["actions"]):
+        return Fault(("actions",), "actions with segments (the robots' moves)",
+                     "no segment at all")
+    assistant = plan["assistant"]
+    if assistant is not None:
+        f = _joints_fault(assistant["joints"], known, ("assistant", "joints"))
+        if f is None:
+            f = _lengths_fault([[s["q"] for s in assistant["samples"]]], ("q",),
+                               len(assistant["joints"]), "assistant.joints",
+                               ("assistant", "samples"), per_item=True)
+        if f is not None:
+            return f
+    return _trajectory_fault(plan["trajectories"], known)
+
+
+def _joints_fault(joints: list[str], known: set[str], at: _Path) -> Fault | None:
+    for k, n in enumerate(joints):
+        if n not in known:
+            return Fault((*at, k), "a joint of joint_names", show(n))
+    return None
+
+
+def _lengths_fault(columns: list[list], keys: tuple[str, ...], n: int, whose: str,
+                   at: _Path, per_item: bool = False) -> Fault | None:
+    """The first array of ``columns[c]`` whose length is not ``n``. Without
+    ``per_item``, ``columns[c]`` is the array of rows ``at.keys[c]``; with it, the
+    rows are ``at[k].keys[c]``."""
+    first: tuple[int, int] | None = None
+    for c, rows in enumerate(columns):
+        if set(map(len, rows)) - {n}:
+            k = next(k for k, r in enumerate(rows) if len(r) != n)
+            if first is None or k < first[0]:
+                first = (k, c)
+    if first is None:
+        return None
+    k, c = first
+    path = (*at, k, keys[c]) if per_item else (*at, keys[c], k)
+    row = columns[c][k]
+    return Fault(path, f"{n} numbers (one per {whose})", show(row))
+
+
+def _trajectory_fault(trajectories: dict[str, Any], known: set[str]) -> Fault | None:
+    ref: tuple[str, np.ndarray] | None = None
+    for robot, tr in trajectories.items():
+        at = ("trajectories", robot)
+        for k, n in enumerate(tr["joint_names"]):
+            if f"{robot}/{n}" not in known:
+                return Fault((*at, "joint_names", k), f"a joint of {json.dumps(robot)} in "
+                             "joint_names (without the robot's prefix)", show(n))
+        points = tr["points"]
+        f = _lengths_fault([[p[key] for p in points] for key in
+                            ("positions", "velocities", "accelerations")],
+                           ("positions", "velocities", "accelerations"),
+                           len(tr["joint_names"]), f"{json_path(at)}.joint_names",
+                           (*at, "points"), per_item=True)
+        if f is not None:
+            return f
+        t = np.array([p["time_from_start"] for p in points])
+        back = np.flatnonzero(np.diff(t) <= 0)
+        if len(back):
+            k = int(back[0]) + 1
+            return Fault((*at, "points", k, "time_from_start"),
+                         f"a time after the previous point's ({t[k - 1]} s)", show(t[k]))
+        if ref is None:
+            ref = (robot, t)
+            continue
+        other, t_ref = ref
+        if len(t) != len(t_ref):
+            return Fault((*at, "points"), f"{len(t_ref)} points (as many as "
+                         f"trajectories.{other}.points: the robots share one clock)",
+                         show(points))
+        off = np.flatnonzero(np.abs(t - t_ref) > TIME_TOLERANCE)
+        if len(off):
+            k = int(off[0])
+            return Fault((*at, "points", k, "time_from_start"),
+                         f"{t_ref[k]} s (the time of trajectories.{other}.points[{k}]: the "
+                         "robots share one clock)", show(float(t[k])))
+    return None
