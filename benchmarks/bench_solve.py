@@ -1,8 +1,8 @@
 """Planning time per benchmark task (median of N runs) of one method.
 
 Run: .venv/bin/python benchmarks/bench_solve.py [--method tms+ams] [--runs 5]
-Each run is a fresh process (OMPL can be seeded once per process) with seed =
-run index; the grasp cache is warm after the first run of the first task.
+Each run is a fresh process (`tamp-tether solve`) with seed = run index; the
+grasp cache is warm after the first run of the first task.
 Prints figures (a failed run is counted and its message shown); asserts nothing.
 """
 
@@ -30,9 +30,10 @@ def run(task: str, method: str, seed: int, out: Path) -> dict:
     r = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve",
                         str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", method,
                         "--seed", str(seed), "--out", str(out)], capture_output=True, text=True)
-    if r.returncode != 0:
+    plan = json.loads(out.read_text()) if out.exists() else {}
+    if "metrics" not in plan:  # no plan (a Δ plan of tms exits 1 but is a plan)
         return {"error": r.stderr.strip().splitlines()[-1] if r.stderr else f"exit {r.returncode}"}
-    return json.loads(out.read_text())
+    return plan
 
 
 def main() -> None:
@@ -55,7 +56,7 @@ def main() -> None:
                     print(f"{task:5} seed {s} failed: {r['error'][:300]}")
             if not ok:
                 continue
-            times = [r["metrics"]["planning_time"] for r in ok]
+            times = [r["run"]["planning_time"] for r in ok]
             total = statistics.median(sum(t.values()) for t in times)
             per = [statistics.median(t[p] for t in times) for p in phases]
             ho = statistics.median(r["metrics"]["handovers"] for r in ok)

@@ -1,9 +1,10 @@
 """The paper's benchmark (Table I): every method on every task, N runs each.
 
-Each run is its own process (OMPL is seeded once per process; a run that hangs
-is killed at the time-out and recorded as such), seeded with run index r
-(seeds 0 .. N-1), and does what `tamp-tether solve` does: plan, time, write
-the plan file, validate it. A run counts as
+Each run is its own process (a run that hangs is killed at the time-out and
+recorded as such), seeded with run index r (seeds 0 .. N-1), and does what
+`tamp-tether solve` does (:func:`tamp_tether.job.run_job`): plan, time,
+validate, write the plan file. The plan does not depend on the process it runs
+in, the load of the machine or the number of parallel jobs. A run counts as
 
 - ○ ``success``: a plan that keeps the cable clear and passes the validator;
 - Δ ``cable_collision``: a plan whose cable collides or that places the tool
@@ -28,6 +29,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import multiprocessing as mp
 import os
 import platform
@@ -89,37 +91,27 @@ def task_id(scenario: str) -> str:
 
 
 def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None:
-    """Runs in the child process: plan, time, write, validate; sends a dict back."""
+    """Runs in the child process: the job `tamp-tether solve` runs (plan, time,
+    validate, write); sends a dict back."""
     out: dict = {}
     try:
-        from tamp_tether.errors import PlanningFailed
-        from tamp_tether.export.planfile import no_plan_dict, write_json, write_plan
+        from tamp_tether.job import run_job
         from tamp_tether.scenario import load_scenario
-        from tamp_tether.solve import SolveOptions, solve
-        from tamp_tether.timing.schedule import time_plan
-        from tamp_tether.validate import load_plan, validate_plan
+        from tamp_tether.solve import SolveOptions
 
         sc = load_scenario(scenario)
-        t0 = time.perf_counter()
-        try:
-            sol = solve(sc, SolveOptions(method=method, seed=seed))
-        except PlanningFailed as exc:
-            write_json(no_plan_dict(sc, method, seed, str(exc), time.perf_counter() - t0),
-                       plan_path)
-            conn.send({"status": "no_plan", "reason": str(exc), "plan_file": plan_path})
-            return
-        out["planning_time"] = sum(sol.timings.values())
-        write_plan(sol, plan_path, time_plan(sol))
-        report = validate_plan(sc, load_plan(plan_path), plan_path)
-        out.update(handovers=sol.n_handovers, regrasps=sol.n_regrasps, holds=sol.n_holds,
-                   min_clearance=sol.cable.min_clearance, violations=len(report.violations),
-                   plan_file=plan_path, status=sol.status)
-        if sol.status == "success" and not report.ok:
-            cable_only = all("cable" in f"{v.what} {v.detail}" for v in report.violations)
-            out["status"] = "cable_collision" if cable_only else "invalid"
-            out["reason"] = str(report.violations[0])
-        elif sol.status != "success":
-            out["reason"] = sol.cable.summary()
+        job = run_job(sc, plan_path, SolveOptions(method=method, seed=seed))
+        out.update(status=job.status, reason=job.reason, plan_file=str(job.path))
+        sol, report = job.solution, job.report
+        if sol is not None and report is not None:
+            out.update(planning_time=job.planning_time, handovers=sol.n_handovers,
+                       regrasps=sol.n_regrasps, holds=sol.n_holds,
+                       min_clearance=sol.cable.min_clearance
+                       if math.isfinite(sol.cable.min_clearance) else None,
+                       violations=len(report.violations))
+            if job.status == "invalid" and all("cable" in f"{v.what} {v.detail}"
+                                               for v in report.violations):
+                out["status"] = "cable_collision"  # a claimed success, rejected for the cable
         conn.send(out)
     except BaseException as exc:  # a crash of the run is a result, not the bench's end
         conn.send({"status": "crash", "reason": f"{type(exc).__name__}: {exc}",

@@ -12,50 +12,115 @@ import json
 import logging
 import os
 import sys
-import time
 from collections.abc import Callable, Sequence
 
 from tamp_tether import __version__
 from tamp_tether.errors import BadArgument, TampTetherError
+from tamp_tether.scenario.schema import METHODS as METHOD_NAMES  # light: no planner import
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+SEED_LIMIT = 2**32  # OMPL's and numpy's seeds: 0 <= seed < 2^32
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose usage errors are one line and exit 2, like every bad input."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
+def _seed(text: str) -> int:
+    """``--seed``: an integer 0 <= seed < 2^32."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value < SEED_LIMIT:
+        raise argparse.ArgumentTypeError(f"expected an integer 0 <= seed < 2^32, "
+                                         f"got {text[:40]!r}")
+    return value
+
+
+def _count(text: str) -> int:
+    """An integer >= 0 (``--max-lines``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text[:40]!r}")
+    return value
+
+
+def _check_output_path(option: str, path: str | None, *, folder: bool = False) -> None:
+    """Fail at once, before any work, when ``path`` (a file to write, or with
+    ``folder`` a folder to write into, made if missing) cannot be written: a folder
+    given for a file, a missing folder, one this user may not write. Tries to create
+    (and removes) a hidden file there: the only test that works for every cause."""
+    import tempfile
+    from pathlib import Path
+
+    if path is None:
+        return
+    p = Path(path)
+    try:
+        if folder:
+            if p.exists() and not p.is_dir():
+                raise BadArgument(option, "a folder to write into", f"the file {path}")
+            where = p
+            while not where.exists() and where != where.parent:  # made when written
+                where = where.parent
+        else:
+            if p.is_dir():
+                raise BadArgument(option, "a file to write, not a folder", path)
+            where = p.parent
+            if not where.is_dir():
+                raise BadArgument(option, "a file in an existing folder",
+                                  f"{path} (no folder {where})")
+            if p.exists() and not os.access(p, os.W_OK):
+                raise BadArgument(option, "a file this user may write", f"{path} (read-only)")
+        fd, probe = tempfile.mkstemp(dir=where, prefix=".tamp-tether-write-test-")
+        os.close(fd)
+        os.unlink(probe)
+    except (OSError, ValueError) as exc:
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise BadArgument(option, "a path this user may write", f"{path} ({why})") from None
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from tamp_tether.check import check_scenario, format_report
+    from tamp_tether.check import CheckOptions, check_scenario, format_report
     from tamp_tether.scenario import load_scenario
     from tamp_tether.world import build_world
 
     scenario = load_scenario(args.scenario)
-    report = check_scenario(build_world(scenario))
+    report = check_scenario(build_world(scenario), CheckOptions(method=args.method))
     print(format_report(report))
     return EXIT_OK if report.ok else EXIT_INFEASIBLE
 
 
 def _cmd_solve(args: argparse.Namespace) -> int:
-    from tamp_tether.errors import PlanningFailed
-    from tamp_tether.export.planfile import no_plan_dict, write_json, write_plan
+    from tamp_tether.deadline import time_cap
+    from tamp_tether.job import run_job
     from tamp_tether.scenario import load_scenario
-    from tamp_tether.solve import SolveOptions, solve
-    from tamp_tether.timing.schedule import time_plan
-    from tamp_tether.validate import load_plan, validate_plan
+    from tamp_tether.solve import SolveOptions
 
-    scenario = load_scenario(args.scenario)
-    out_path = args.out or f"{scenario.name}.plan.json"
-    t0 = time.perf_counter()
-    try:
-        sol = solve(scenario, SolveOptions(method=args.method, seed=args.seed))
-    except PlanningFailed as exc:
-        method = args.method or scenario.planner.method
-        seed = scenario.planner.seed if args.seed is None else args.seed
-        written = write_json(no_plan_dict(scenario, method, seed, str(exc),
-                                          time.perf_counter() - t0), out_path)
-        print(f"tamp-tether solve: {exc} (status no_plan written to {written})",
+    _check_output_path("--out", args.out)  # bad output paths: before any planning
+    _check_output_path("--out (none given: the current folder)", None if args.out else ".",
+                       folder=True)
+    _check_output_path("--html", args.html)
+    if args.timeout is not None and not 0 < args.timeout < float("inf"):
+        raise BadArgument("--timeout", "a positive number of seconds", str(args.timeout))
+    with time_cap(args.timeout):  # from the command's start: loading the world counts
+        scenario = load_scenario(args.scenario)
+        out_path = args.out or f"{scenario.name}.plan.json"
+        job = run_job(scenario, out_path, SolveOptions(method=args.method, seed=args.seed),
+                      args.timeout)
+    if job.solution is None or job.report is None:  # no plan, or stopped by the cap
+        print(f"tamp-tether solve: {job.reason} (status {job.status} written to {job.path})",
               file=sys.stderr)
         return EXIT_INFEASIBLE
-    timed = time_plan(sol)
-    out = write_plan(sol, out_path, timed)
-    report = validate_plan(scenario, load_plan(out), str(out))
+    sol, timed, report, out = job.solution, job.timed, job.report, job.path
+    assert timed is not None
     t = sol.timings
     print(f"scenario: {scenario.source} (method {sol.method}, seed {sol.seed})")
     print(f"plan: {len(sol.actions)} actions, {sol.n_handovers} handovers, "
@@ -63,7 +128,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     for i, a in enumerate(sol.actions):
         print(f"  {i:2d} {a.describe()}")
     print("planning time: " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
-          + f" (total {sum(t.values()):.2f} s)")
+          + f" (total {sum(t.values()):.2f} s; whole job {job.wall_time:.2f} s)")
     extra = timed.duration - timed.master_only
     if sol.assistant is None or sol.assistant.grasp.arm.startswith("master."):  # one robot
         print(f"execution: {timed.duration:.1f} s, {timed.moves} rest-to-rest moves")
@@ -92,26 +157,28 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"validation: {len(report.violations)} violations; first ones:")
         for line in report.summary(limit=5):
             print("  " + line)
-    if sol.status == "success" and not report.ok:
+    if job.status == "invalid":
         print(f"status: invalid (the planner claimed success, the re-check above rejects "
               f"the plan); plan written to {out}")
     else:
-        print(f"status: {sol.status}; plan written to {out}")
+        print(f"status: {job.status}; plan written to {out}")
     if args.html:
+        from tamp_tether.validate import load_plan
         from tamp_tether.viewer.replay import write_replay
 
         page = write_replay(scenario, load_plan(out), args.html)
         print(f"replay written to {page} (open it in a browser: file://{page.resolve()})")
-    # a plan that claims success but fails the independent re-check is not one
-    return EXIT_INFEASIBLE if sol.status == "success" and not report.ok else EXIT_OK
+    # only a validated plan with a clear cable is a success; a Δ plan is written, exit 1
+    return EXIT_OK if job.ok else EXIT_INFEASIBLE
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from tamp_tether.scenario import load_scenario
+    from tamp_tether.export.plan_reader import require_plan
     from tamp_tether.validate import load_plan, validate_plan
 
-    scenario = load_scenario(args.scenario)
-    report = validate_plan(scenario, load_plan(args.plan), args.plan)
+    plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
+    scenario = _plan_scenario(plan, args.scenario, args.plan)
+    report = validate_plan(scenario, plan, args.plan)
     if report.ok:
         print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "
               "no violation")
@@ -123,24 +190,37 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _plan_scenario(plan: dict, scenario_arg: str | None, plan_file: str):
-    """The scenario a plan was made for: ``--scenario`` or the file the plan names;
-    its content must be the one the plan records."""
-    from tamp_tether.errors import ScenarioError
+    """The scenario a plan was made for: ``scenario_arg`` (``validate``'s SCENARIO,
+    ``view --scenario``) or the file the plan names. Its content must be the one the
+    plan records: a plan made for another scenario, or for an earlier version of
+    this one, is refused (PlanFileError, exit 2)."""
+    from tamp_tether.errors import PlanFileError
     from tamp_tether.scenario import load_scenario
 
-    scenario = load_scenario(scenario_arg or plan["scenario"]["file"])
-    if scenario.content_hash != plan["scenario"]["content_hash"]:
-        raise ScenarioError(plan_file, "scenario.content_hash",
-                            f"the content of {scenario.source} when the plan was made",
-                            "a scenario that has changed since")
+    recorded = plan["scenario"]
+    if scenario_arg is None and "file" not in recorded:
+        raise PlanFileError(plan_file, "scenario.file", "the scenario file the plan was made "
+                            "for (or give --scenario)", "nothing (the key is missing)")
+    scenario = load_scenario(scenario_arg or recorded["file"])
+    if scenario.content_hash != recorded["content_hash"]:
+        if recorded["name"] != scenario.name:
+            why = f"a plan made for scenario {recorded['name']!r}, not {scenario.name!r}"
+        else:
+            why = f"a plan made for an earlier content of {scenario.name!r}"
+        raise PlanFileError(plan_file, "scenario.content_hash",
+                            f"{scenario.content_hash[:16]}… (the content of {scenario.source})",
+                            f"{recorded['content_hash'][:16]}…: {why}")
     return scenario
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
+    from tamp_tether.export.plan_reader import require_plan
     from tamp_tether.validate import load_plan
     from tamp_tether.viewer.replay import write_replay
 
-    plan = load_plan(args.plan)
+    _check_output_path("--html", args.html)
+    _check_output_path("--png", args.png)
+    plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
     if not args.html and not args.png:
         print("tamp-tether view: nothing to write: give --html FILE and/or --png FILE",
@@ -153,6 +233,9 @@ def _cmd_view(args: argparse.Namespace) -> int:
         from tamp_tether.viewer.keyframes import write_keyframes
 
         print(f"keyframes written to {write_keyframes(scenario, plan, args.png)}")
+    if plan["status"] == "invalid":  # drawn all the same, for a look at what is wrong
+        print(f"note: {args.plan} has status invalid: the re-check rejected this plan "
+              f"(first: {plan['violations'][0]})")
     return EXIT_OK
 
 
@@ -160,18 +243,26 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tamp_tether import bench
-    from tamp_tether.solve import IMPLEMENTED_METHODS
+    from tamp_tether.scenario.paths import find_scenario, shipped_scenarios
 
+    if args.methods is not None and not args.methods.replace(",", "").strip():
+        raise BadArgument("--methods", f"a comma-separated list of methods among "
+                          f"{', '.join(METHOD_NAMES)}", repr(args.methods))
+    _check_output_path("--out", args.out, folder=True)
+    # shipped scenarios by name from any folder (the runs get absolute paths)
+    args.scenarios = [str(find_scenario(s)) for s in args.scenarios] or [
+        str(shipped_scenarios() / "balancer" / f"task_{t}.yaml")
+        for t in ("i", "ii", "iii", "iv", "v")]
     scenarios = args.scenarios or [f"scenarios/balancer/task_{t}.yaml"
                                    for t in ("i", "ii", "iii", "iv", "v")]
     goals = {}
     for s in scenarios:  # bad input stops the bench before any run
         goals[bench.task_id(s)] = bench.goals_of(s)
-    methods = [m.strip() for m in (args.methods or ",".join(IMPLEMENTED_METHODS)).split(",")
+    methods = [m.strip() for m in (args.methods or ",".join(METHOD_NAMES)).split(",")
                if m.strip()]
     for m in methods:
-        if m not in IMPLEMENTED_METHODS:
-            raise BadArgument("--methods", f"methods among {', '.join(IMPLEMENTED_METHODS)}",
+        if m not in METHOD_NAMES:
+            raise BadArgument("--methods", f"methods among {', '.join(METHOD_NAMES)}",
                               m)
     if args.runs < 1 or args.jobs < 1 or args.timeout <= 0:
         raise BadArgument("--runs/--jobs/--timeout", "positive numbers",
@@ -218,7 +309,7 @@ def _cmd_schema(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="tamp-tether",
         description="Task and motion planning for tethered tools with two dual-arm robots.")
     p.add_argument("--version", action="version", version=f"tamp-tether {__version__}")
@@ -228,15 +319,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="which master hand can grasp the tool at each task pose")
     c.add_argument("scenario", help="scenario YAML file")
+    c.add_argument("--method", choices=list(METHOD_NAMES),
+                   help="check what this method's planner sees: its grasps and node tests "
+                   "(default: the scenario's planner.method, as solve)")
     c.set_defaults(func=_cmd_check)
 
     v = sub.add_parser("solve", help="plan a scenario and write the plan file")
     v.add_argument("scenario", help="scenario YAML file")
-    v.add_argument("--method", choices=["tms+ams", "tms", "cms", "csh"],
+    v.add_argument("--method", choices=list(METHOD_NAMES),
                    help="planning method (default: the scenario's planner.method)")
-    v.add_argument("--seed", type=int, help="random seed (default: the scenario's)")
+    v.add_argument("--seed", type=_seed, help="random seed, 0 <= seed < 2^32 (default: the "
+                   "scenario's)")
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
     v.add_argument("--html", help="also write the replay page (one HTML file)")
+    v.add_argument("--timeout", type=float, default=None,
+                   help="wall-clock safety cap of the whole job [s] (default: the "
+                   "scenario's planner.time_limit); a run it stops is written with "
+                   "status timeout, exit 1")
     v.set_defaults(func=_cmd_solve)
 
     b = sub.add_parser("bench", help="the paper's benchmark: methods x tasks x runs, "
@@ -266,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("validate", help="re-check a plan file with the world model only")
     s.add_argument("scenario", help="the scenario the plan was made for")
     s.add_argument("plan", help="the plan file (JSON)")
-    s.add_argument("--max-lines", type=int, default=50,
+    s.add_argument("--max-lines", type=_count, default=50,
                    help="violation runs to print (default 50)")
     s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
@@ -290,6 +389,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"tamp-tether {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (`... | head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as exc:  # a bug: say so in one line unless asked for the traceback
         if args.debug:
             raise

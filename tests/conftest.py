@@ -28,17 +28,9 @@ def world(scenario):
 @pytest.fixture(scope="session")
 def solutions():
     """tms+ams plans of the benchmark tasks i-v (solved once per test session)."""
-    from dataclasses import replace
-
     from tamp_tether.solve import solve
 
-    out = {}
-    for name, path in TASKS.items():
-        sc = load_scenario(path)
-        # no wall-clock limit in the tests: the outcome must not depend on the machine
-        sc = replace(sc, planner=replace(sc.planner, time_limit=3600.0))
-        out[name] = solve(sc)
-    return out
+    return {name: solve(load_scenario(path)) for name, path in TASKS.items()}
 
 
 def write_box_stl(path, half):

@@ -112,9 +112,10 @@ def test_same_seed_gives_the_same_plan(tmp_path):
     for k in range(2):
         out = tmp_path / f"p{k}.json"
         r = _solve_cli(str(TASKS["iii"]), "--method", "tms", "--seed", "3", "--out", str(out))
-        assert r.returncode == 0, r.stderr
+        assert r.returncode == 1, r.stderr  # a Δ plan (the cable ignored): written, exit 1
         data = json.loads(out.read_text())
-        del data["metrics"]["planning_time"]
+        assert data["status"] == "cable_collision"
+        del data["run"]
         outs.append(data)
     assert outs[0] == outs[1]
 

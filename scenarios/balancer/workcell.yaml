@@ -59,7 +59,7 @@ task:
   goals: [goal1, goal2, goal3, goal4, goal5]
 planner:
   seed: 0
-  time_limit: 60
+  time_limit: 600   # wall-clock safety cap of one job [s]; planner decisions count work
   method: tms+ams
   regrasp:
     # Regrasp spots on each side of the table (the right hand reaches the right

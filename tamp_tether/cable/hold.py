@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
 from tamp_tether.cable.ams import AMSPlanner
 from tamp_tether.cable.slider import AssistantPlan, SliderGrasp
 from tamp_tether.errors import PlanningFailed
@@ -145,6 +146,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             else None
         grips = hold_grips(ams, plan.grasp, free, start, q, step.cable, inside, why)
         for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
+            deadline.check(f"the free hand's grab before action {win.first}")
             try:
                 go = plan_free_move(w, q, free, q_pre[fa.q_index], free_scene, motion)
                 q_go = q.copy()

@@ -43,6 +43,11 @@ def _r(x: float) -> float:
     return round(float(x), 6)
 
 
+def _finite(x: float) -> float | None:
+    """``x``, or None (JSON null) for an infinite one (no sample to measure)."""
+    return float(x) if np.isfinite(x) else None
+
+
 def trajectories(timed: TimedPlan, kin) -> dict[str, Any]:
     """One trajectory per robot, shaped like ROS ``trajectory_msgs/JointTrajectory``:
     joint names as the robot's controller knows them (no ``<robot>/`` prefix),
@@ -156,7 +161,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
         "cable": {
             "status": v.status,
             "summary": v.summary(),
-            "min_clearance": v.min_clearance,
+            "min_clearance": _finite(v.min_clearance),
             "samples": v.samples,
             "hits": [{"sample": h.sample, "action": h.action, "bodies": list(h.bodies)}
                      for h in v.hits],
@@ -191,12 +196,11 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
                    "initial_state": sol.gadget_state,
                    "events": _events(sol, timed)},
         "metrics": {
-            "planning_time": {k: round(t, 4) for k, t in sol.timings.items()},
             "execution_duration": None if timed is None else _r(timed.duration),
             "master_only_duration": None if timed is None else _r(timed.master_only),
             "handovers": sol.n_handovers,
             "holds": sol.n_holds,
-            "min_cable_clearance": v.min_clearance,
+            "min_cable_clearance": _finite(v.min_clearance),
             "master_replans_for_the_assistant": sol.feedback,
             "regrasps": sol.n_regrasps,
             "nodes_evaluated": sol.task.nodes_evaluated,
@@ -205,9 +209,10 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
     }
 
 
-def no_plan_dict(scenario, method: str, seed: int, reason: str, seconds: float
+def no_plan_dict(scenario, method: str, seed: int, reason: str, status: str = "no_plan"
                  ) -> dict[str, Any]:
-    """The file of a run that found no plan: what was asked, and why it failed."""
+    """The file of a run that found no plan (``no_plan``) or was stopped by its
+    wall-clock cap (``timeout``): what was asked, and why it failed."""
     return {
         "format": FORMAT,
         "tamp_tether_version": __version__,
@@ -216,9 +221,8 @@ def no_plan_dict(scenario, method: str, seed: int, reason: str, seconds: float
                      "content_hash": scenario.content_hash},
         "method": method,
         "seed": seed,
-        "status": "no_plan",
+        "status": status,
         "reason": reason,
-        "metrics": {"planning_time": {"total": round(seconds, 4)}},
     }
 
 
@@ -232,6 +236,6 @@ def write_json(data: dict[str, Any], path: str | Path) -> Path:
 
     def dump(tmp: str) -> None:
         with open(tmp, "w") as f:
-            json.dump(data, f, separators=(",", ":"))
+            json.dump(data, f, separators=(",", ":"), allow_nan=False)
 
     return write_atomically(path, dump)

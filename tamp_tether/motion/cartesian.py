@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
 from tamp_tether.motion.paths import first_collision
 from tamp_tether.world.collision import Scene
@@ -32,7 +33,7 @@ class CartesianOptions:
     recheck_step: float = 0.005
 
 
-class CartesianFailed(Exception):
+class CartesianFailed(PlanningFailed):
     def __init__(self, why: str, sample: int) -> None:
         super().__init__(f"{why} at step {sample}")
         self.why, self.sample = why, sample

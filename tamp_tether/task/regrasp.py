@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
+from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import inv, rotation_angle
 from tamp_tether.task.grasps import Grasp, hand_points
 from tamp_tether.task.placements import ToolPose
@@ -90,7 +92,7 @@ class SearchStats:
     failures: Counter = field(default_factory=Counter)
 
 
-class NoPath(Exception):
+class NoPath(PlanningFailed):
     """No sequence reaches the goal; ``why`` summarises what failed."""
 
     def __init__(self, why: str) -> None:
@@ -319,6 +321,7 @@ class RegraspGraph:
         targets = [goal, *via]
         expansions = 0
         while heap:
+            deadline.check(f"the regrasp graph's search from {start} to {goal}")
             _f, _, c, node, prev, edge, exact = heapq.heappop(heap)
             if node in closed or node in self.blocked_nodes or node[0] in self.blocked_poses:
                 continue

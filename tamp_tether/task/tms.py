@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
 from tamp_tether.motion.rrt import MotionOptions
@@ -34,12 +35,10 @@ class TMSOptions:
     graph: Regrasp graph options; motion: free-move options.
     hold_at_goals: The tool is placed at each goal but not let go (the CSH
         baseline: no placement under tension); the next goal starts from that grasp.
-    time_limit: Planning time [s] after which the search gives up (None: none).
     """
 
     max_repairs: int = 30
     hold_at_goals: bool = False
-    time_limit: float | None = None
     carry: CarryLimits | None = None
     graph: GraphOptions = field(default_factory=GraphOptions)
     motion: MotionOptions = field(default_factory=MotionOptions)
@@ -105,13 +104,10 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
     repairs = 0
     cur = sc.task.start
     held = None  # the node the tool is held at when goals are not let go
-    t_begin = time.perf_counter()
     for gi, goal in enumerate(sc.task.goals):
         where = f"goal {gi + 1} ({goal})"
         for _attempt in range(opt.max_repairs + 1):
-            if opt.time_limit is not None and time.perf_counter() - t_begin > opt.time_limit:
-                raise PlanningFailed(f"{where}: time limit of {opt.time_limit:g} s reached "
-                                     f"({repairs} failed motions routed around)")
+            deadline.check(f"the master's plan for {where}")
             t0 = time.perf_counter()
             try:
                 steps = graph.search(cur, goal, via_names, held)

@@ -24,6 +24,8 @@ import toppra.algorithm as talgo
 import toppra.constraint as tcon
 from numpy.typing import NDArray
 
+from tamp_tether.errors import PlanningFailed
+
 ta.setup_logging("ERROR")
 
 #: Jerk limit used for ruckig moves: this many times the acceleration limit [1/s].
@@ -35,7 +37,7 @@ CHECK_DT = 0.002
 LIMIT_SHARE = 0.99
 
 
-class TimingFailed(Exception):
+class TimingFailed(PlanningFailed):
     """A move could not be time-parameterised (why says what)."""
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
 from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.parametrize import TimedMove, time_move
@@ -153,6 +154,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     seg_times = []
     late: list[tuple[int, int, int]] = []  # (action, segment, sample): ends known later
     for ai, a in enumerate(sol.actions):
+        deadline.check(f"the timing of action {ai}")
         t0 = clock.t_now
         ti = master_index.get(id(a))
         st: list[tuple[float, float]] = []

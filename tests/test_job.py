@@ -1,0 +1,53 @@
+"""The job `solve` runs: the plan file's status is the verdict of the re-check, never a
+success the validator rejects; everything but `run` is reproducible."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from conftest import SCENARIOS
+from tamp_tether import job as job_module
+from tamp_tether.cli import main
+from tamp_tether.validate import Report, Violation
+
+# the quickest four-arm plan of the shipped scenarios (suction cup, pulley)
+QUICK = SCENARIOS / "pulley" / "suction_stack.yaml"
+
+
+@pytest.fixture(scope="module")
+def quick_plan(tmp_path_factory):
+    out = tmp_path_factory.mktemp("job") / "stack.plan.json"
+    assert main(["solve", str(QUICK), "--out", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def test_a_validated_plan_is_a_success_with_its_run_apart(quick_plan):
+    assert quick_plan["status"] == "success" and "violations" not in quick_plan
+    run = quick_plan["run"]
+    assert set(run) >= {"planning_time", "planning_time_total", "wall_time", "host", "date"}
+    assert "planning_time" not in quick_plan["metrics"]  # the clock only under run
+
+
+def test_a_rejected_plan_is_written_as_invalid_with_its_violations(monkeypatch, tmp_path,
+                                                                   capsys, quick_plan):
+    real = job_module.validate_plan
+
+    def strict(scenario, plan, file="plan"):
+        report = real(scenario, plan, file)
+        assert report.ok  # the same plan as the fixture's: the re-check passes ...
+        # ... and a stricter re-check that rejects it must make it invalid
+        return Report((Violation(1.25, "collision", "master/rarm_hand - cable"),),
+                      report.samples, report.duration)
+
+    monkeypatch.setattr(job_module, "validate_plan", strict)
+    out = tmp_path / "stack.plan.json"
+    assert main(["solve", str(QUICK), "--out", str(out)]) == 1
+    assert "status: invalid" in capsys.readouterr().out
+    plan = json.loads(out.read_text())
+    assert plan["status"] == "invalid"
+    assert plan["violations"] == ["t = 1.250 s  collision: master/rarm_hand - cable"]
+    plan.pop("run"), plan.pop("violations"), plan.pop("status")
+    same = {k: v for k, v in quick_plan.items() if k not in ("run", "status")}
+    assert plan == same  # the plan itself is written in full
