@@ -1,11 +1,15 @@
 """`tamp-tether check`: which master hand can grasp the tool at each task pose.
 
-For every named pose in the task (start, then goals), for each master arm, every
-grasp is tried: IK at the grasp, at the pre-grasp (backed off along the approach
-axis) and at the lift, each collision-free with the tool resting there. The tool at
+For every named pose in the task (start, then goals), for each master arm the
+method may use, every grasp the method may use is tried (with the assistant: the
+grasps that leave the cable room, and the carry limits as the node test, as in
+the planner's regrasp graph; ``tamp_tether.methods``): IK at the grasp, at the
+pre-grasp (backed off along the approach axis) and at the lift, each
+collision-free with the tool resting there. The tool at
 each pose is also checked: it must rest on the table or on an obstacle (a block to
 stack on: lowest point at its top, its footprint inside that top's edges) and
-collide with nothing while the robots are at home.
+collide with nothing while the robots are at home. The gadget and its parameters
+are validated first, as ``solve`` validates them.
 """
 
 from __future__ import annotations
@@ -15,13 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tamp_tether.cable.room import home_exit_problem
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.geometry import Mat4, hull_2d
-from tamp_tether.task.grasp_cache import cached_grasps
+from tamp_tether.methods import get_method, master_problem
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.ground import CABLE_CARRY
+from tamp_tether.task.ground import carry_test
 from tamp_tether.task.placements import task_poses
-from tamp_tether.task.regrasp import GraphOptions, NodeReach, RegraspGraph
+from tamp_tether.task.regrasp import NodeReach, RegraspGraph
 from tamp_tether.world.collision import Contact, Scene
 from tamp_tether.world.shapes import solid_from_shape
 from tamp_tether.world.world import World
@@ -30,14 +34,13 @@ from tamp_tether.world.world import World
 @dataclass(frozen=True)
 class CheckOptions:
     """Attributes:
-    pregrasp_distance: Back-off along the approach axis [m].
     rest_tolerance: Allowed gap or penetration between the tool and what it rests on [m].
-    ik_restarts: Random restarts per IK.
+    method: The planning method whose view of the master is checked (None: the
+        scenario's ``planner.method``).
     """
 
-    pregrasp_distance: float = 0.08
     rest_tolerance: float = 2e-3
-    ik_restarts: int = 2
+    method: str | None = None
 
 
 @dataclass(frozen=True)
@@ -89,11 +92,13 @@ class PoseReport:
 class CheckReport:
     """Attributes:
     cable_problem: Why the cable's hand (a cable fixed to a master end effector)
-        cannot start moving from home ("" if it can, or the cable is on the tool)."""
+        cannot start moving from home ("" if it can, or the cable is on the tool).
+    method: The method whose grasps and node tests were used."""
 
     scenario: str
     poses: tuple[PoseReport, ...] = field(default_factory=tuple)
     cable_problem: str = ""
+    method: str = ""
 
     @property
     def ok(self) -> bool:
@@ -150,14 +155,24 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
 
     Grasp feasibility is the regrasp graph's node test (IK at grasp, pre-grasp and
     lift, each collision-free), so `check` says exactly what the planner will see.
+
+    Raises:
+        GadgetError, ScenarioError: the scenario's gadget or one of its parameters is
+            bad: the gadget is loaded and validated first, by the call ``solve`` makes.
     """
     opt = options or CheckOptions()
     sc = world.scenario
+    gadget = scenario_gadget(sc)  # bad input for check exactly when it is for solve
+    method = get_method(opt.method or sc.planner.method, sc.source)
+    # the master's graph exactly as solve builds it for this method: its grasps (the
+    # roomy ones with the assistant), its arms, its node test (the carry limits)
+    problem = master_problem(method, world, gadget)
+    tms = problem.options
     rng = np.random.default_rng(sc.planner.seed)
-    arms = world.arms_of("master")
-    grasps = cached_grasps(world, arms[0])
-    graph = RegraspGraph(world, grasps, task_poses(sc), arms, rng, GraphOptions(
-        pregrasp_distance=opt.pregrasp_distance, ik_restarts=opt.ik_restarts))
+    arms = problem.arms or world.arms_of("master")
+    grasps = problem.grasps
+    test = carry_test(world, tms.carry) if tms.carry is not None else None
+    graph = RegraspGraph(world, grasps, task_poses(sc), arms, rng, tms.graph, test)
     roles: dict[str, str] = {sc.task.start: "start"}
     for i, g in enumerate(sc.task.goals):
         roles[g] = (roles[g] + ", " if g in roles else "") + f"goal {i + 1}"
@@ -177,15 +192,12 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
                     why[graph.failure((name, g.index, arm))] += 1
             hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why)))
         reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
-    # the exit limit binds the methods with the assistant (the master alone has none)
-    limited = sc.planner.method in ("tms+ams", "cms")
-    return CheckReport(sc.source, tuple(reports),
-                       home_exit_problem(world, CABLE_CARRY.max_exit_tilt) if limited else "")
+    return CheckReport(sc.source, tuple(reports), problem.exit_problem, method.name)
 
 
 def format_report(report: CheckReport) -> str:
     """The text `tamp-tether check` prints."""
-    lines = [f"scenario: {report.scenario}"]
+    lines = [f"scenario: {report.scenario} (as method {report.method} sees it)"]
     for p in report.poses:
         xyz = ", ".join(f"{v:.3f}" for v in p.T_world_tool[:3, 3])
         lines.append(f"{p.name} ({p.role}) at [{xyz}] m:")

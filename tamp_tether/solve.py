@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import math
+import logging
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from tamp_tether import deadline
 from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
 from tamp_tether.cable.blend import blend_transitions
 from tamp_tether.cable.hold import (
@@ -20,31 +21,23 @@ from tamp_tether.cable.hold import (
     merge_holds,
     plan_holds,
 )
-from tamp_tether.cable.judge import CableVerdict, judge_straight_cable, straight_cable_clear
+from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
 from tamp_tether.cable.lockstep import tie_free_moves
-from tamp_tether.cable.room import home_exit_problem, roomy_grasps, upright_poses
 from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import load_gadget
-from tamp_tether.motion.rrt import seed_ompl
+from tamp_tether.methods import get_method, master_problem
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action
-from tamp_tether.task.grasp_cache import cached_grasps
-from tamp_tether.task.ground import CABLE_CARRY, CarryLimits
-from tamp_tether.task.placements import handover_poses, table_placements, task_poses
+from tamp_tether.task.placements import task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
 
-IMPLEMENTED_METHODS = ("tms+ams", "tms", "cms", "csh")
-#: CSH (the authors' one-robot planner with handovers): planning time limit [s], as
-#: in the paper's comparison.
-CSH_TIME_LIMIT = 120.0
-#: CMS (the authors' earlier one-robot planner): the master's left hand holds the
-#: slider, so only the right hand handles the tool (no handovers).
-CMS_TOOL_ARM, CMS_SLIDER_ARM = "master.rarm", "master.larm"
+log = logging.getLogger(__name__)
+
 #: Times the assistant's failure sends the master's planner back to avoid the
 #: action where the slider got stuck.
 MAX_AMS_FEEDBACK = 20
@@ -119,67 +112,52 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
     Raises:
         ScenarioError, GadgetError: bad input.
         PlanningFailed: no plan (says which goal, which action and why).
+        PlanningTimeout: the scenario's ``planner.time_limit`` (a wall-clock safety
+            cap; a cap set by the caller, :func:`tamp_tether.deadline.time_cap`,
+            holds too) passed before a plan was found.
     """
-    opt = options or SolveOptions()
-    method = opt.method or scenario.planner.method
+    with deadline.time_cap(scenario.planner.time_limit):
+        return _solve(scenario, options or SolveOptions())
+
+
+def _solve(scenario: Scenario, opt: SolveOptions) -> Solution:
+    method = get_method(opt.method or scenario.planner.method, scenario.source)
     seed = scenario.planner.seed if opt.seed is None else opt.seed
-    if method not in IMPLEMENTED_METHODS:
-        raise ScenarioError(scenario.source, "planner.method",
-                            f"an implemented method (one of: {', '.join(IMPLEMENTED_METHODS)})",
-                            repr(method))
     timings: dict[str, float] = {}
     t = time.perf_counter()
     world = build_world(scenario)
     gadget: Gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params),
                                  scenario.source)
     timings["world"] = time.perf_counter() - t
-    if method == "cms" and world.cable_end.arm == CMS_SLIDER_ARM:
+    if method.slider_arms and world.cable_end.arm in method.slider_arms:
         raise ScenarioError(scenario.source, "cable.hand.arm",
-                            "rarm with method cms (its left hand holds the slider)", "larm")
-    seed_ompl(seed)
+                            f"an arm that does not hold the slider with method {method.name} "
+                            f"(held by {', '.join(method.slider_arms)})", world.cable_end.arm)
     rng = np.random.default_rng(seed)
 
     t = time.perf_counter()
-    grasps = cached_grasps(world, "master.rarm")
-    spec = scenario.planner.regrasp
-    via = table_placements(world, spec) + handover_poses(spec)
-    tms_opt = opt.tms
-    arms = None
-    if method in ("tms+ams", "cms"):
-        # leave the cable room: grasps off the cable's cone, its exit kept upwards
-        if tms_opt.carry is None:
-            tms_opt = replace(tms_opt, carry=CABLE_CARRY)
-        grasps = roomy_grasps(world, "master.rarm", grasps)
-        via = upright_poses(world, via, tms_opt.carry.max_exit_tilt)
-        why = home_exit_problem(world, tms_opt.carry.max_exit_tilt)
-        if why:
-            raise PlanningFailed(f"start: {why}")
-    if method == "csh":
-        # the straight cable kept clear in every carry, grasps that leave its exit
-        # free; goals reached without letting go (no placement under tension), so
-        # hand to hand only in the air
-        tms_opt = replace(tms_opt, carry=CarryLimits(math.pi, None,
-                                                     straight_cable_clear(world, gadget)),
-                          hold_at_goals=True, time_limit=CSH_TIME_LIMIT)
-        via = [p for p in via if p.kind == "air"]
-    if method == "cms":  # one hand for the tool: no pose in the air helps it
-        arms = [CMS_TOOL_ARM]
-        via = [p for p in via if p.kind == "table"]
+    # every free move draws its own random numbers from this seed and its query
+    tms_opt = replace(opt.tms, motion=replace(opt.tms.motion, seed=seed))
+    problem = master_problem(method, world, gadget, tms_opt)
+    if problem.exit_problem:
+        raise PlanningFailed(f"start: {problem.exit_problem}")
+    tms_opt = problem.options
     timings["grasps_placements"] = time.perf_counter() - t
 
-    graph = build_graph(world, grasps, task_poses(scenario), via, rng, tms_opt, arms)
-    if method in ("tms", "csh"):
+    graph = build_graph(world, problem.grasps, task_poses(scenario), problem.via, rng, tms_opt,
+                        problem.arms)
+    if not method.has_slider:  # the master alone: the cable is judged afterwards
         task = plan_task(graph, tms_opt)
         timings.update(task.timings)
         t = time.perf_counter()
         samples = walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps)
         verdict = judge_straight_cable(world, gadget, list(task.actions), samples)
         timings["cable_judge"] = time.perf_counter() - t
-        return Solution(scenario, method, seed, verdict.status, task, verdict, timings, world,
-                        task.actions)
-    slider_arms = [CMS_SLIDER_ARM] if method == "cms" else None
+        return Solution(scenario, method.name, seed, verdict.status, task, verdict, timings,
+                        world, task.actions)
+    slider_arms = list(method.slider_arms) if method.slider_arms else None
     return _solve_with_slider(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt),
-                              method, seed, timings, slider_arms)
+                              method.name, seed, timings, slider_arms)
 
 
 def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, timings,
@@ -192,12 +170,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
-    t_start = time.perf_counter()
-    limit = scenario.planner.time_limit
     for feedback in range(MAX_AMS_FEEDBACK + 1):
-        if feedback and time.perf_counter() - t_start > limit:
-            raise PlanningFailed(f"{last} (time limit planner.time_limit = {limit:g} s reached "
-                                 f"after {feedback} replans of the master)")
+        deadline.check(f"the master's replan {feedback}", str(last or ""))
         task = plan_task(graph, opt.tms)
         for k, v in task.timings.items():
             timings[k] += v
@@ -211,6 +185,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             plan, holds = _assistant(ams, samples, task, windows, held, opt, timings)
         except (AssistantFailed, HoldFailed) as exc:
             last = exc
+            log.info("replan %d: the assistant is stuck at action %d (%s): %s", feedback,
+                     exc.action, task.actions[exc.action].describe(), exc)
             if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
             _block(graph, task.edges[exc.action])

@@ -12,7 +12,9 @@ import pytest
 from conftest import TASKS
 from tamp_tether.bench import Run, ompl_log, table
 from tamp_tether.cli import main
-from tamp_tether.solve import IMPLEMENTED_METHODS
+from tamp_tether.methods import METHODS
+
+IMPLEMENTED_METHODS = tuple(METHODS)
 
 pytestmark = pytest.mark.slow
 
