@@ -48,6 +48,14 @@ def inv(T: Mat4) -> Mat4:
     return Ti
 
 
+def axis_angle(axis, angle: float) -> NDArray[np.float64]:
+    """Rotation by ``angle`` [rad] about ``axis`` (any length > 0; Rodrigues)."""
+    k = np.asarray(axis, dtype=float)
+    k = k / np.linalg.norm(k)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
 def rotation_angle(R: NDArray[np.float64]) -> float:
     """Angle [rad] of a rotation matrix."""
     c = (np.trace(R) - 1.0) / 2.0

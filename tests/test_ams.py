@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check
-from tamp_tether.cable.slider import nexti
+from tamp_tether.cable.candidates import nexti
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -34,7 +34,11 @@ def test_slider_candidates_are_found_for_a_resting_tool(ams, world, scenario):
     assert len([s for s in plan.steps if not s.transition]) == 4
     first = plan.steps[0]
     t, _ = ams.attach(samples[0])
-    assert np.linalg.norm(first.slider - t) == pytest.approx(scenario.cable.omega)
+    # on the sphere of its candidate (within omega -+ tolerance)
+    assert np.linalg.norm(first.slider - t) == pytest.approx(
+        ams.candidates.omegas[first.candidate])
+    assert abs(np.linalg.norm(first.slider - t) - scenario.cable.omega) <= (
+        scenario.cable.omega_tolerance)
     assert all(s.clearance > 0 for s in plan.steps)
     # the arm really holds the slider where the plan says
     q = world.home
@@ -116,7 +120,7 @@ def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):
     class _BlockedLater(AMSPlanner):
         def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
             t, R = self.attach(sample)
-            if sample.index >= 3 and np.allclose(s_pt, t + self.omega * (R @ self.dirs[i0])):
+            if sample.index >= 3 and np.allclose(s_pt, self.candidates.point(i0, t, R)):
                 return _Check(False, "forced")
             return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 

@@ -1,10 +1,12 @@
 import json
+from dataclasses import replace
 
 import coal
 import numpy as np
 import pytest
 
 from conftest import WORKCELL, write_box_stl
+from tamp_tether.geometry import rpy_matrix
 from tamp_tether.scenario import load_scenario
 from tamp_tether.task.grasp_cache import cached_grasps, grasp_key
 from tamp_tether.task.grasps import GraspOptions, hand_solids, sample_grasps
@@ -39,11 +41,28 @@ def test_standing_on_an_end_is_rejected_by_the_tip_angle(world, scenario):
     assert len(stable_faces(world.tool, scenario.planner.regrasp)) == 4
 
 
-def test_handover_poses_are_in_the_air(scenario):
-    poses = handover_poses(scenario.planner.regrasp)
-    spec = scenario.planner.regrasp
-    assert len(poses) == len(spec.handover_positions) * len(spec.handover_orientations)
+def test_handover_poses_are_in_the_air_with_the_exit_leaning_to_the_assistant(world):
+    spec = world.scenario.planner.regrasp
+    poses = handover_poses(world, spec)
+    assert len(poses) == len(spec.handover_positions) * len(spec.handover_exit_leans) * \
+        len(spec.handover_spins)
     assert all(p.kind == "air" and p.T_world_tool[2, 3] > 1.0 for p in poses)
+    toward = world.toward_assistant()
+    q = world.home
+    leans = set()
+    for p in poses:
+        z = world.attach_frame(q, p.T_world_tool)[:3, 2]
+        # the exit turns from the vertical towards the assistant only, never sideways
+        assert abs(z @ np.cross((0.0, 0.0, 1.0), toward)) < 1e-9 and z @ toward > -1e-9
+        leans.add(round(float(np.degrees(np.arccos(np.clip(z[2], -1, 1)))), 6))
+    assert leans == {round(float(np.degrees(a)), 6) for a in spec.handover_exit_leans}
+
+
+def test_given_handover_orientations_replace_the_leans(world):
+    spec = replace(world.scenario.planner.regrasp, handover_orientations=((0.0, 0.0, 0.5),))
+    poses = handover_poses(world, spec)
+    assert len(poses) == len(spec.handover_positions)
+    assert np.allclose(poses[0].T_world_tool[:3, :3], rpy_matrix((0.0, 0.0, 0.5)))
 
 
 def test_grasps_are_antipodal_and_collision_free(world):

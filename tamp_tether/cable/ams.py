@@ -1,10 +1,12 @@
 """The assistant motion sequence (AMS): the paper's Algorithm 1.
 
 For every sample l of the master's plan (tool attach point t, attach frame
-rotation R), the slider candidates are ``s_i = t + omega R d_i`` for the 13
-directions d_i of the scenario (theta = 0 first). They are tried in the order
-i_last, i_last + 1, i_last - 1, i_last + 2, ... (:func:`nexti`) and the first
-that passes :meth:`AMSPlanner.check` is taken: assistant IK for the
+rotation R), the slider candidates are ``s_i = t + omega_i R d_i``
+(:mod:`tamp_tether.cable.candidates`: the paper's 13 directions at one omega, or
+the wide preset, which also turns the slider hand about the cable). They are
+tried in the preset's order after the last chosen one (the paper's i_last,
+i_last + 1, i_last - 1, i_last + 2, ...; nearest first for the wide preset) and
+the first that passes :meth:`AMSPlanner.check` is taken: assistant IK for the
 slider-holding hand with the current slider grasp, both cable segments
 collision-free against both robots, the tool, the table and the obstacles,
 bend at the tool and at the slider within the limit, tool-slider distance
@@ -19,7 +21,8 @@ its top ``s + b z``. It is symmetric about the vertical, so a slider grasp is
 (arm, which way the hand is turned): the TCP sits at the slider centre with its
 x axis vertical (up or down), approach and jaw horizontal, so the fingers stay
 clear of the vertical cable; the rotation about the vertical is left to the IK,
-which keeps it close to the previous step.
+which keeps it close to the previous step, unless the candidate sets a roll (the
+slider move to it then turns the hand too).
 """
 
 from __future__ import annotations
@@ -28,12 +31,14 @@ import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether import deadline
+from tamp_tether.cable.candidates import BEND_MARGIN_DEG, Candidates, slider_candidates
 from tamp_tether.cable.ends import (
     MARGIN_EXIT,
     TRIM_SLIDER,
@@ -46,8 +51,6 @@ from tamp_tether.cable.slider import (
     AssistantPlan,
     AssistantSample,
     SliderGrasp,
-    hold_directions,
-    nexti,
     slider_grasps,
 )
 from tamp_tether.errors import PlanningFailed
@@ -55,7 +58,7 @@ from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
-from tamp_tether.world.ik import AxisTarget, IKOptions
+from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
 from tamp_tether.world.world import World
 
 log = logging.getLogger(__name__)
@@ -71,9 +74,9 @@ class AssistantFailed(PlanningFailed):
 
 
 _X = np.array([1.0, 0.0, 0.0])
-#: Alg. 1 keeps this far from the bend limit [deg] (the validator checks the limit itself
-#: between the samples too).
-BEND_MARGIN_DEG = 3.0
+#: Largest turn of the slider hand about the vertical between two steps of a slider
+#: move [rad] (a candidate with a roll farther than this from the hand is moved to).
+YAW_STEP = 0.12
 
 #: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
@@ -109,9 +112,11 @@ class AMSPlanner:
         # a little inside the limit: the motion between two checked samples stays within it
         self.max_bend = sc.cable.max_bend - math.radians(BEND_MARGIN_DEG)
         self.b = sc.cable.slider.offset
-        self.dirs = sc.candidate_directions()
-        self.hold_dirs = hold_directions(self.dirs)
+        self.candidates: Candidates = slider_candidates(sc.cable)
+        #: tried after the candidates at the last sample before a tension hold
+        self.hold_extras: Candidates = self.candidates.hold_extras(self.omega)
         self._tcp_box: dict[int, Mat4] = {}
+        self._shoulders: dict[str, NDArray[np.float64]] = {}
 
     # --- geometry ---------------------------------------------------------------
     def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -127,6 +132,29 @@ class AMSPlanner:
         b / 2 below the TCP)."""
         T = self.w.kin.tcp_pose(q, g.arm)
         return T[:3, 3] - np.array([0.0, 0.0, self.b / 2])
+
+    def candidate(self, i: int) -> tuple[Candidates, int]:
+        """Candidate ``i`` of Alg. 1's numbering: the preset's, then the hold extras."""
+        n = len(self.candidates)
+        return (self.candidates, i) if i < n else (self.hold_extras, i - n)
+
+    def candidate_yaw(self, s_pt: NDArray[np.float64], g: SliderGrasp,
+                      roll: float | None) -> float | None:
+        """Azimuth [rad] of the slider hand's approach axis for a candidate's ``roll``
+        (from the horizontal direction shoulder -> slider), None for a free roll."""
+        if roll is None:
+            return None
+        sh = self._shoulders.get(g.arm)
+        if sh is None:
+            sh = self.w.kin.frame_pose(self.w.home, self.w.kin.arms[g.arm].joints[0])[:3, 3]
+            self._shoulders[g.arm] = sh
+        d = s_pt - sh
+        return math.atan2(float(d[1]), float(d[0])) + roll
+
+    def hand_yaw(self, q: NDArray[np.float64], g: SliderGrasp) -> float:
+        """Azimuth [rad] of the slider hand's approach axis at ``q``."""
+        z = self.w.kin.tcp_pose(q, g.arm)[:3, 2]
+        return math.atan2(float(z[1]), float(z[0]))
 
     def cable_shape(self, t, s, h) -> CableShape:
         """The gadget's cable from the attach point t through the slider at s to h."""
@@ -159,7 +187,7 @@ class AMSPlanner:
               q_warm: NDArray[np.float64], q_arm: NDArray[np.float64] | None = None,
               touching: frozenset[str] = frozenset(), tol: float | None = None,
               first: bool = False, coarse: bool = False, margin: bool = True,
-              jump: bool = True) -> _Check:
+              jump: bool = True, yaw: float | None = None) -> _Check:
         """checkConstraints (with IK) or isReusable (``q_arm`` given: no IK).
 
         ``tol`` overrides the tool-slider distance tolerance (transition steps lie
@@ -167,7 +195,8 @@ class AMSPlanner:
         assistant gets there by a free move): IK with restarts, no joint-jump limit.
         ``coarse``: only the geometric tests (height, distance, bends), no IK.
         ``margin``: require the clearance margin of a newly chosen candidate.
-        ``jump``: limit the slider arm's joint change from ``q_warm``."""
+        ``jump``: limit the slider arm's joint change from ``q_warm``. ``yaw``: the
+        azimuth [rad] of the hand's approach axis (None: free about the vertical)."""
         w = self.w
         t, R = self.attach(sample)
         if s_pt[2] < w.table.top + self.opt.min_height:
@@ -187,10 +216,22 @@ class AMSPlanner:
         if coarse:
             return _Check(True)
         if q_arm is None:
-            target = AxisTarget(arm.tcp_frame, s_pt + np.array([0.0, 0.0, self.b / 2]), _X,
-                                np.array([0.0, 0.0, g.up]))
-            res = w.ik.solve(q, [target], [g.arm],
-                             IKOptions(max_iterations=40, restarts=3 if first else 0), self.rng)
+            centre = s_pt + np.array([0.0, 0.0, self.b / 2])
+            if yaw is None:
+                target = AxisTarget(arm.tcp_frame, centre, _X, np.array([0.0, 0.0, g.up]))
+            else:
+                target = PoseTarget(arm.tcp_frame, _tcp_pose(centre, g.up, yaw))
+            ik_opt = IKOptions(max_iterations=40, restarts=3 if first else 0)
+            try:
+                res = w.ik.solve(q, [target], [g.arm], ik_opt, self.rng)
+            except RuntimeError:
+                if yaw is not None:
+                    raise
+                # placo's axis task gives a NaN step when the warm start meets the axis
+                # exactly (as after a candidate with a set roll): the same slider pose
+                # with the hand's present turn is a solution of the free one
+                target = PoseTarget(arm.tcp_frame, _tcp_pose(centre, g.up, self.hand_yaw(q, g)))
+                res = w.ik.solve(q, [target], [g.arm], ik_opt, self.rng)
             if not res.converged:
                 return _Check(False, "no IK for the slider hand")
             q = res.q
@@ -282,7 +323,7 @@ class AMSPlanner:
             PlanningFailed: no slider grasp works; names the sample index and the
                 constraint that failed most there.
         """
-        n = len(self.dirs)
+        n = len(self.candidates)
         frozen = list(held) if held is not None else [False] * len(samples)
         grasps = self.grasp_order(samples)
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
@@ -336,6 +377,7 @@ class AMSPlanner:
         s_prev: NDArray[np.float64] | None = None
         i_last = 0
         for k, sample in enumerate(samples):
+            deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
             t, R = self.attach(sample)
             found: _Check | None = None
             fallback = None
@@ -343,30 +385,36 @@ class AMSPlanner:
             tally: Counter = Counter()
             entering = hold_ok is not None and k + 1 < len(samples) and frozen[k + 1]
             if not frozen[k]:
-                order = nexti(i_last, n)
+                order: Iterable[int] = self.candidates.order(i_last)
                 if entering:  # the slider stays through the window: more places to try
-                    order = itertools.chain(order, range(n, n + len(self.hold_dirs)))
+                    order = itertools.chain(order, range(n, n + len(self.hold_extras)))
+                yaw_prev: float | None = None  # the hand's turn at q_prev, when needed
                 for i in order:
-                    d = self.dirs[i] if i < n else self.hold_dirs[i - n]
-                    s_pt = t + self.omega * (R @ d)
+                    cs, j = self.candidate(i)
+                    s_pt = cs.point(j, t, R)
+                    yaw = self.candidate_yaw(s_pt, g, cs.rolls[j])
                     trans: list[AssistantSample] = []
                     far = s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step
+                    if yaw is not None and s_prev is not None and not far:
+                        if yaw_prev is None:
+                            yaw_prev = self.hand_yaw(q_prev, g)
+                        far = abs(_wrap(yaw - yaw_prev)) > YAW_STEP  # the hand turns there
                     # the candidate itself first (cheap); for a far one, the joint jump
                     # is left to the transition below
                     c = self.check(s_pt, sample, g, q_prev, touching=touching[k],
-                                   first=s_prev is None, jump=not far)
+                                   first=s_prev is None, jump=not far, yaw=yaw)
                     cable_prev = steps[-1].cable if steps else None
                     if c.ok and far:
                         # move the slider there in IK steps (the master waits)
                         tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k],
-                                              cable_prev)
+                                              cable_prev, yaw)
                         if tr is None:
                             tally["slider move between samples"] += 1
                             continue
                         trans = tr
                         if trans:
                             c = self.check(s_pt, sample, g, self._q_from(trans[-1], sample, g),
-                                           touching=touching[k])
+                                           touching=touching[k], yaw=yaw)
                     last = trans[-1].cable if trans else cable_prev
                     if c.ok and last is not None and self.cable_jump(last, c.cable):
                         tally["cable length jump (winding)"] += 1
@@ -440,18 +488,24 @@ class AMSPlanner:
         return q
 
     def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching,
-                    cable_prev=None):
+                    cable_prev=None, yaw: float | None = None):
         """Slider move s0 -> s1 in IK steps with the master at ``sample`` (``cable_prev``:
         the cable at the step before, see :meth:`cable_jump`): around the
         tool's attach point t on the sphere (direction by SLERP, radius linear), so
-        the slider keeps its distance from the tool instead of cutting past it."""
+        the slider keeps its distance from the tool instead of cutting past it.
+        ``yaw``: the hand's turn at s1 [rad] (a candidate's roll), reached linearly from
+        its turn at ``q_prev`` in steps of at most :data:`YAW_STEP`; None: free."""
         t, _ = self.attach(sample)
         a, b = s0 - t, s1 - t
         ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
         ua, ub = a / ra, b / rb
         ang = math.acos(max(-1.0, min(1.0, float(ua @ ub))))
         length = max(ang * max(ra, rb), abs(rb - ra), float(np.linalg.norm(s1 - s0)))
-        n_steps = math.ceil(length / self.opt.step)
+        y0 = dy = 0.0
+        if yaw is not None:
+            y0 = self.hand_yaw(q_prev, g)
+            dy = _wrap(yaw - y0)
+        n_steps = math.ceil(max(length / self.opt.step, abs(dy) / YAW_STEP))
         out = []
         q = q_prev
         idx = self.w.kin.arms[g.arm].q_index
@@ -464,7 +518,8 @@ class AMSPlanner:
             s_pt = t + ((1 - tau) * ra + tau * rb) * u
             # a point of the move may sit inside the candidate sphere: only the
             # candidates themselves are bound to omega; no clearance margin either
-            c = self.check(s_pt, sample, g, q, touching=touching, tol=self.omega, margin=False)
+            c = self.check(s_pt, sample, g, q, touching=touching, tol=self.omega, margin=False,
+                           yaw=None if yaw is None else y0 + tau * dy)
             if not c.ok or (cable_prev is not None and self.cable_jump(cable_prev, c.cable)):
                 return None
             cable_prev = c.cable
@@ -477,3 +532,17 @@ class AMSPlanner:
     def _summary(tally: Counter) -> str:
         return ", ".join(f"{k}: {v}" for k, v in tally.most_common()) or "no candidate"
 
+
+def _wrap(a: float) -> float:
+    """An angle in (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def _tcp_pose(centre: NDArray[np.float64], up: float, yaw: float) -> Mat4:
+    """The slider hand's TCP at the slider centre: x axis vertical (``up``), approach z
+    horizontal at azimuth ``yaw`` [rad] (as :attr:`SliderGrasp.T_slider_tcp`)."""
+    T = np.eye(4)
+    x = np.array([0.0, 0.0, up])
+    z = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, centre
+    return T

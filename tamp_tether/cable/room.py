@@ -4,20 +4,22 @@ For the four-arm method the master's planner only sees grasps and intermediate
 tool poses that leave the assistant a chance; the paper's TMS baseline sees
 them all.
 
-Grasps. The slider candidates of Algorithm 1 lie on a cone about the cable exit (the
-tool's attach frame z axis). A grasp whose hand, or the wrist and forearm
-behind it, covers that cone forces the cable through the master's own arm for
-as long as it holds the tool, and no slider pose can help. For the four-arm
-method the master therefore only uses grasps that keep a share of the
-candidate directions free, measured once per grasp in the tool frame.
+Grasps. The slider candidates of Algorithm 1 (:mod:`tamp_tether.cable.candidates`)
+lie on cones about the cable exit (the tool's attach frame z axis). A grasp whose
+hand, or the wrist and forearm behind it, covers them forces the cable through
+the master's own arm for as long as it holds the tool, and no slider pose can
+help. For the four-arm method the master therefore only uses grasps that keep a
+share of the candidate directions free, measured once per grasp in the tool
+frame (each direction out to its largest candidate distance).
 
 The arm behind the hand is approximated by a capsule along the approach axis,
 from the back of the palm to :data:`FOREARM_REACH` behind the TCP.
 
 Poses. A tool resting or held with its cable exit pointing sideways or down
 sends the cable into the table or around the tool; intermediate placements and
-handover poses are kept only when the exit axis is within ``max_tilt`` of the
-vertical (the limit the master's carries keep, ``CarryLimits.max_exit_tilt``).
+handover poses are kept only when the exit axis keeps the limits the master's
+carries keep (``CarryLimits``: near the vertical, or leaning towards the
+assistant, where the slider is).
 
 A cable fixed to a master hand (a suction cup's tube) is neither covered by a
 grasp nor pointed by a tool pose: with it, every grasp and pose is kept, and the
@@ -33,8 +35,10 @@ import coal
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether.cable.candidates import slider_candidates
 from tamp_tether.geometry import Mat4, segment_pose
 from tamp_tether.task.grasps import Grasp, hand_solids
+from tamp_tether.task.ground import CarryLimits, exit_off_limits
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.world import World
 
@@ -47,8 +51,9 @@ FOREARM_RADIUS = 0.05
 class GraspRoom:
     """Attributes:
     grasp: The grasp (index into the original list).
-    free: Per candidate direction, True when the hand and forearm stay ``margin`` clear
-        of the cable segment attach -> candidate.
+    free: Per distinct candidate direction (:meth:`Candidates.distinct_points`), True
+        when the hand and forearm stay ``margin`` clear of the cable segment attach ->
+        candidate.
     """
 
     grasp: Grasp
@@ -70,9 +75,11 @@ def grasp_room(world: World, arm: str, grasps: list[Grasp], margin: float = 0.02
     sc = world.scenario
     T_att = world.cable_end.T
     assert world.cable_end.on_tool, "grasp room is about a cable leaving the tool"
-    dirs = (T_att[:3, :3] @ sc.candidate_directions().T).T
+    local, reach = slider_candidates(sc.cable).distinct_points()
+    dirs = (T_att[:3, :3] @ local.T).T
     t = T_att[:3, 3]
-    cables = [_capsule(t + trim * d, t + sc.cable.omega * d, sc.cable.radius) for d in dirs]
+    cables = [_capsule(t + trim * d, t + w * d, sc.cable.radius)
+              for d, w in zip(dirs, reach, strict=True)]
     hand = hand_solids(world, arm)
     back = max(float(-(T[:3, 3] @ np.array([0, 0, 1.0]))) for _, T in hand) if hand else 0.1
     req, res = coal.DistanceRequest(), coal.DistanceResult()
@@ -134,10 +141,14 @@ def home_exit_problem(world: World, max_tilt: float) -> str:
             "exit upright")
 
 
-def upright_poses(world: World, poses: list[ToolPose], max_tilt: float) -> list[ToolPose]:
-    """The poses whose cable exit axis is within ``max_tilt`` of the vertical (all
-    of them when the cable leaves a hand, not the tool)."""
+def upright_poses(world: World, poses: list[ToolPose], limits: CarryLimits) -> list[ToolPose]:
+    """The poses whose cable exit axis keeps the carry limits (within
+    ``limits.max_exit_tilt`` of the vertical or of a lean towards the assistant); all
+    of them when the cable leaves a hand, not the tool."""
     if not world.cable_end.on_tool:
         return list(poses)
     q = world.home  # the tool's exit does not depend on the robots
-    return [p for p in poses if exit_tilt(world, q, p.T_world_tool) <= max_tilt + 1e-9]
+    toward = world.toward_assistant()
+    return [p for p in poses
+            if exit_off_limits(world.attach_frame(q, p.T_world_tool)[:3, 2], toward,
+                               limits.assist_lean) <= limits.max_exit_tilt + 1e-9]

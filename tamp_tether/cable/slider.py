@@ -1,15 +1,14 @@
-"""The slider's data and candidate geometry for Alg. 1 (:mod:`tamp_tether.cable.ams`).
+"""The slider's data for Alg. 1 (:mod:`tamp_tether.cable.ams`).
 
 Slider grasps (arm x hand turned up / down), the steps and the plan Alg. 1
-produces, its options, the candidate order (``nexti``) and the extra directions
-tried before a tension hold.
+produces, and its options. The slider candidates and their order are in
+:mod:`tamp_tether.cable.candidates`.
 """
 
 from __future__ import annotations
 
 import functools
-import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,31 +16,6 @@ from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4
 from tamp_tether.world.world import World
-
-
-def hold_directions(dirs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Extra slider directions tried at the last sample before a hold window, when
-    none of the scenario's candidates lets the free hand grab the cable: theta in
-    15 deg steps up to the largest candidate theta, gamma in 30 deg steps, without
-    the candidates themselves."""
-    top = max(math.acos(max(-1.0, min(1.0, float(d[2])))) for d in dirs)
-    out = []
-    for th in np.arange(math.radians(15), top + 1e-9, math.radians(15)):
-        for ga in np.arange(0.0, 2 * math.pi - 1e-9, math.radians(30)):
-            d = np.array([math.sin(th) * math.cos(ga), math.sin(th) * math.sin(ga),
-                          math.cos(th)])
-            if min(float(np.linalg.norm(d - e)) for e in dirs) > 1e-6:
-                out.append(d)
-    return np.array(out).reshape(-1, 3)
-
-
-def nexti(i_last: int, n: int) -> Iterator[int]:
-    """Candidate order of Algorithm 1: i_last, i_last+1, i_last-1, i_last+2, ... (mod n)."""
-    yield i_last % n
-    for k in range(1, n // 2 + 1):
-        yield (i_last + k) % n
-        if (i_last - k) % n != (i_last + k) % n:
-            yield (i_last - k) % n
 
 
 @dataclass(frozen=True)
@@ -75,7 +49,8 @@ class AssistantSample:
         q_arm: Joints of the slider arm [rad].
         slider: Slider bottom point s [m].
         cable: Cable polyline tool -> slider bottom, slider top -> source [m].
-        candidate: Candidate index (-1 when reused).
+        candidate: Candidate index (:attr:`AMSPlanner.candidates`, then its hold extras;
+            -1 when reused).
         clearance: Cable clearance at this step [m].
     """
 

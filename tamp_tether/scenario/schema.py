@@ -145,6 +145,15 @@ class CableSpec:
                                     ge=-2 * math.pi, le=2 * math.pi)
     max_bend: float = spec("largest bend at the tool and at the slider", default=math.pi / 2,
                            unit="rad", gt=0.0, le=math.pi)
+    candidates: Literal["paper", "wide"] = spec(
+        "slider candidate preset of Alg. 1: paper (theta = 0 and theta x gamma at omega, "
+        "the paper's order) or wide (theta every 15 deg up to 90 deg, gamma every 30 deg, "
+        "theta and gamma added; omega and the ends of omega_range; the slider hand turned "
+        "about the cable; nearest first)", default="wide")
+    omega_range: tuple[float, float] | None = spec(
+        "wide preset: smallest and largest tool -> slider distance of the candidates, within "
+        "omega -+ omega_tolerance (default omega -+ omega_tolerance / 2)", default=None,
+        unit="m", gt=0.0, le=2.0)
     hand: CableHand | None = spec("the cable leaves a master end effector instead of the tool "
                                   "(then tool.cable_attach is null)", default=None)
 
@@ -183,11 +192,18 @@ class RegraspSpec:
                                 default=20 * DEG, unit="rad", ge=0.0, lt=math.pi / 2)
     handover_positions: tuple[Vec3, ...] = spec(
         "tool positions in the air for handovers (world)",
-        default=((0.40, 0.0, 1.12), (0.35, 0.0, 1.20)), unit="m")
-    handover_orientations: tuple[Vec3, ...] = spec(
-        "tool roll-pitch-yaw at the handover positions",
-        default=tuple((r * 90 * DEG, p * 90 * DEG, y * 90 * DEG)
-                      for y in (1, -1) for p in (0, 1) for r in range(4)), unit="rad")
+        default=tuple((x, 0.0, z) for x in (0.38, 0.45) for z in (1.10, 1.18)), unit="m")
+    handover_exit_leans: tuple[float, ...] = spec(
+        "with the cable on the tool: angles of its exit axis from the vertical towards the "
+        "assistant at the handover poses (0: straight up)",
+        default=(0.0, 45 * DEG, 90 * DEG), unit="rad", ge=0.0, le=math.pi / 2)
+    handover_spins: tuple[float, ...] = spec(
+        "with the cable on the tool: turns of the tool about its exit axis at the handover "
+        "poses", default=tuple(k * 45 * DEG for k in range(8)), unit="rad")
+    handover_orientations: tuple[Vec3, ...] | None = spec(
+        "tool roll-pitch-yaw at the handover positions, instead of the exit leans and spins "
+        "(the default when the cable leaves a hand, not the tool: 16 orientations)",
+        default=None, unit="rad")
 
 
 @dataclass(frozen=True)
@@ -195,8 +211,10 @@ class PlannerSpec:
     """Planner options."""
 
     seed: int = spec("random seed: same scenario and seed give the same plan", default=0,
-                     ge=0)
-    time_limit: float = spec("wall-clock limit for one solve", default=60.0, unit="s", gt=0.0)
+                     ge=0, lt=2**32)
+    time_limit: float = spec("wall-clock safety cap of one job (plan, time, validate, write): "
+                             "a run past it stops with status timeout; no planner decision "
+                             "depends on it", default=600.0, unit="s", gt=0.0)
     method: Literal["tms+ams", "tms", "cms", "csh"] = spec("planning method",
                                                           default="tms+ams")
     regrasp: RegraspSpec = spec("regrasp placements and handover poses",
@@ -208,7 +226,7 @@ class Scenario:
     """A tamp-tether scenario."""
 
     schema_version: Literal[1] = spec("format version")
-    name: str = spec("scenario name")
+    name: str = spec("scenario name (also the default plan file's name: no '/')")
     robots: Robots = spec("the two robots")
     workcell: Workcell = spec("table and obstacles")
     tool: ToolSpec = spec("the tethered tool")
@@ -227,13 +245,10 @@ class Scenario:
         return self.task.poses[name].matrix()
 
     def candidate_directions(self) -> np.ndarray:
-        """Unit slider directions in the tool attach frame: theta = 0 first, then
-        every (theta, gamma) pair, theta-major (paper Alg. 1 candidate list)."""
-        dirs = [(0.0, 0.0, 1.0)]
-        for th in self.cable.theta:
-            if th == 0.0:
-                continue
-            for ga in self.cable.gamma:
-                dirs.append((math.sin(th) * math.cos(ga), math.sin(th) * math.sin(ga),
-                             math.cos(th)))
-        return np.array(dirs)
+        """Unit slider directions of the ``paper`` preset in the tool attach frame: theta
+        = 0 first, then every (theta, gamma) pair, theta-major (paper Alg. 1 candidate
+        list). Alg. 1 and the grasp filter take the chosen preset's candidates from
+        :func:`tamp_tether.cable.candidates.slider_candidates`, which also makes these."""
+        from tamp_tether.cable.candidates import grid_directions  # one generator
+
+        return grid_directions(self.cable.theta, self.cable.gamma)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import inv
 from tamp_tether.motion.cartesian import CartesianFailed, CartesianOptions, cartesian_line
 from tamp_tether.motion.rrt import MotionFailed, MotionOptions, plan_free_move
@@ -45,7 +46,7 @@ from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.world import World
 
 
-class GroundingFailed(Exception):
+class GroundingFailed(PlanningFailed):
     """Attributes: edge (from node, to node) whose motion failed; what; why."""
 
     def __init__(self, edge: tuple[Node | None, Node], what: str, why: str) -> None:
@@ -71,22 +72,43 @@ class CarryLimits:
     """Limits on the tool while the master carries it (path constraints of OMPL).
 
     Attributes:
-        max_exit_tilt: Largest angle [rad] between the cable exit axis and the vertical.
+        max_exit_tilt: Largest angle [rad] between the cable exit axis and the
+            allowed exit directions: the vertical, and with ``assist_lean`` the arc
+            of directions from the vertical down towards the assistant.
         table_margin: The tool origin stays over the table top, this far inside its
             edges [m] (None: anywhere).
         extra: A further test ``extra(q, T_world_tool, arm)`` of every carried
             configuration (the CSH baseline: the straight cable touches nothing).
+        assist_lean: How far [rad] from the vertical towards the assistant the exit of
+            a cable on the tool may lean (0: upright only). A cable leaving towards the
+            assistant is where its slider is: the tool can be handed over with its top
+            turned to the assistant and both master hands behind it.
     """
 
     max_exit_tilt: float
     table_margin: float | None = None
     extra: Callable[[NDArray[np.float64], NDArray[np.float64], str], bool] | None = None
+    assist_lean: float = 0.0
 
 
-#: For the four-arm method: the largest tilt [rad] of the tool's cable exit axis
-#: from the vertical in intermediate poses and carries of the master, and how far
-#: inside the table's edges the carried tool stays [m] (where the assistant reaches).
-CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10)
+#: For the four-arm method: the exit within 20 deg of the vertical or of a lean of up
+#: to 90 deg towards the assistant in intermediate poses and carries of the master,
+#: and the carried tool 10 cm inside the table's edges (where the assistant reaches).
+CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10,
+                          assist_lean=math.radians(90))
+
+
+def exit_off_limits(z: NDArray[np.float64], toward: NDArray[np.float64], lean: float) -> float:
+    """Angle [rad] from the unit exit axis ``z`` to the nearest allowed direction: the
+    arc from the vertical, leaning up to ``lean`` towards the horizontal unit vector
+    ``toward`` (the nearest point of a great-circle arc: ``z``'s projection on the
+    arc's plane, clamped to its ends)."""
+    up = float(z[2])
+    if lean <= 0.0:
+        return math.acos(max(-1.0, min(1.0, up)))
+    b = min(max(math.atan2(float(z @ toward), up), 0.0), lean)
+    v = math.sin(b) * toward + math.cos(b) * np.array([0.0, 0.0, 1.0])
+    return math.acos(max(-1.0, min(1.0, float(z @ v))))
 
 
 def carry_test(world: World, lim: CarryLimits):
@@ -94,15 +116,17 @@ def carry_test(world: World, lim: CarryLimits):
     the arm may carry the tool there, else what it breaks. The OMPL carries use it as
     their path constraint, the regrasp graph on every node (a node that breaks it
     cannot be carried to or from)."""
-    min_up = math.cos(lim.max_exit_tilt)
     end = world.cable_end
     t, m, extra = world.table, lim.table_margin, lim.extra
+    # a cable on a hand keeps its exit upright: only a tool's cable leans to the assistant
+    lean = lim.assist_lean if end.on_tool else 0.0
+    toward = world.toward_assistant()
 
     def why(q: NDArray[np.float64], T_world_tool: NDArray[np.float64], arm: str) -> str:
         # the exit of a cable on the tool, or on this hand (a cable on the other hand is
         # not this carry's business)
-        if (end.on_tool or end.arm == arm) and \
-                float(world.attach_frame(q, T_world_tool)[2, 2]) < min_up:
+        if (end.on_tool or end.arm == arm) and exit_off_limits(
+                world.attach_frame(q, T_world_tool)[:3, 2], toward, lean) > lim.max_exit_tilt:
             return "cable exit tilted"
         if m is not None:
             p = T_world_tool[:3, 3]

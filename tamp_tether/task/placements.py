@@ -16,7 +16,7 @@ import coal
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.geometry import Mat4, hull_2d, pose, rpy_matrix
+from tamp_tether.geometry import Mat4, axis_angle, hull_2d, rpy_matrix
 from tamp_tether.scenario.schema import RegraspSpec, Scenario
 from tamp_tether.world.world import Tool, World
 
@@ -119,10 +119,35 @@ def table_placements(world: World, spec: RegraspSpec) -> list[ToolPose]:
     return out
 
 
-def handover_poses(spec: RegraspSpec) -> list[ToolPose]:
-    """Tool poses in the air in front of the master for handovers."""
+#: Tool roll-pitch-yaw at the handover positions when the cable leaves a hand (the
+#: tool's orientation does not steer the cable then): four rolls, two pitches, two yaws.
+HAND_CABLE_ORIENTATIONS = tuple((r * math.pi / 2, p * math.pi / 2, y * math.pi / 2)
+                                for y in (1, -1) for p in (0, 1) for r in range(4))
+
+
+def handover_poses(world: World, spec: RegraspSpec) -> list[ToolPose]:
+    """Tool poses in the air in front of the master for handovers: every position of
+    ``spec.handover_positions`` with every orientation. With the cable on the tool the
+    orientations turn its exit axis from the vertical towards the assistant by each
+    of ``handover_exit_leans`` and the tool about that axis by each of
+    ``handover_spins`` (the tool centre at the position); else (or when given) the
+    ``handover_orientations``."""
+    rots: list[NDArray[np.float64]] = []
+    if spec.handover_orientations is not None or not world.cable_end.on_tool:
+        rots = [rpy_matrix(rpy) for rpy in (spec.handover_orientations
+                                             or HAND_CABLE_ORIENTATIONS)]
+    else:
+        toward = world.toward_assistant()
+        axis = np.cross(np.array([0.0, 0.0, 1.0]), toward)  # tilting about it leans z on
+        R_tool_attach = world.cable_end.T[:3, :3]
+        for lean in spec.handover_exit_leans:
+            for spin in spec.handover_spins:
+                R_world_attach = axis_angle(axis, lean) @ axis_angle((0, 0, 1), spin)
+                rots.append(R_world_attach @ R_tool_attach.T)
     out = []
     for p in spec.handover_positions:
-        for rpy in spec.handover_orientations:
-            out.append(ToolPose(f"handover/{len(out)}", pose(p, rpy), "air"))
+        for R in rots:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, p
+            out.append(ToolPose(f"handover/{len(out)}", T, "air"))
     return out

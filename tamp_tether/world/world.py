@@ -102,6 +102,18 @@ class World:
         """Home configuration (a copy)."""
         return self.kin.home.copy()
 
+    def toward_assistant(self) -> NDArray[np.float64]:
+        """Horizontal unit vector from the master's base towards the assistant's (the
+        master's +x without an assistant): where the cable's slider is held from."""
+        robots = self.scenario.robots
+        T_m = robots.master.base.matrix()
+        v = T_m[:3, 0].copy()
+        if robots.assistant is not None:
+            v = robots.assistant.base.matrix()[:3, 3] - T_m[:3, 3]
+        v[2] = 0.0
+        n = float(np.linalg.norm(v))
+        return v / n if n > 1e-9 else np.array([1.0, 0.0, 0.0])
+
     def arms_of(self, robot: str) -> list[str]:
         return [a for a, arm in self.kin.arms.items() if arm.robot == robot]
 
