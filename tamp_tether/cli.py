@@ -249,6 +249,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         raise BadArgument("--methods", f"a comma-separated list of methods among "
                           f"{', '.join(METHOD_NAMES)}", repr(args.methods))
     _check_output_path("--out", args.out, folder=True)
+    if args.random is not None:
+        return _bench_random(args)
+    if args.suite is not None or args.goals is not None or args.seed is not None:
+        raise BadArgument("--suite/--goals/--seed", "--random N with them", "no --random")
     # shipped scenarios by name from any folder (the runs get absolute paths)
     args.scenarios = [str(find_scenario(s)) for s in args.scenarios] or [
         str(shipped_scenarios() / "balancer" / f"task_{t}.yaml")
@@ -258,15 +262,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     goals = {}
     for s in scenarios:  # bad input stops the bench before any run
         goals[bench.task_id(s)] = bench.goals_of(s)
-    methods = [m.strip() for m in (args.methods or ",".join(METHOD_NAMES)).split(",")
-               if m.strip()]
-    for m in methods:
-        if m not in METHOD_NAMES:
-            raise BadArgument("--methods", f"methods among {', '.join(METHOD_NAMES)}",
-                              m)
-    if args.runs < 1 or args.jobs < 1 or args.timeout <= 0:
-        raise BadArgument("--runs/--jobs/--timeout", "positive numbers",
-                          f"{args.runs}/{args.jobs}/{args.timeout}")
+    methods = _bench_methods(args)
     out = Path(args.out)
     results = bench.run_all(scenarios, methods, args.runs, args.jobs, out, args.timeout,
                             bench.progress_printer())
@@ -278,6 +274,56 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             print(f"  {r.task} {r.method} seed {r.seed}: {r.status}: {r.reason[:300]}")
     print(f"results: {out / 'bench.json'}, {out / 'bench.csv'}, {out / 'ompl'}/*.log "
           f"(OMPL benchmark logs), plans in {out / 'plans'}")
+    return EXIT_OK
+
+
+def _bench_methods(args: argparse.Namespace) -> list[str]:
+    methods = [m.strip() for m in (args.methods or ",".join(METHOD_NAMES)).split(",")
+               if m.strip()]
+    for m in methods:
+        if m not in METHOD_NAMES:
+            raise BadArgument("--methods", f"methods among {', '.join(METHOD_NAMES)}", m)
+    if args.runs < 1 or args.jobs < 1 or args.timeout <= 0:
+        raise BadArgument("--runs/--jobs/--timeout", "positive numbers",
+                          f"{args.runs}/{args.jobs}/{args.timeout}")
+    return methods
+
+
+def _bench_random(args: argparse.Namespace) -> int:
+    """``bench --random N``: draw the tasks into OUT/tasks, bench them, report."""
+    from pathlib import Path
+
+    from tamp_tether import bench, suite
+
+    if args.scenarios:
+        raise BadArgument("--random", "no scenario files with --random",
+                          " ".join(args.scenarios)[:80])
+    if args.random < 1 or (args.goals is not None and args.goals < 1):
+        raise BadArgument("--random/--goals", "integers >= 1", f"{args.random}/{args.goals}")
+    spec = suite.load_suite(args.suite)  # a bad suite file: exit 2 before any work
+    methods = _bench_methods(args)
+    out = Path(args.out)
+    goals = args.goals or 3
+    seed = args.seed if args.seed is not None else 0
+    print(f"drawing {args.random} tasks of {goals} goals (seed {seed}) into {out / 'tasks'}",
+          file=sys.stderr)
+    scenarios = [str(p.resolve()) for p in suite.draw_tasks(args.random, seed, goals,
+                                                              out / "tasks", spec)]
+    names = {bench.task_id(s): bench.goals_of(s) for s in scenarios}
+    results = bench.run_all(scenarios, methods, args.runs, args.jobs, out, args.timeout,
+                            bench.progress_printer())
+    rows = bench.table(results, methods, names)
+    summary = suite.summarize(results, rows, methods)
+    meta = {**bench.meta_info(args.timeout, args.runs),
+            "random": {"tasks": args.random, "seed": seed, "goals": goals,
+                       "suite": str(Path(args.suite).resolve()) if args.suite else None,
+                       "base": str(spec.base), "ratio": summary["ratio"],
+                       "counts": summary["counts"], "reasons": summary["reasons"]}}
+    bench.write_outputs(out, results, rows, methods, meta)
+    print(bench.format_table(rows, methods))
+    print(suite.format_summary(summary, methods))
+    print(f"results: {out / 'bench.json'}, {out / 'bench.csv'}, {out / 'ompl'}/*.log "
+          f"(OMPL benchmark logs), tasks in {out / 'tasks'}, plans in {out / 'plans'}")
     return EXIT_OK
 
 
@@ -351,6 +397,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a run still going after this many seconds is killed and "
                    "recorded as a time-out (default 900)")
     b.add_argument("--out", default="bench", help="output directory (default: ./bench)")
+    b.add_argument("--random", type=int, default=None, metavar="N",
+                   help="bench N random tasks instead of scenario files (written to "
+                   "OUT/tasks; docs/benchmark.md)")
+    b.add_argument("--seed", type=_seed, default=None,
+                   help="with --random: the seed of the task draw (default 0)")
+    b.add_argument("--goals", type=int, default=None, metavar="K",
+                   help="with --random: goals per task (default 3)")
+    b.add_argument("--suite", default=None, metavar="FILE",
+                   help="with --random: a suite file (base workcell, obstacles, tool "
+                   "variants, anchors)")
     b.set_defaults(func=_cmd_bench)
 
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")

@@ -90,6 +90,18 @@ def _merge(base: dict[str, Any], over: dict[str, Any], origins: dict[str, str], 
     return out
 
 
+def merged_mapping(path: str | Path) -> dict[str, Any]:
+    """The scenario file's content with its ``extends`` chain merged and its file paths
+    resolved (absolute), before any type conversion: what a tool that writes scenarios
+    (``bench --random``) starts from.
+
+    Raises:
+        ScenarioError: as :func:`load_scenario` for the files themselves.
+    """
+    p = Path(path)
+    return _load_raw(p, {}, [], allowed_roots(p))
+
+
 def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], roots: list[Path],
               key: str = "", referrer: str = "") -> dict[str, Any]:
     path = path.resolve()
