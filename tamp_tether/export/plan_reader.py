@@ -12,28 +12,33 @@ Speed: plan files are 5-30 MB, most of it a few long arrays of records (the
 trajectory points, the samples, the assistant's steps, the waypoints). Checking
 those value by value with ``jsonschema`` costs seconds, so ``jsonschema`` checks
 the file with a copy of the schema that does not look inside them (BULK), and
-:func:`_check_column` checks their records against the same subschemas one
+:func:`~tamp_tether.export.plan_columns.check_column` checks their records against the same subschemas one
 column at a time (Python's type of every value, then sums and numpy for the
 numbers).
 """
 
 from __future__ import annotations
 
-import bisect
 import copy
 import itertools
 import json
 import math
-import operator
-import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal, NamedTuple
+from typing import Any, NamedTuple
 
 import jsonschema
 import numpy as np
 
 from tamp_tether.errors import NoPlanInFile, PlanFileError
+from tamp_tether.export.plan_columns import (
+    assert_column_schema,
+    check_column,
+    describe,
+    fits_float,
+    json_path,
+    show,
+)
 from tamp_tether.export.plan_schema import FORMAT, NO_PLAN_STATUSES, PLAN_SCHEMA
 from tamp_tether.files import FileProblem, read_bounded
 
@@ -132,7 +137,7 @@ def first_fault(plan: dict[str, Any]) -> Fault | None:
     if f is not None:
         faults.append(f)
     for path, values, schema in bulk:
-        c = _check_column(schema, values)
+        c = check_column(schema, values)
         if c is not None:
             index, rel, expected, got = c
             faults.append(Fault((*path, index, *rel), expected, got))
@@ -143,47 +148,8 @@ def first_fault(plan: dict[str, Any]) -> Fault | None:
     return _consistency_fault(plan)
 
 
-def json_path(path: Sequence[str | int]) -> str:
-    """``("trajectories", "master", "points", 3)`` -> ``trajectories.master.points[3]``."""
-    out = ""
-    for k in path:
-        if isinstance(k, int):
-            out += f"[{k}]"
-        elif re.fullmatch(r"[A-Za-z0-9_+\-]+", k):
-            out += f".{k}" if out else k
-        else:
-            out += f"[{json.dumps(k)}]"
-    return out or "(top level)"
 
 
-def show(v: Any) -> str:
-    """A short rendering of a JSON value for a message (one line, printable)."""
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        if abs(v) < 10**30:
-            return str(v)
-        digits = f"an integer of {len(str(abs(v)))} digits"
-        return digits if _fits_float(v) else f"{digits} (beyond the range of numbers)"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "NaN"
-        if math.isinf(v):
-            return "Infinity" if v > 0 else "-Infinity"
-        return repr(float(v))  # (a numpy float too)
-    if isinstance(v, str):
-        text = json.dumps(v[:40]) + ("…" if len(v) > 40 else "")
-        return f"the string {text}"
-    if isinstance(v, list):
-        return f"an array of {len(v)} item{'' if len(v) == 1 else 's'}"
-    if isinstance(v, dict):
-        if not v:
-            return "an empty object"
-        keys = ", ".join(json_path((k,)) for k in itertools.islice(v, 4))
-        return f"an object (keys {keys}{', …' if len(v) > 4 else ''})"
-    return type(v).__name__
 
 
 # --- JSON text ---------------------------------------------------------------------
@@ -235,24 +201,17 @@ def _parse_json(data: bytes | str, file: str) -> Any:
 # --- the schema on the file without its long arrays --------------------------------
 
 
-def _fits_float(v: int) -> bool:
-    """An integer that a float can hold (numpy and the validator compute in floats)."""
-    try:
-        float(v)
-    except OverflowError:
-        return False
-    return True
 
 
 def _is_number(checker: Any, v: Any) -> bool:
-    return (type(v) is float and math.isfinite(v)) or (type(v) is int and _fits_float(v))
+    return (type(v) is float and math.isfinite(v)) or (type(v) is int and fits_float(v))
 
 
 def _is_integer(checker: Any, v: Any) -> bool:
     return type(v) is int
 
 
-# numbers are finite; an integer is written as one (3, not 3.0), as _check_column has it
+# numbers are finite; an integer is written as one (3, not 3.0), as check_column has it
 _Validator = jsonschema.validators.extend(
     jsonschema.Draft202012Validator,
     type_checker=jsonschema.Draft202012Validator.TYPE_CHECKER.redefine_many(
@@ -351,25 +310,6 @@ def _fault(err: jsonschema.ValidationError) -> Fault:
     return Fault(path, describe(schema), show(inst))
 
 
-def describe(schema: dict[str, Any]) -> str:
-    """What a value of ``schema`` looks like, in words."""
-    if "description" in schema:
-        return schema["description"]
-    if "const" in schema:
-        return json.dumps(schema["const"])
-    if "enum" in schema:
-        return "one of " + ", ".join(json.dumps(x) for x in schema["enum"])
-    words = {"number": "a finite number", "integer": "an integer", "string": "a string",
-             "boolean": "true or false", "null": "null", "array": "an array",
-             "object": "an object"}
-    types = schema.get("type")
-    if types is None:
-        return "a valid value"
-    text = " or ".join(words[t] for t in ([types] if isinstance(types, str) else types))
-    for key, op in (("minimum", "≥"), ("exclusiveMinimum", ">"), ("maximum", "≤")):
-        if key in schema:
-            text += f" {op} {schema[key]}"
-    return text
 
 
 def _first_non_finite(node: Any) -> Fault | None:
@@ -382,7 +322,7 @@ def _first_non_finite(node: Any) -> Fault | None:
             stack.extend(((*path, k), v) for k, v in reversed(x.items()))
         elif t is list:
             stack.extend(((*path, i), v) for i, v in reversed(list(enumerate(x))))
-        elif (t is float and not math.isfinite(x)) or (t is int and not _fits_float(x)):
+        elif (t is float and not math.isfinite(x)) or (t is int and not fits_float(x)):
             return Fault(path, "a finite number", show(x))
     return None
 
@@ -408,168 +348,27 @@ def _order(doc: Any, path: _Path) -> tuple[int, ...]:
 
 # --- long arrays of records, a column at a time -------------------------------------
 
-_PY_TYPES: dict[str, tuple[type, ...]] = {
-    "number": (int, float), "integer": (int,), "string": (str,), "boolean": (bool,),
-    "null": (type(None),), "array": (list,), "object": (dict,)}
-_RANGE_KEYWORDS = {"minimum", "exclusiveMinimum", "maximum"}
-_COLUMN_KEYWORDS = {"type", "properties", "required", "additionalProperties", "items",
-                    "minItems", "maxItems", "minimum", "exclusiveMinimum", "maximum",
-                    "minLength", "enum", "description"}
-
-#: A failure in a column: (index of the value, path inside it, expected, got).
-_ColumnFault = tuple[int, _Path, str, str]
 
 
-def _check_column(schema: dict[str, Any], values: list) -> _ColumnFault | None:
-    """The first of ``values`` (in order; inside it, the first place in the file's
-    order) that breaks ``schema``, or None. ``schema`` uses only _COLUMN_KEYWORDS
-    and states its type; an object's properties are all required."""
-    own: _ColumnFault | None = None
-    kind = schema["type"]
-    allowed = _PY_TYPES[kind]
-    if not set(map(type, values)) <= set(allowed):
-        i = next(i for i, v in enumerate(values) if type(v) not in allowed)
-        own = (i, (), describe(schema), show(values[i]))
-        values = values[:i]
-    if kind in ("number", "integer"):
-        bad = _first_bad_number(schema, values)
-        if bad is not None:
-            return (bad, (), describe(schema), show(values[bad]))
-    elif kind == "string":
-        for i, v in enumerate(values):
-            if len(v) < schema.get("minLength", 0) or ("enum" in schema and v not in schema[
-                    "enum"]):
-                return (i, (), describe(schema), show(v))
-    elif kind == "array":
-        return _check_arrays(schema, values) or own
-    elif kind == "object":
-        return _check_objects(schema, values) or own
-    return own
 
 
-def _first_bad_number(schema: dict[str, Any], values: list) -> int | None:
-    """The index of the first of ``values`` (ints and floats) that is not finite or
-    out of the schema's range, or None."""
-    try:  # the common case, quickly: a finite sum means finite numbers
-        if math.isfinite(sum(values)) and _in_range(schema, values):
-            return None
-        a = np.asarray(values, dtype=float)
-    except OverflowError:  # an integer beyond float range (or a sum beyond it)
-        big = [i for i, v in enumerate(values) if not _fits_float(v)]
-        if big:
-            return big[0]
-        a = np.asarray(values, dtype=float)
-    return _first_bad_in(schema, a)
 
 
-def _in_range(schema: dict[str, Any], values: list) -> bool:
-    if not values or not _RANGE_KEYWORDS & schema.keys():
-        return True
-    lo, hi = min(values), max(values)
-    return (lo >= schema.get("minimum", -math.inf) and hi <= schema.get("maximum", math.inf)
-            and lo > schema.get("exclusiveMinimum", -math.inf))
 
 
-def _first_bad_in(schema: dict[str, Any], a: np.ndarray) -> int | None:
-    bad = ~np.isfinite(a)
-    if "minimum" in schema:
-        bad |= a < schema["minimum"]
-    if "exclusiveMinimum" in schema:
-        bad |= a <= schema["exclusiveMinimum"]
-    if "maximum" in schema:
-        bad |= a > schema["maximum"]
-    if "enum" in schema:
-        bad |= ~np.isin(a, schema["enum"])
-    return int(np.argmax(bad)) if bad.any() else None
 
 
-def _check_arrays(schema: dict[str, Any], values: list[list]) -> _ColumnFault | None:
-    own: _ColumnFault | None = None
-    lens = list(map(len, values))
-    lo, hi = schema.get("minItems", 0), schema.get("maxItems", math.inf)
-    if lens and (min(lens) < lo or max(lens) > hi):
-        i = next(i for i, n in enumerate(lens) if not lo <= n <= hi)
-        own = (i, (), describe(schema) if "description" in schema else
-               f"an array of {lo} to {hi} items", show(values[i]))
-        values, lens = values[:i], lens[:i]
-    inner = _check_numbers_2d(schema["items"], values, lens)
-    if inner is False:  # not rows of numbers of one length: item by item
-        flat = list(itertools.chain.from_iterable(values))
-        inner = _check_column(schema["items"], flat) if flat else None
-    if inner is None:
-        return own
-    k, rel, expected, got = inner
-    ends = list(itertools.accumulate(lens))
-    j = bisect.bisect_right(ends, k)  # the value that holds flat item k
-    return (j, (k - (ends[j - 1] if j else 0), *rel), expected, got)
 
 
-def _check_numbers_2d(item: dict[str, Any], rows: list[list], lens: list[int]
-                      ) -> _ColumnFault | Literal[False] | None:
-    """Rows of numbers of one length without a range (positions, waypoints, poses),
-    checked at once; False when that does not apply (then item by item)."""
-    if item["type"] not in ("number", "integer") or not lens or min(lens) != max(lens):
-        return False
-    allowed = _PY_TYPES[item["type"]]
-    if not set(map(type, itertools.chain.from_iterable(rows))) <= set(allowed):
-        return False
-    if _RANGE_KEYWORDS & item.keys():
-        return False
-    try:  # the common case, quickly: a finite sum means finite numbers
-        if math.isfinite(sum(map(sum, rows))):
-            return None
-        a = np.asarray(rows, dtype=float)
-    except OverflowError:
-        return False
-    k = _first_bad_in(item, a.ravel())
-    if k is None:
-        return None
-    v = rows[k // lens[0]][k % lens[0]]
-    return (k, (), describe(item), show(v))
 
 
-def _check_objects(schema: dict[str, Any], values: list[dict]) -> _ColumnFault | None:
-    props: dict[str, dict] = schema["properties"]
-    keys = set(props)
-    own: _ColumnFault | None = None
-    if not all(map(operator.eq, map(dict.keys, values), itertools.repeat(keys))):
-        i = next(i for i, v in enumerate(values) if v.keys() != keys)
-        missing = [k for k in props if k not in values[i]]
-        if missing:
-            own = (i, (missing[0],), describe(props[missing[0]]), "nothing (the key is missing)")
-        else:
-            extra = next(k for k in values[i] if k not in keys)
-            own = (i, (extra,), f"only the keys {', '.join(props)}", "an unknown key")
-        values = values[:i]
-    best: tuple[tuple[int, int], _ColumnFault] | None = None
-    for name, sub in props.items():
-        c = _check_column(sub, list(map(operator.itemgetter(name), values)))
-        if c is not None:
-            j, rel, expected, got = c
-            rank = (j, list(values[j]).index(name))
-            if best is None or rank < best[0]:
-                best = (rank, (j, (name, *rel), expected, got))
-    return best[1] if best is not None else own
 
 
-def _assert_column_schema(schema: dict[str, Any], where: str) -> None:
-    """BULK item schemas must be ones _check_column knows how to check."""
-    unknown = set(schema) - _COLUMN_KEYWORDS
-    if unknown or not isinstance(schema.get("type"), str):
-        raise TypeError(f"plan schema at {where}: {sorted(unknown) or 'not one type'} is not "
-                        "checked column by column")
-    if "items" in schema:
-        _assert_column_schema(schema["items"], where + "[]")
-    if "properties" in schema:
-        if set(schema.get("required", ())) != set(schema["properties"]) or schema.get(
-                "additionalProperties", True) is not False:
-            raise TypeError(f"plan schema at {where}: a record's keys must all be required")
-        for k, sub in schema["properties"].items():
-            _assert_column_schema(sub, f"{where}.{k}")
+
 
 
 for _pattern in BULK:
-    _assert_column_schema(_bulk_items(_pattern), ".".join(_pattern))
+    assert_column_schema(_bulk_items(_pattern), ".".join(_pattern))
 
 
 # --- what a schema cannot say -------------------------------------------------------
