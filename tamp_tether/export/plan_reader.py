@@ -12,9 +12,9 @@ Speed: plan files are 5-30 MB, most of it a few long arrays of records (the
 trajectory points, the samples, the assistant's steps, the waypoints). Checking
 those value by value with ``jsonschema`` costs seconds, so ``jsonschema`` checks
 the file with a copy of the schema that does not look inside them (BULK), and
-:func:`~tamp_tether.export.plan_columns.check_column` checks their records against the same subschemas one
-column at a time (Python's type of every value, then sums and numpy for the
-numbers).
+:func:`~tamp_tether.export.plan_columns.check_column` checks their records
+against the same subschemas one column at a time (Python's type of every value,
+then sums and numpy for the numbers).
 """
 
 from __future__ import annotations
