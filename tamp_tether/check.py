@@ -23,9 +23,9 @@ from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.geometry import Mat4, hull_2d
 from tamp_tether.methods import get_method, master_problem
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.ground import carry_test
 from tamp_tether.task.placements import task_poses
-from tamp_tether.task.regrasp import NodeReach, RegraspGraph
+from tamp_tether.task.regrasp import NodeReach
+from tamp_tether.task.tms import build_graph
 from tamp_tether.world.collision import Contact, Scene
 from tamp_tether.world.shapes import solid_from_shape
 from tamp_tether.world.world import World
@@ -167,12 +167,10 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
     # the master's graph exactly as solve builds it for this method: its grasps (the
     # roomy ones with the assistant), its arms, its node test (the carry limits)
     problem = master_problem(method, world, gadget)
-    tms = problem.options
     rng = np.random.default_rng(sc.planner.seed)
     arms = problem.arms or world.arms_of("master")
     grasps = problem.grasps
-    test = carry_test(world, tms.carry) if tms.carry is not None else None
-    graph = RegraspGraph(world, grasps, task_poses(sc), arms, rng, tms.graph, test)
+    graph = build_graph(world, grasps, task_poses(sc), [], rng, problem.options, arms)
     roles: dict[str, str] = {sc.task.start: "start"}
     for i, g in enumerate(sc.task.goals):
         roles[g] = (roles[g] + ", " if g in roles else "") + f"goal {i + 1}"

@@ -29,27 +29,25 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
-def _seed(text: str) -> int:
-    """``--seed``: an integer 0 <= seed < 2^32."""
+def _bounded_int(text: str, limit: int | None, expected: str) -> int:
+    """An integer 0 <= value (< ``limit``), else argparse's one-line error."""
     try:
         value = int(text)
     except ValueError:
         value = -1
-    if not 0 <= value < SEED_LIMIT:
-        raise argparse.ArgumentTypeError(f"expected an integer 0 <= seed < 2^32, "
-                                         f"got {text[:40]!r}")
+    if value < 0 or (limit is not None and value >= limit):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text[:40]!r}")
     return value
+
+
+def _seed(text: str) -> int:
+    """``--seed``: an integer 0 <= seed < 2^32."""
+    return _bounded_int(text, SEED_LIMIT, "an integer 0 <= seed < 2^32")
 
 
 def _count(text: str) -> int:
     """An integer >= 0 (``--max-lines``)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text[:40]!r}")
-    return value
+    return _bounded_int(text, None, "an integer >= 0")
 
 
 def _check_output_path(option: str, path: str | None, *, folder: bool = False) -> None:
@@ -254,19 +252,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.suite is not None or args.goals is not None or args.seed is not None:
         raise BadArgument("--suite/--goals/--seed", "--random N with them", "no --random")
     # shipped scenarios by name from any folder (the runs get absolute paths)
-    args.scenarios = [str(find_scenario(s)) for s in args.scenarios] or [
+    scenarios = [str(find_scenario(s)) for s in args.scenarios] or [
         str(shipped_scenarios() / "balancer" / f"task_{t}.yaml")
         for t in ("i", "ii", "iii", "iv", "v")]
-    scenarios = args.scenarios or [f"scenarios/balancer/task_{t}.yaml"
-                                   for t in ("i", "ii", "iii", "iv", "v")]
-    goals = {}
-    for s in scenarios:  # bad input stops the bench before any run
-        goals[bench.task_id(s)] = bench.goals_of(s)
-    methods = _bench_methods(args)
     out = Path(args.out)
-    results = bench.run_all(scenarios, methods, args.runs, args.jobs, out, args.timeout,
-                            bench.progress_printer())
-    rows = bench.table(results, methods, goals)
+    results, rows, methods = _run_bench(args, scenarios)
     bench.write_outputs(out, results, rows, methods, bench.meta_info(args.timeout, args.runs))
     print(bench.format_table(rows, methods))
     for r in results:
@@ -275,6 +265,19 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     print(f"results: {out / 'bench.json'}, {out / 'bench.csv'}, {out / 'ompl'}/*.log "
           f"(OMPL benchmark logs), plans in {out / 'plans'}")
     return EXIT_OK
+
+
+def _run_bench(args: argparse.Namespace, scenarios: list[str]):
+    """Run the bench on ``scenarios`` as ``args`` say: (runs, Table I rows, methods)."""
+    from pathlib import Path
+
+    from tamp_tether import bench
+
+    goals = {bench.task_id(s): bench.goals_of(s) for s in scenarios}  # bad input: no run
+    methods = _bench_methods(args)
+    results = bench.run_all(scenarios, methods, args.runs, args.jobs, Path(args.out),
+                            args.timeout, bench.progress_printer())
+    return results, bench.table(results, methods, goals), methods
 
 
 def _bench_methods(args: argparse.Namespace) -> list[str]:
@@ -301,7 +304,7 @@ def _bench_random(args: argparse.Namespace) -> int:
     if args.random < 1 or (args.goals is not None and args.goals < 1):
         raise BadArgument("--random/--goals", "integers >= 1", f"{args.random}/{args.goals}")
     spec = suite.load_suite(args.suite)  # a bad suite file: exit 2 before any work
-    methods = _bench_methods(args)
+    _bench_methods(args)  # bad methods, runs, jobs: exit 2 before the draw
     out = Path(args.out)
     goals = args.goals or 3
     seed = args.seed if args.seed is not None else 0
@@ -309,10 +312,7 @@ def _bench_random(args: argparse.Namespace) -> int:
           file=sys.stderr)
     scenarios = [str(p.resolve()) for p in suite.draw_tasks(args.random, seed, goals,
                                                               out / "tasks", spec)]
-    names = {bench.task_id(s): bench.goals_of(s) for s in scenarios}
-    results = bench.run_all(scenarios, methods, args.runs, args.jobs, out, args.timeout,
-                            bench.progress_printer())
-    rows = bench.table(results, methods, names)
+    results, rows, methods = _run_bench(args, scenarios)
     summary = suite.summarize(results, rows, methods)
     meta = {**bench.meta_info(args.timeout, args.runs),
             "random": {"tasks": args.random, "seed": seed, "goals": goals,

@@ -27,7 +27,7 @@ from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.gadgets.api import Gadget
-from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.methods import get_method, master_problem
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action
@@ -126,8 +126,7 @@ def _solve(scenario: Scenario, opt: SolveOptions) -> Solution:
     timings: dict[str, float] = {}
     t = time.perf_counter()
     world = build_world(scenario)
-    gadget: Gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params),
-                                 scenario.source)
+    gadget: Gadget = scenario_gadget(scenario)
     timings["world"] = time.perf_counter() - t
     if method.slider_arms and world.cable_end.arm in method.slider_arms:
         raise ScenarioError(scenario.source, "cable.hand.arm",

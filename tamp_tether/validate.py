@@ -41,7 +41,7 @@ from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_
 from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
 from tamp_tether.gadgets.api import GadgetCommand
-from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.geometry import (
     angle_between,
     inv,
@@ -142,7 +142,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
     """Every violation of the plan, in time order."""
     world = build_world(scenario)
     kin = world.kin
-    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    gadget = scenario_gadget(scenario)
     tl = _Timeline(plan, world, file)
     out: list[Violation] = []
     out += _limits(tl, kin)

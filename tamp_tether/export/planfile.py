@@ -18,7 +18,7 @@ import numpy as np
 
 from tamp_tether import __version__
 from tamp_tether.export.atomic import write_atomically
-from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import TimedPlan
@@ -71,8 +71,7 @@ def trajectories(timed: TimedPlan, kin) -> dict[str, Any]:
 def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
     """Per master sample: time, tool pose, who holds it, the cable polyline."""
     w = sol.world
-    gadget = load_gadget(sol.scenario.gadget.type, dict(sol.scenario.gadget.params),
-                         sol.scenario.source)
+    gadget = scenario_gadget(sol.scenario)
     own = {}
     if sol.assistant is not None:
         own = {st.sample: st.cable for st in sol.assistant.steps if not st.transition}

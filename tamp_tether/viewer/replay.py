@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from tamp_tether.export.atomic import write_atomically
 from tamp_tether.export.planread import index_at, joint_table
-from tamp_tether.gadgets.registry import load_gadget
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.world.world import build_world
 
@@ -66,7 +66,7 @@ def _draw_gadget(vis, scenario: Scenario, world, q0) -> None:
     """The gadget's own shapes (``Gadget.viewer_shapes``), where they are at the start."""
     import meshcat.geometry as mg
 
-    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    gadget = scenario_gadget(scenario)
     hands = {a: world.kin.tcp_pose(q0, a) for a in world.arms_of("assistant")}
     for k, v in enumerate(gadget.viewer_shapes(hands)):
         R = np.eye(4)
