@@ -12,7 +12,12 @@ from tamp_tether.world import build_world
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 WORKCELL = SCENARIOS / "balancer" / "workcell.yaml"
-TASKS = {t: SCENARIOS / "balancer" / f"task_{t}.yaml" for t in ("i", "ii", "iii", "iv", "v")}
+#: The paper's Table I tasks (no table spot both hands reach: the tool crosses the
+#: table by handovers in the air; minutes each with tms+ams).
+PAPER_TASKS = {t: SCENARIOS / "balancer" / f"task_{t}.yaml" for t in ("i", "ii", "iii", "iv", "v")}
+#: The same tasks with a regrasp spot in the middle of the table (seconds each): the
+#: suite's shared benchmark fixture.
+TASKS = {t: SCENARIOS / "balancer" / "mid_spot" / f"task_{t}.yaml" for t in PAPER_TASKS}
 
 
 @pytest.fixture(scope="session")

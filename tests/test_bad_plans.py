@@ -269,15 +269,18 @@ def test_a_plan_for_another_scenario_is_refused(real, tmp_path, capsys):
     path, _, _ = real
     _refused(capsys, path, tmp_path, 2, "scenario.content_hash: expected", scenario=TASKS["ii"],
              view_scenario=TASKS["ii"])
-    _refused(capsys, path, tmp_path, 2, "a plan made for scenario 'task_iii', not 'task_ii'",
+    _refused(capsys, path, tmp_path, 2,
+             "a plan made for scenario 'task_iii_mid_spot', not 'task_ii_mid_spot'",
              scenario=TASKS["ii"], view_scenario=TASKS["ii"])
 
 
 def test_a_plan_for_an_earlier_content_of_its_scenario_is_refused(real, tmp_path, capsys):
     path, _, _ = real
     changed = tmp_path / "task_iii.yaml"
-    changed.write_text(f"extends: {TASKS['iii']}\nname: task_iii\nplanner: {{seed: 7}}\n")
-    _refused(capsys, path, tmp_path, 2, "a plan made for an earlier content of 'task_iii'",
+    changed.write_text(f"extends: {TASKS['iii']}\nname: task_iii_mid_spot\n"
+                       "planner: {seed: 7}\n")
+    _refused(capsys, path, tmp_path, 2,
+             "a plan made for an earlier content of 'task_iii_mid_spot'",
              scenario=changed, view_scenario=changed)
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import TASKS
+from conftest import PAPER_TASKS, TASKS
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import trim_segment
@@ -92,3 +92,38 @@ def test_every_release_is_under_a_tension_hold(solutions, task):
         d = src - top
         t = np.clip((h.point - top) @ d / (d @ d), 0.0, 1.0)
         assert np.linalg.norm(top + t * d - h.point) < 1e-3
+
+
+def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(tmp_path):
+    """The Table I workcell has no table spot both master hands reach, and the goal on
+    the left is out of the right hand's reach: the four arms hand the tool over in
+    the air, and the plan the job writes passes the independent re-check."""
+    from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.job import run_job
+    from tamp_tether.methods import TMS_AMS, master_problem
+    from tamp_tether.scenario.loader import load_scenario
+    from tamp_tether.task.actions import Handover
+    from tamp_tether.task.placements import task_poses
+    from tamp_tether.task.tms import build_graph
+    from tamp_tether.world.world import build_world
+
+    sc = load_scenario(PAPER_TASKS["i"].parent / "handover.yaml")
+    world = build_world(sc)
+    problem = master_problem(TMS_AMS, world, scenario_gadget(sc))
+    graph = build_graph(world, problem.grasps, task_poses(sc), problem.via,
+                        np.random.default_rng(0), problem.options)
+    grasps = range(len(problem.grasps))
+    goal = sc.task.goals[-1]
+    assert not any(graph.reach((goal, g, "master.rarm")) for g in grasps)
+    assert any(graph.reach((sc.task.start, g, "master.rarm")) for g in grasps)
+    for p in problem.via:
+        if p.kind == "table":  # no spot where one hand puts it down and the other picks
+            assert sum(any(graph.reach((p.name, g, arm)) for g in grasps)
+                       for arm in ("master.rarm", "master.larm")) <= 1, p.name
+
+    job = run_job(sc, tmp_path / "handover.plan.json")
+    assert job.ok, job.reason  # planned, cable clear, and the re-check found nothing
+    handovers = [a for a in job.solution.actions if isinstance(a, Handover)]
+    assert handovers
+    assert all(graph.poses[a.at].kind == "air" for a in handovers)
+    assert handovers[-1].to_arm == "master.larm"

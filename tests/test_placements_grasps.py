@@ -10,7 +10,12 @@ from tamp_tether.geometry import rpy_matrix
 from tamp_tether.scenario import load_scenario
 from tamp_tether.task.grasp_cache import cached_grasps, grasp_key
 from tamp_tether.task.grasps import GraspOptions, hand_solids, sample_grasps
-from tamp_tether.task.placements import handover_poses, stable_faces, table_placements
+from tamp_tether.task.placements import (
+    handover_poses,
+    handover_positions,
+    stable_faces,
+    table_placements,
+)
 from tamp_tether.world import build_world
 
 
@@ -44,7 +49,7 @@ def test_standing_on_an_end_is_rejected_by_the_tip_angle(world, scenario):
 def test_handover_poses_are_in_the_air_with_the_exit_leaning_to_the_assistant(world):
     spec = world.scenario.planner.regrasp
     poses = handover_poses(world, spec)
-    assert len(poses) == len(spec.handover_positions) * len(spec.handover_exit_leans) * \
+    assert len(poses) == len(handover_positions(world, spec)) * len(spec.handover_exit_leans) * \
         len(spec.handover_spins)
     assert all(p.kind == "air" and p.T_world_tool[2, 3] > 1.0 for p in poses)
     toward = world.toward_assistant()
@@ -61,7 +66,7 @@ def test_handover_poses_are_in_the_air_with_the_exit_leaning_to_the_assistant(wo
 def test_given_handover_orientations_replace_the_leans(world):
     spec = replace(world.scenario.planner.regrasp, handover_orientations=((0.0, 0.0, 0.5),))
     poses = handover_poses(world, spec)
-    assert len(poses) == len(spec.handover_positions)
+    assert len(poses) == len(handover_positions(world, spec))
     assert np.allclose(poses[0].T_world_tool[:3, :3], rpy_matrix((0.0, 0.0, 0.5)))
 
 

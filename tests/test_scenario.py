@@ -14,7 +14,7 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import ROOT, SCENARIOS, TASKS, WORKCELL
+from conftest import PAPER_TASKS, ROOT, SCENARIOS, TASKS, WORKCELL
 from tamp_tether.errors import RobotModelError, ScenarioError
 from tamp_tether.scenario import Scenario, load_scenario
 
@@ -31,7 +31,7 @@ def _over(tmp_path, overrides: str):
 
 
 def test_tasks_extend_the_shared_workcell():
-    sc = load_scenario(TASKS["ii"])
+    sc = load_scenario(PAPER_TASKS["ii"])
     assert sc.name == "task_ii"
     assert sc.task.goals == ("goal3", "goal2", "goal5")
     assert sc.robots.assistant is not None
@@ -240,7 +240,7 @@ def test_robot_model_names_are_searched_in_TAMP_TETHER_PATH(tmp_path, monkeypatc
 def test_shipped_scenarios_are_found_by_name_from_any_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     for name in ("scenarios/balancer/task_i.yaml", "balancer/task_i.yaml", "balancer/task_i"):
-        assert Path(load_scenario(name).source) == TASKS["i"]
+        assert Path(load_scenario(name).source) == PAPER_TASKS["i"]
     with pytest.raises(ScenarioError, match="an existing file"):
         load_scenario("balancer/task_ix.yaml")
 

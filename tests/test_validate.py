@@ -154,4 +154,5 @@ def test_validate_refuses_a_plan_made_for_another_scenario(good, tmp_path, capsy
     assert main(["validate", str(TASKS["ii"]), str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "scenario.content_hash: expected" in err[0]
-    assert "a plan made for scenario 'task_iii', not 'task_ii'" in err[0]
+    assert ("a plan made for scenario 'task_iii_mid_spot', not 'task_ii_mid_spot'"
+            in err[0])

@@ -62,10 +62,12 @@ planner:
   time_limit: 600   # wall-clock safety cap of one job [s]; planner decisions count work
   method: tms+ams
   regrasp:
-    # Regrasp spots on each side of the table (the right hand reaches the right
-    # ones, the left hand the left ones) and in the middle, where both hands reach:
-    # the tool crosses by a handover in the air or a regrasp in the middle.
+    # Regrasp spots on each side of the table only: the right hand reaches the right
+    # ones, the left hand the left ones, and no spot is reachable by both, so the
+    # tool crosses the table by a handover in the air, as in the paper. Handover
+    # poses: the default positions in front of the master's shoulders
+    # (handover_offsets), the cable exit upright or leaning towards the assistant.
+    # (mid_spot.yaml adds a spot in the middle, where both hands reach.)
     spots_x: [0.40, 0.50]
-    spots_y: [-0.35, 0.0, 0.35]
+    spots_y: [-0.35, 0.35]
     yaws: [0 deg, 90 deg, 180 deg, -90 deg]
-    handover_positions: [[0.40, 0.0, 1.12], [0.35, 0.0, 1.20]]

@@ -4,7 +4,8 @@
 # the slider in the assistant's left hand and on to the tool. The pulley does not
 # pull: the plan winds the cable in or pays it out when its length and the length
 # paid out differ by the threshold. World frame on the floor under the master; SI units.
-extends: ../balancer/workcell.yaml
+# (the workcell with the middle regrasp spot these pulley scenarios were written on)
+extends: ../balancer/mid_spot/workcell.yaml
 name: pulley-workcell
 description: Table I workcell with a hand-held motorized pulley.
 robots:

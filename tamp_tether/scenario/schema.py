@@ -190,9 +190,13 @@ class RegraspSpec:
                                    "a support facet edge", default=0.01, unit="m", ge=0.0)
     min_tip_angle: float = spec("minimum angle the tool must tip to fall over an edge",
                                 default=20 * DEG, unit="rad", ge=0.0, lt=math.pi / 2)
-    handover_positions: tuple[Vec3, ...] = spec(
-        "tool positions in the air for handovers (world)",
-        default=tuple((x, 0.0, z) for x in (0.38, 0.45) for z in (1.10, 1.18)), unit="m")
+    handover_positions: tuple[Vec3, ...] | None = spec(
+        "tool positions in the air for handovers (world), instead of handover_offsets",
+        default=None, unit="m")
+    handover_offsets: tuple[Vec3, ...] = spec(
+        "tool positions in the air for handovers, in the master's base axes from the "
+        "midpoint of its arms' shoulders (forward, left, up)",
+        default=tuple((x, 0.0, z) for z in (-0.08, 0.0) for x in (0.45, 0.55)), unit="m")
     handover_exit_leans: tuple[float, ...] = spec(
         "with the cable on the tool: angles of its exit axis from the vertical towards the "
         "assistant at the handover poses (0: straight up)",

@@ -245,6 +245,22 @@ def hand_points(world: World, arm: str) -> np.ndarray:
     return np.vstack(pts)
 
 
+def hands_collide(hand_a: list[tuple[coal.CollisionGeometry, Mat4]], T_tool_a: Mat4,
+                  hand_b: list[tuple[coal.CollisionGeometry, Mat4]], T_tool_b: Mat4) -> bool:
+    """Whether two hands (:func:`hand_solids`) with their TCPs at ``T_tool_a`` and
+    ``T_tool_b`` (both in the tool frame) overlap."""
+    req, res = coal.CollisionRequest(), coal.CollisionResult()
+    placed_b = [(g, T_tool_b @ T) for g, T in hand_b]
+    for ga, T in hand_a:
+        Ta = T_tool_a @ T
+        ta = coal.Transform3s(Ta[:3, :3], Ta[:3, 3])
+        for gb, Tb in placed_b:
+            res.clear()
+            if coal.collide(ga, ta, gb, coal.Transform3s(Tb[:3, :3], Tb[:3, 3]), req, res):
+                return True
+    return False
+
+
 def _collides(hand: list[tuple[coal.CollisionGeometry, Mat4]], tool: Tool, T_tool_tcp: Mat4,
               ignore_within: float = 0.0) -> bool:
     req, res = coal.CollisionRequest(), coal.CollisionResult()

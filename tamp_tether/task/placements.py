@@ -125,9 +125,23 @@ HAND_CABLE_ORIENTATIONS = tuple((r * math.pi / 2, p * math.pi / 2, y * math.pi /
                                 for y in (1, -1) for p in (0, 1) for r in range(4))
 
 
+def handover_positions(world: World, spec: RegraspSpec) -> list[NDArray[np.float64]]:
+    """Where handovers happen [m, world]: ``spec.handover_positions`` when given, else
+    ``spec.handover_offsets`` from the midpoint of the master arms' shoulders (their
+    first joints at home) in the master base's axes, so they follow the robot."""
+    if spec.handover_positions is not None:
+        return [np.asarray(p, float) for p in spec.handover_positions]
+    kin = world.kin
+    arms = world.arms_of("master")
+    mid = np.mean([kin.frame_pose(world.home, kin.arms[a].joints[0])[:3, 3] for a in arms],
+                  axis=0)
+    R = world.scenario.robots.master.base.matrix()[:3, :3]
+    return [mid + R @ np.asarray(o, float) for o in spec.handover_offsets]
+
+
 def handover_poses(world: World, spec: RegraspSpec) -> list[ToolPose]:
     """Tool poses in the air in front of the master for handovers: every position of
-    ``spec.handover_positions`` with every orientation. With the cable on the tool the
+    :func:`handover_positions` with every orientation. With the cable on the tool the
     orientations turn its exit axis from the vertical towards the assistant by each
     of ``handover_exit_leans`` and the tool about that axis by each of
     ``handover_spins`` (the tool centre at the position); else (or when given) the
@@ -145,7 +159,7 @@ def handover_poses(world: World, spec: RegraspSpec) -> list[ToolPose]:
                 R_world_attach = axis_angle(axis, lean) @ axis_angle((0, 0, 1), spin)
                 rots.append(R_world_attach @ R_tool_attach.T)
     out = []
-    for p in spec.handover_positions:
+    for p in handover_positions(world, spec):
         for R in rots:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = R, p

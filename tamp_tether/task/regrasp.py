@@ -18,6 +18,7 @@ regrasp) never overestimates.
 
 from __future__ import annotations
 
+import hashlib
 import heapq
 import logging
 import math
@@ -30,7 +31,7 @@ from numpy.typing import NDArray
 from tamp_tether import deadline
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import inv, rotation_angle
-from tamp_tether.task.grasps import Grasp, hand_points
+from tamp_tether.task.grasps import Grasp, hand_points, hand_solids, hands_collide
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import IKOptions, PoseTarget
@@ -44,6 +45,12 @@ REGRASP_COST = 100.0
 #: lower bound of the joint-space length of a transfer.
 TCP_PER_RAD = 0.9
 Node = tuple[str, int, str]  # (pose name, grasp index, arm)
+State = tuple[Node, str]  # (node, how the tool got there: RegraspGraph._mode)
+
+
+def _node_key(node: Node) -> int:
+    """A stable 64-bit key of a node (Python's hash of a str changes per process)."""
+    return int.from_bytes(hashlib.blake2b(repr(node).encode(), digest_size=8).digest(), "big")
 
 
 @dataclass(frozen=True)
@@ -51,7 +58,9 @@ class GraphOptions:
     """Attributes:
     pregrasp_distance: Back-off along the approach axis [m].
     lift_height: Vertical lift after a grasp on the table [m].
-    ik_restarts: Random IK restarts per node.
+    ik_restarts: Random IK restarts per table node, after the attempt from home.
+    air_ik_restarts: Random IK restarts per node in the air (a handover pose's
+        orientations are far from home's, and the other hand must fit beside it).
     ik_stall_iterations: Give up an IK attempt still far off after this many steps.
     max_expansions: Give up after this many node expansions.
     max_transfer_turn: Largest rotation [rad] of the tool between the two ends of one
@@ -62,6 +71,7 @@ class GraphOptions:
     pregrasp_distance: float = 0.08
     lift_height: float = 0.08
     ik_restarts: int = 1
+    air_ik_restarts: int = 5
     ik_stall_iterations: int = 12
     max_expansions: int = 4000
     max_transfer_turn: float | None = None
@@ -123,10 +133,12 @@ class RegraspGraph:
         self.grasps = grasps
         self.poses = {p.name: p for p in poses}
         self.arms = arms
-        self.rng = rng
+        # every node draws its IK restarts from its own generator, seeded from this
+        self._seed_base = int(rng.integers(0, 2**63))
         self.opt = options or GraphOptions()
         self._reach: dict[Node, NodeReach | str] = {}
         self._pairs: dict[tuple[Node, Node], bool] = {}
+        self._hands: dict[tuple[int, str, int, str], bool] = {}
         self.stats = SearchStats()
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
@@ -134,6 +146,7 @@ class RegraspGraph:
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
+        self._hand_solids = {arm: hand_solids(world, arm) for arm in arms}
         self._tcp_offsets = {arm: self._tcp_offset(arm) for arm in arms}
 
     def _wrist_reach(self, arm: str) -> tuple[NDArray[np.float64], float]:
@@ -170,6 +183,11 @@ class RegraspGraph:
         return r if isinstance(r, str) else ""
 
     def _evaluate(self, node: Node) -> NodeReach | str:
+        """IK attempts from home, then from random configurations drawn from the node's
+        own generator (so a node's verdict does not depend on what was evaluated
+        before it); an attempt whose solution collides or has no pre-grasp or lift goes
+        on to the next start. Returns the solution, or the failure of the attempt that
+        got furthest."""
         pose_name, gi, arm = node
         w, opt = self.world, self.opt
         tp = self.poses[pose_name]
@@ -184,42 +202,62 @@ class RegraspGraph:
         wrist = T_tcp[:3, 3] - self._tcp_offsets[arm] * T_tcp[:3, 2]
         if np.linalg.norm(wrist - shoulder) > radius:
             return "no IK at grasp"
+        a = w.kin.arms[arm]
+        rng = np.random.default_rng([self._seed_base, _node_key(node)])
+        restarts = opt.ik_restarts if table else opt.air_ik_restarts
+        best = (-1, "no IK at grasp")
+        for attempt in range(1 + restarts):
+            q0 = w.home.copy()
+            if attempt > 0:
+                q0[a.q_index] = rng.uniform(a.lower, a.upper)
+            r = self._attempt(tp, g, arm, T_tcp, q0)
+            if isinstance(r, NodeReach):
+                return r
+            if r[0] > best[0]:
+                best = r
+        return best[1]
+
+    def _attempt(self, tp: ToolPose, g: Grasp, arm: str, T_tcp, q0
+                 ) -> NodeReach | tuple[int, str]:
+        """One IK attempt at a node from ``q0``: the solution, or (how far it got,
+        why it failed)."""
+        w, opt = self.world, self.opt
+        table = tp.kind == "table"
         frame = w.kin.arms[arm].tcp_frame
-        res = w.ik.solve(w.home, [PoseTarget(frame, T_tcp)], [arm],
-                         IKOptions(restarts=opt.ik_restarts,
-                                   stall_iterations=opt.ik_stall_iterations), self.rng)
+        res = w.ik.solve(q0, [PoseTarget(frame, T_tcp)], [arm],
+                         IKOptions(stall_iterations=opt.ik_stall_iterations))
         if not res.converged:
-            return "no IK at grasp"
+            return 0, "no IK at grasp"
         held = Scene(tool=tp.T_world_tool, tool_holders=frozenset({arm}), tool_resting=table)
         if w.collision.in_collision(res.q, held):
-            return "collision at grasp"
+            return 1, "collision at grasp"
         T_pre = T_tcp.copy()
         T_pre[:3, 3] -= opt.pregrasp_distance * T_tcp[:3, 2]
-        pre = w.ik.solve(res.q, [PoseTarget(frame, T_pre)], [arm], IKOptions(), self.rng)
+        pre = w.ik.solve(res.q, [PoseTarget(frame, T_pre)], [arm], IKOptions())
         if not pre.converged:
-            return "no IK at pre-grasp"
+            return 2, "no IK at pre-grasp"
         if w.collision.in_collision(pre.q, Scene(tool=tp.T_world_tool, tool_resting=table)):
-            return "collision at pre-grasp"
+            return 3, "collision at pre-grasp"
         q_lift = None
         if table:
             T_lift = T_tcp.copy()
             T_lift[2, 3] += opt.lift_height
-            lift = w.ik.solve(res.q, [PoseTarget(frame, T_lift)], [arm], IKOptions(), self.rng)
+            lift = w.ik.solve(res.q, [PoseTarget(frame, T_lift)], [arm], IKOptions())
             if not lift.converged:
-                return "no IK at lift"
+                return 4, "no IK at lift"
             carried = Scene(tool=Attached(arm, inv(g.T_tool_tcp)))
             if w.collision.in_collision(lift.q, carried):
-                return "collision at lift"
+                return 5, "collision at lift"
             q_lift = lift.q
         if self.node_test is not None:
             why = self.node_test(res.q, tp.T_world_tool, arm)
             if why:
-                return f"{why} at grasp"
+                return 6, f"{why} at grasp"
             T_lifted = w.kin.tcp_pose(q_lift, arm) @ inv(g.T_tool_tcp) \
                 if q_lift is not None else None
             why = self.node_test(q_lift, T_lifted, arm) if T_lifted is not None else ""
             if why:
-                return f"{why} at lift"
+                return 7, f"{why} at lift"
         return NodeReach(res.q, pre.q, q_lift)
 
     def _tcp_offset(self, arm: str) -> float:
@@ -248,6 +286,21 @@ class RegraspGraph:
                 ok = ok and not self.world.collision.in_collision(
                     q_pre, Scene(tool=T, tool_holders=frozenset({giver[2]})))
             self._pairs[key] = ok
+        return ok
+
+    def hands_clear(self, gi: int, giver: str, gj: int, taker: str) -> bool:
+        """The taker's hand, at its grasp and at its pre-grasp, clears the giver's hand
+        (both fixed to the tool, so this holds at every handover pose or at none)."""
+        key = (gi, giver, gj, taker)
+        ok = self._hands.get(key)
+        if ok is None:
+            T_gi = self.grasps[gi].T_tool_tcp
+            T_gj = self.grasps[gj].T_tool_tcp
+            back = np.eye(4)
+            back[2, 3] = -self.opt.pregrasp_distance
+            ha, hb = self._hand_solids[giver], self._hand_solids[taker]
+            ok = not (hands_collide(ha, T_gi, hb, T_gj) or hands_collide(ha, T_gi, hb, T_gj @ back))
+            self._hands[key] = ok
         return ok
 
     # --- costs ------------------------------------------------------------------
@@ -305,73 +358,89 @@ class RegraspGraph:
 
         to_goal = {name: self._transfer_estimate(name, goal) for name in self.poses}
 
-        def h(node: Node) -> float:
+        def h(node: Node, mode: str = "free") -> float:
+            # a tool carried into the air is handed over next: one more handover
+            if mode == "carried":
+                return REGRASP_COST + to_goal[node[0]]
             return to_goal[node[0]] + (0.0 if (node[1], node[2]) in goal_ok else REGRASP_COST)
 
+        # A search state is a node and how the tool got there: carried into a pose in
+        # the air ("carried"), the hand is there to hand over, and that is its only
+        # move (carrying it on to another pose is one transfer, not two).
         counter = 0
         heap: list = []
         for gi, arm in start_ok:
             n = (start, gi, arm)
             first = "pick" if held is None else "held"
             c = self.edge_cost(None, n, "pick") if held is None else 0.0
-            heapq.heappush(heap, (c + h(n), counter, c, n, None, first, True))
+            heapq.heappush(heap, (c + h(n), counter, c, (n, "free"), None, first, True))
             counter += 1
-        parents: dict[Node, tuple[Node | None, str]] = {}
-        closed: set[Node] = set()
+        parents: dict[State, tuple[State | None, str]] = {}
+        closed: set[State] = set()
         targets = [goal, *via]
         expansions = 0
         while heap:
             deadline.check(f"the regrasp graph's search from {start} to {goal}")
-            _f, _, c, node, prev, edge, exact = heapq.heappop(heap)
-            if node in closed or node in self.blocked_nodes or node[0] in self.blocked_poses:
+            _f, _, c, state, prev, edge, exact = heapq.heappop(heap)
+            node = state[0]
+            if state in closed or node in self.blocked_nodes or node[0] in self.blocked_poses:
                 continue
             if self.reach(node) is None:
                 continue
-            if edge == "handover" and not self.handover_ok(prev, node):
+            if edge == "handover" and not self.handover_ok(prev[0], node):
                 continue
             if not exact:  # replace the optimistic estimate by the real cost
-                prev_c = c - self._estimate(prev, node, edge)
-                real = prev_c + self.edge_cost(prev, node, edge)
-                heapq.heappush(heap, (real + h(node), counter, real, node, prev, edge, True))
+                prev_c = c - self._estimate(prev[0], node, edge)
+                real = prev_c + self.edge_cost(prev[0], node, edge)
+                heapq.heappush(heap, (real + h(*state), counter, real, state, prev, edge, True))
                 counter += 1
                 continue
-            closed.add(node)
-            parents[node] = (prev, edge)
+            closed.add(state)
+            parents[state] = (prev, edge)
             if node[0] == goal:
                 self.stats.expansions += expansions
-                return self._unwind(node, parents)
+                return self._unwind(state, parents)
             expansions += 1
             if expansions > self.opt.max_expansions:
                 break
             pose_name, gi, arm = node
             kind = self.poses[pose_name].kind
-            for other in targets:
-                if other in (pose_name, start) or not self._turn_ok(pose_name, other):
-                    continue
-                n2 = (other, gi, arm)
-                if n2 in closed or (node, n2) in self.blocked:
-                    continue
-                est = self._estimate(node, n2, "transfer")
-                heapq.heappush(heap, (c + est + h(n2), counter, c + est, n2, node, "transfer",
-                                      False))
-                counter += 1
+            if state[1] != "carried":
+                for other in targets:
+                    if other in (pose_name, start) or not self._turn_ok(pose_name, other):
+                        continue
+                    n2 = (other, gi, arm)
+                    s2 = (n2, self._mode(n2, "transfer"))
+                    if s2 in closed or (node, n2) in self.blocked:
+                        continue
+                    est = self._estimate(node, n2, "transfer")
+                    heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state,
+                                          "transfer", False))
+                    counter += 1
             if pose_name in (start, goal):
                 continue
             edge2 = "regrasp" if kind == "table" else "handover"
             for gj in range(len(self.grasps)):
                 for arm2 in self.arms:
-                    if (gj, arm2) == (gi, arm) or (edge2 == "handover" and arm2 == arm):
+                    if (gj, arm2) == (gi, arm) or (edge2 == "handover" and (
+                            arm2 == arm or not self.hands_clear(gi, arm, gj, arm2))):
                         continue
                     n2 = (pose_name, gj, arm2)
-                    if n2 in closed or (node, n2) in self.blocked:
+                    s2 = (n2, self._mode(n2, edge2))
+                    if s2 in closed or (node, n2) in self.blocked:
                         continue
                     est = REGRASP_COST
-                    heapq.heappush(heap, (c + est + h(n2), counter, c + est, n2, node, edge2,
+                    heapq.heappush(heap, (c + est + h(n2), counter, c + est, s2, state, edge2,
                                           False))
                     counter += 1
         self.stats.expansions += expansions
         raise NoPath(f"no sequence of transfers, regrasps and handovers from {start} to {goal} "
                      f"({expansions} expansions, {self.stats.evaluated} nodes evaluated)")
+
+    def _mode(self, node: Node, edge: str) -> str:
+        """How a search state holds its node: ``carried`` into the air (to hand over
+        there), else ``free``."""
+        return "carried" if edge == "transfer" and self.poses[node[0]].kind == "air" else "free"
 
     def _turn_ok(self, a: str, b: str) -> bool:
         limit = self.opt.max_transfer_turn
@@ -403,12 +472,11 @@ class RegraspGraph:
         return est
 
     @staticmethod
-    def _unwind(node: Node, parents: dict[Node, tuple[Node | None, str]]) -> list[Step]:
+    def _unwind(state: State, parents: dict[State, tuple[State | None, str]]) -> list[Step]:
         steps = []
-        cur: Node | None = node
+        cur: State | None = state
         while cur is not None:
             prev, edge = parents[cur]
-            steps.append(Step(cur, edge))
+            steps.append(Step(cur[0], edge))
             cur = prev
         return steps[::-1]
-
