@@ -150,4 +150,3 @@ def test_a_gadget_constraint_is_checked_and_named(world, scenario):
     plain = Balancer.from_params(dict(scenario.gadget.params), scenario.source)
     AMSPlanner(world, plain, np.random.default_rng(0)).plan(
         _resting_samples(world, scenario, 2), world.home)
-

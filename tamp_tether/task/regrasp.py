@@ -13,7 +13,9 @@ Cost: ``REGRASP_COST`` per regrasp and handover, plus the joint-space length
 length breaks ties. The search is A* with lazy node evaluation: a node's
 feasibility and its real edge cost are computed when it is popped; the
 heuristic (0 when the node's grasp can place the tool at the goal, else one
-regrasp) never overestimates.
+regrasp; one handover for a tool just carried into the air, which is handed over
+next) never overestimates. A search state is a node and whether the tool was just
+carried into the air there.
 """
 
 from __future__ import annotations
@@ -430,7 +432,7 @@ class RegraspGraph:
                     if s2 in closed or (node, n2) in self.blocked:
                         continue
                     est = REGRASP_COST
-                    heapq.heappush(heap, (c + est + h(n2), counter, c + est, s2, state, edge2,
+                    heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state, edge2,
                                           False))
                     counter += 1
         self.stats.expansions += expansions
