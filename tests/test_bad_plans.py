@@ -247,6 +247,18 @@ def test_a_real_plan_cut_short_is_a_truncated_file(real, tmp_path, capsys):
              "ends early, a truncated file?")
 
 
+@pytest.mark.parametrize("inside", ["0.", "e-", "-", "tr", "nul"])
+def test_a_plan_cut_inside_a_number_or_word_is_a_truncated_file(real, tmp_path, capsys, inside):
+    """Where the cut falls must not matter (the run object's digits move it from run
+    to run): a file that ends inside a token is cut short, not malformed."""
+    _, _, text = real
+    at = text.index('"q_start":[') + len('"q_start":[')
+    path = tmp_path / "cut.plan.json"
+    path.write_text(text[:at] + ("1" if inside[0] == "e" else "") + inside)
+    _refused(capsys, path, tmp_path, 2, "(file): expected a JSON plan file, got a text that "
+             "ends early, a truncated file?")
+
+
 def test_a_byte_that_is_not_utf8_is_named_with_its_offset(real, tmp_path, capsys):
     _, _, text = real
     data = text.encode()

@@ -185,7 +185,7 @@ def _parse_json(data: bytes | str, file: str) -> Any:
     except json.JSONDecodeError as exc:
         where = f"{exc.msg}{'' if exc.msg.endswith(' at') else ' at'} line {exc.lineno} " \
                 f"column {exc.colno}"
-        if exc.pos >= len(text.rstrip()) or exc.msg.startswith("Unterminated string"):
+        if _ends_early(text, exc):
             got = f"a text that ends early, a truncated file? ({where})"
         else:
             got = f"invalid JSON ({where})"
@@ -252,6 +252,20 @@ def _shallow_schema() -> dict[str, Any]:
 
 
 _VALIDATOR = _Validator(_shallow_schema())
+#: The JSON tokens a file cut short can end inside of (NaN and Infinity: see
+#: _parse_json).
+_WORDS = ("true", "false", "null", "NaN", "Infinity", "-Infinity")
+_NUMBER_CHARS = frozenset("0123456789+-.eE")
+
+
+def _ends_early(text: str, exc: json.JSONDecodeError) -> bool:
+    """The parser stopped at the end of the text, or inside its last token (a string,
+    a number cut after its sign, point or exponent, or a word): the file was cut
+    short, not written wrong."""
+    tail = text[exc.pos:].rstrip()
+    return (not tail or exc.msg.startswith("Unterminated string")
+            or all(c in _NUMBER_CHARS for c in tail)
+            or any(w.startswith(tail) and w != tail for w in _WORDS))
 
 
 def _skeleton(plan: dict[str, Any]) -> tuple[dict[str, Any], list[tuple[_Path, list, dict]]]:
