@@ -93,6 +93,21 @@ def test_cable_through_an_arm_is_a_collision_naming_the_cable(world):
                    for c in world.collision.contacts(q, held))
 
 
+def _every_pair(collision, q, scene):
+    """The colliding pairs by the narrow phase run on every checked pair (no broad
+    phase): the reference for the planner's queries."""
+    import pinocchio as pin
+
+    gd = collision._data_for(collision._mode(scene))
+    collision._place(q, scene, gd)
+    pin.computeCollisions(collision.geom_model, gd, False)
+    out = {}
+    for k, (ia, ib) in enumerate(collision._pair_bodies):
+        if gd.activeCollisionPairs[k] and gd.collisionResults[k].isCollision():
+            out[(collision._bodies[ia].name, collision._bodies[ib].name)] = None
+    return list(out)
+
+
 def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
     rng = np.random.default_rng(0)
     T = scenario.tool_pose("start")
@@ -108,10 +123,10 @@ def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
         q = world.home + rng.normal(0.0, 0.12, world.kin.nq)
         q = np.clip(q, world.kin.lower, world.kin.upper)
         s = scenes[k % 4]
-        fast = world.collision.in_collision(q, s)
-        full = bool(world.collision.contacts(q, s))
-        assert fast == full
-        n_coll += full
+        full = _every_pair(world.collision, q, s)
+        assert world.collision.in_collision(q, s) == bool(full)
+        assert [(c.body_a, c.body_b) for c in world.collision.contacts(q, s)] == full
+        n_coll += bool(full)
     assert 200 < n_coll < 800  # the sample holds both kinds
 
 
