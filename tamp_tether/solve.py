@@ -166,6 +166,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     who may hold the slider (None: the assistant; its free hand holds the cable
     when the master lets go of the tool, else the slider hand holds it)."""
     ams = AMSPlanner(world, gadget, rng, opt.ams, slider_arms)
+    hold_test = HoldTest(ams)  # one for all replans: it keeps its answers by content
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
@@ -181,15 +182,19 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         windows = hold_windows(task.actions) if tension and by_free_hand else []
         held = held_flags(samples, windows)
         try:
-            plan, holds = _assistant(ams, samples, task, windows, held, opt, timings)
+            test = hold_test.use(samples, windows) if windows else None
+            plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings)
         except (AssistantFailed, HoldFailed) as exc:
             last = exc
-            log.info("replan %d: the assistant is stuck at action %d (%s): %s", feedback,
-                     exc.action, task.actions[exc.action].describe(), exc)
+            log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
+                     "gone through %d master samples)", feedback, exc.action,
+                     task.actions[exc.action].describe(), exc, ams.evaluated)
             if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
             _block(graph, task.edges[exc.action])
             continue
+        log.info("Alg. 1 went through %d master samples in all (this plan has %d)",
+                 ams.evaluated, len(samples))
         t = time.perf_counter()
         holds = tie_free_moves(ams, plan, samples, holds)
         timings["holds"] += time.perf_counter() - t
@@ -206,8 +211,9 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
 
 
-def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: SolveOptions,
-               timings: dict[str, float]) -> tuple[AssistantPlan, list[HoldMotion]]:
+def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: HoldTest | None,
+               opt: SolveOptions, timings: dict[str, float]
+               ) -> tuple[AssistantPlan, list[HoldMotion]]:
     """The slider motion (Alg. 1) and the tension holds; when the holds cannot be
     planned with one slider grasp, Alg. 1 goes on with the next grasp.
 
@@ -216,7 +222,6 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, opt: Sol
             slider motion worked could not hold the cable)."""
     tried: frozenset[int] = frozenset()
     hold_failure: HoldFailed | None = None
-    test = HoldTest(ams, samples, windows) if windows else None
     while True:
         t = time.perf_counter()
         try:

@@ -38,6 +38,19 @@ def solutions():
     return {name: solve(load_scenario(path)) for name, path in TASKS.items()}
 
 
+@pytest.fixture(scope="session")
+def left_handover(tmp_path_factory):
+    """The master alone (tms) on goal 4 with a regrasp spot on the right only: the
+    left goal is reached by a handover in the air. (scenario, solution)."""
+    from tamp_tether.solve import SolveOptions, solve
+
+    p = tmp_path_factory.mktemp("left") / "left.yaml"
+    p.write_text(f"extends: {WORKCELL}\nname: left\n"
+                 "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
+    sc = load_scenario(p)
+    return sc, solve(sc, SolveOptions(method="tms"))
+
+
 def write_box_stl(path, half):
     """An ASCII STL of a box with half extents ``half`` centred at the origin."""
     v = [(x, y, z) for x in (-half[0], half[0]) for y in (-half[1], half[1])

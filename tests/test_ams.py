@@ -150,3 +150,46 @@ def test_a_gadget_constraint_is_checked_and_named(world, scenario):
     plain = Balancer.from_params(dict(scenario.gadget.params), scenario.source)
     AMSPlanner(world, plain, np.random.default_rng(0)).plan(
         _resting_samples(world, scenario, 2), world.home)
+
+
+def test_no_pose_to_grab_the_cable_from_stops_before_the_hold_window(ams, world, scenario):
+    """Before a hold window (samples 3-4) the free hand must be able to grab the
+    cable from the slider pose kept through it: when the hold test refuses every
+    candidate and the pose kept from the sample before, Alg. 1 is stuck there."""
+    from tamp_tether.cable.ams import HOLD_STUCK
+
+    samples = _resting_samples(world, scenario, 5)
+    held = [False, False, False, True, True]
+    asked = []
+
+    def refuse(k, g, q, cable):
+        asked.append(k)
+        return False
+
+    with pytest.raises(AssistantFailed) as err:
+        ams.plan(samples, world.home, held, hold_ok=refuse)
+    assert err.value.sample == 2 and err.value.why.startswith(HOLD_STUCK)
+    assert set(asked) == {2}
+
+
+def test_the_kept_pose_is_taken_when_only_it_lets_the_hand_grab_the_cable(ams, world, scenario):
+    """The hold test is asked about the pose kept from the sample before too, and
+    that pose is taken when it is the only one it accepts."""
+    samples = _resting_samples(world, scenario, 5)
+    before = ams.plan(samples[:2], world.home)  # Alg. 1's poses at samples 0 and 1
+    g = before.grasp
+    kept = before.steps[-1].q_arm.tobytes()
+    asked = []
+
+    def only_the_kept_pose(k, grasp, q, cable):
+        mine = q[world.kin.arms[grasp.arm].q_index].tobytes()
+        asked.append((k, grasp.index, mine == kept))
+        return grasp.index == g.index and mine == kept
+
+    plan = ams.plan(samples, world.home, [False, False, False, True, True],
+                    hold_ok=only_the_kept_pose)
+    assert plan.grasp.index == g.index
+    assert (2, g.index, True) in asked and (2, g.index, False) in asked
+    at2 = next(s for s in plan.steps if s.sample == 2 and not s.transition)
+    assert at2.candidate == -1
+    assert at2.q_arm.tobytes() == kept

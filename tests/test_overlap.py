@@ -59,7 +59,7 @@ def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
                         max_step=AMS_SAMPLE_STEP))
     windows = hold_windows(task.actions)
     held = held_flags(samples, windows)
-    raw = ams.plan(samples, task.q_start, held, hold_ok=HoldTest(ams, samples, windows))
+    raw = ams.plan(samples, task.q_start, held, hold_ok=HoldTest(ams).use(samples, windows))
     blended = blend_transitions(ams, raw, samples, held)
     n_trans = [sum(st.transition for st in p.steps) for p in (raw, blended)]
     assert n_trans[1] < n_trans[0]

@@ -35,11 +35,9 @@ def plan_i():
     return solve(load_scenario(TASKS["i"]), SolveOptions(method="tms"))
 
 
-def test_left_side_goal_forces_a_handover(tmp_path):
+def test_left_side_goal_forces_a_handover(left_handover):
     # regrasp spots only on the right: the left goal can only be reached in the air
-    sc = _scenario(tmp_path, "left", "planner:\n  regrasp: {spots_y: [-0.4]}\n"
-                   "task: {goals: [goal4]}\n")
-    sol = solve(sc, SolveOptions(method="tms"))
+    _, sol = left_handover
     kinds = [a.kind for a in sol.task.actions]
     assert "handover" in kinds
     h = next(a for a in sol.task.actions if isinstance(a, Handover))

@@ -5,11 +5,9 @@ import json
 
 import pytest
 
-from conftest import TASKS, WORKCELL
+from conftest import TASKS
 from tamp_tether.cli import main
 from tamp_tether.export.planfile import plan_to_dict
-from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import SolveOptions, solve
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.validate import validate_plan
 
@@ -86,15 +84,11 @@ def test_tool_let_go_in_the_air_is_caught(good):
     assert "tool let go in the air" in _whats(validate_plan(sol.scenario, bad))
 
 
-def test_handover_is_checked_hand_to_hand(tmp_path):
+def test_handover_is_checked_hand_to_hand(left_handover):
     """A real handover (a goal only the left hand reaches, no regrasp spot on that
     side): it passes the grasp-continuity checks; with the taking hand's grasp
     changed, it takes the tool where the giving hand does not hold it."""
-    sc_file = tmp_path / "left.yaml"
-    sc_file.write_text(f"extends: {WORKCELL}\nname: left\n"
-                       "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
-    sc = load_scenario(sc_file)
-    sol = solve(sc, SolveOptions(method="tms"))
+    sc, sol = left_handover
     assert sol.n_handovers >= 1
     plan = plan_to_dict(sol, time_plan(sol))
     grasp_faults = {"tool jumps", "tool let go in the air", "tool held without a grasp"}

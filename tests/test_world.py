@@ -185,3 +185,39 @@ def test_every_shipped_scenario_builds_its_world():
         sc = load_scenario(path)
         w = build_world(sc)
         assert w.cable_end.arm == (None if sc.cable.hand is None else f"master.{sc.cable.hand.arm}")
+
+
+def test_a_margin_arm_collides_closer_than_its_margin(world):
+    """An arm with a margin counts as colliding with the other robot bodies closer
+    than the margin, the same as the distance between those pairs says (the broad
+    phase's boxes are inflated to match), and only in a scene that asks for it."""
+    import pinocchio as pin
+
+    c = world.collision
+    arm, other = "assistant.larm", "assistant.rarm"
+    plain = Scene()
+    margin = Scene(margin_arms=frozenset({arm}), margin=0.01)
+    gd = c._data_for(c._mode(plain))
+    rng = np.random.default_rng(3)
+    n_free = n_near = 0
+    for _ in range(1500):
+        q = world.home.copy()
+        for a in (arm, other):
+            idx = world.kin.arms[a].q_index
+            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.6, len(idx)), world.kin.lower[idx],
+                             world.kin.upper[idx])
+        if c.in_collision(q, plain):
+            continue
+        c._place(q, plain, gd)
+        d = np.inf
+        for k, (ia, ib) in enumerate(c._pair_bodies):
+            on = {c._arm_of[ia], c._arm_of[ib]}
+            if (gd.activeCollisionPairs[k] and c._bodies[ia].kind == c._bodies[ib].kind == "robot"
+                    and arm in on and len(on) == 2):
+                pin.computeDistance(c.geom_model, gd, k)
+                d = min(d, gd.distanceResults[k].min_distance)
+        assert c.in_collision(q, margin) == (d < 0.01)
+        assert bool(c.contacts(q, margin)) == (d < 0.01)
+        n_free += 1
+        n_near += d < 0.01
+    assert n_free > 50 and n_near >= 5  # the sample holds both kinds

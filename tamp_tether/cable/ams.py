@@ -46,6 +46,7 @@ from tamp_tether.cable.ends import (
     TRIM_TOOL,
     WINDING_SLACK,
 )
+from tamp_tether.cable.resume import Digests, Marks, digests
 from tamp_tether.cable.slider import (
     AMSOptions,
     AssistantPlan,
@@ -71,6 +72,11 @@ class AssistantFailed(PlanningFailed):
     def __init__(self, message: str, sample: int, action: int, why: str) -> None:
         super().__init__(message)
         self.sample, self.action, self.why = sample, action, why
+
+
+#: How Alg. 1 says that no slider pose before a hold window lets the free hand grab
+#: the cable.
+HOLD_STUCK = "no slider pose from which the free hand can hold the cable"
 
 
 _X = np.array([1.0, 0.0, 0.0])
@@ -116,6 +122,10 @@ class AMSPlanner:
         #: tried after the candidates at the last sample before a tension hold
         self.hold_extras: Candidates = self.candidates.hold_extras(self.omega)
         self._tcp_box: dict[int, Mat4] = {}
+        #: per slider grasp, its last run (a replan of the master resumes from it)
+        self.memo: dict[int, Marks] = {}
+        #: master samples Alg. 1 has gone through (resumed runs count from where they resume)
+        self.evaluated = 0
         self._shoulders: dict[str, NDArray[np.float64]] = {}
 
     # --- geometry ---------------------------------------------------------------
@@ -323,18 +333,18 @@ class AMSPlanner:
             PlanningFailed: no slider grasp works; names the sample index and the
                 constraint that failed most there.
         """
-        n = len(self.candidates)
         frozen = list(held) if held is not None else [False] * len(samples)
         grasps = self.grasp_order(samples)
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
         tried = 0
+        dig = digests(samples, frozen, self.opt.lookahead)
         for g in grasps:
             if g.index in exclude:
                 continue
             tried += 1
             free = self.free_arm(g)
             touching = [frozenset({free}) if f and free else frozenset() for f in frozen]
-            steps, why_fail = self._run(g, samples, q_start, frozen, touching, n, hold_ok)
+            steps, why_fail = self._attempt(g, samples, q_start, frozen, touching, hold_ok, dig)
             if steps is not None:
                 clear = min(s.clearance for s in steps)
                 reused = sum(s.candidate < 0 and not s.transition for s in steps)
@@ -368,15 +378,58 @@ class AMSPlanner:
         other = next(a for a in self.w.arms_of("assistant") if a != g.arm)
         return None if other == self.gadget.holding_arm() else other
 
+    def _attempt(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
+                 hold_ok: HoldCheck | None, dig: Digests):
+        """Alg. 1 with slider grasp g, from where its last run's state still holds.
+
+        A run resumed past the master's change that gets stuck in the first changed
+        action blames the state it entered with: the grasp is run again from the
+        first sample, its first pose solved from a random arm configuration (the
+        master's replan alone cannot get the slider out of a dead end it entered
+        earlier). Returns (steps, None) or (None, (sample, why))."""
+        memo = self.memo.get(g.index)
+        if memo is not None and memo.failed_at is not None and memo.digests == dig:
+            return None, (memo.failed_at, memo.why)  # the same inputs: the same dead end
+        k0 = memo.resume_point(dig) if memo is not None else 0
+        restarts = memo.restarts if memo is not None else 0
+        marks = Marks(dig, restarts=restarts)
+        steps, fail = self._run(g, samples, q_start, frozen, touching, hold_ok, marks,
+                                memo if k0 > 0 else None, k0)
+        if steps is None and k0 > 0 and memo is not None:
+            changed = min(memo.digests.first_difference(dig), len(samples) - 1)
+            if samples[fail[0]].action == samples[changed].action:
+                log.debug("Alg. 1 (slider grasp %d) resumed at sample %d is stuck at %d in the "
+                          "first changed action: run again afresh", g.index, k0, fail[0])
+                again = Marks(dig, restarts=restarts + 1)
+                steps, fail2 = self._run(g, samples, q_start, frozen, touching, hold_ok, again)
+                marks = again
+                fail = fail2 if steps is not None or fail2[0] >= fail[0] else fail
+        self.memo[g.index] = marks
+        return steps, fail
+
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
-             n: int, hold_ok: HoldCheck | None = None):
+             hold_ok: HoldCheck | None, marks: Marks, resume: Marks | None = None,
+             k0: int = 0):
+        """One run of Alg. 1 with slider grasp g, its state recorded in ``marks``;
+        from sample k0 with the state ``resume`` recorded there."""
         w = self.w
+        n = len(self.candidates)
         idx = w.kin.arms[g.arm].q_index
-        steps: list[AssistantSample] = []
+        steps: list[AssistantSample] = marks.steps
         q_prev = np.array(q_start, dtype=float, copy=True)
+        if marks.restarts:  # a fresh run: the first pose from a random arm configuration
+            arm = w.kin.arms[g.arm]
+            q_prev[idx] = self.rng.uniform(arm.lower, arm.upper)
         s_prev: NDArray[np.float64] | None = None
         i_last = 0
-        for k, sample in enumerate(samples):
+        if resume is not None:
+            n_steps, q_prev, s_prev, i_last = resume.states[k0]
+            steps.extend(resume.steps[:n_steps])
+            marks.states.extend(resume.states[:k0])
+        for k in range(k0, len(samples)):
+            sample = samples[k]
+            marks.states.append((len(steps), q_prev, s_prev, i_last))
+            self.evaluated += 1
             deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
             t, R = self.attach(sample)
             found: _Check | None = None
@@ -437,6 +490,13 @@ class AMSPlanner:
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
+                if found is None and entering:
+                    # the slider stays through the window: from nowhere the free hand
+                    # can grab the cable, the tension hold cannot be planned
+                    kept = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
+                    if not (kept.ok and hold_ok(k, g, kept.q, kept.cable)):  # type: ignore[misc]
+                        return self._stuck(marks, k, f"{HOLD_STUCK}: {self._summary(tally)}")
+                    found, s_cur = kept, s_prev
                 if found is None and fallback is not None and not self._reusable(
                         s_prev, sample, g, q_prev, touching[k]):
                     c, i, s_cur, trans = fallback
@@ -445,10 +505,8 @@ class AMSPlanner:
                     i_last = i if i < n else i_last
             if found is None:
                 if s_prev is None:
-                    return None, (k, self._summary(tally))
-                c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[idx], touching=touching[k])
-                if c.ok and steps and self.cable_jump(steps[-1].cable, c.cable):
-                    c = _Check(False, "cable length jump (winding)")
+                    return self._stuck(marks, k, self._summary(tally))
+                c = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
                 if not c.ok:
                     why = c.why
                     if why == "collision":
@@ -456,15 +514,19 @@ class AMSPlanner:
                             t, s_prev, self.source(q_prev)).points, touching[k])
                     reason = ("cable held, the slider cannot move: " if frozen[k] else
                               "no candidate and the previous pose is not reusable: ")
-                    return None, (k, reason + (self._summary(tally) + "; reuse: " if tally
-                                               else "") + why)
+                    return self._stuck(marks, k, reason + (self._summary(tally) + "; reuse: "
+                                                           if tally else "") + why)
                 found, s_cur = c, s_prev
             q_prev = found.q
             clear = self.clearance_of(found, sample, g, touching[k])
             steps.append(AssistantSample(k, False, found.q[idx].copy(), s_cur.copy(),
                                          found.cable, chosen, clear))
             s_prev = s_cur
-        return steps, (len(samples), "")
+        return steps, None
+
+    def _stuck(self, marks: Marks, k: int, why: str):
+        marks.failed_at, marks.why = k, why
+        return None, (k, why)
 
     def _holds_ahead(self, s_pt, samples, k, g, q, touching) -> bool:
         """The slider kept at s_pt (assistant at q) still passes ``lookahead`` samples on."""
@@ -475,6 +537,16 @@ class AMSPlanner:
             return True
         qa = q[self.w.kin.arms[g.arm].q_index]
         return self.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
+
+    def _kept(self, s_prev, sample, g, q_prev, touching, steps) -> _Check:
+        """isReusable: the previous slider pose and arm configuration at this sample."""
+        if s_prev is None:
+            return _Check(False, "no previous pose")
+        c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[self.w.kin.arms[g.arm].q_index],
+                       touching=touching)
+        if c.ok and steps and self.cable_jump(steps[-1].cable, c.cable):
+            return _Check(False, "cable length jump (winding)")
+        return c
 
     def _reusable(self, s_prev, sample, g, q_prev, touching) -> bool:
         if s_prev is None:

@@ -11,6 +11,7 @@ pre-hold pose beside the slider -> source segment and closes on it
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from collections import Counter
 from collections.abc import Iterator, Sequence
@@ -142,8 +143,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
         touch_scene = ams.scene(start, plan.grasp, step.cable, frozenset({free}))
         why: Counter = Counter()
         hold = None
-        cached = known.grips.get(HoldTest.key(start.index, plan.grasp, step.cable)) if known \
-            else None
+        cached = known.grip(start.index, plan.grasp, q, step.cable) if known else None
         grips = hold_grips(ams, plan.grasp, free, start, q, step.cable, inside, why)
         for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
             deadline.check(f"the free hand's grab before action {win.first}")
@@ -196,39 +196,72 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
 class HoldTest:
     """The AMS's hold_ok: from the slider pose at the last sample before a window,
     can the free hand grab the cable? The grip it finds is kept, and
-    :func:`plan_holds` starts from it (the IK behind it is randomised)."""
+    :func:`plan_holds` starts from it (the IK behind it is randomised).
 
-    def __init__(self, ams: AMSPlanner, samples: Sequence[Sample],
-                 windows: Sequence[HoldWindow]) -> None:
+    One test serves all the master's replans (:meth:`use` gives it each plan's
+    samples and windows): its answers are kept under the content of the samples
+    they looked at, so a resumed Alg. 1 run finds the grips of the part it reuses."""
+
+    def __init__(self, ams: AMSPlanner) -> None:
         self.ams = ams
+        self.samples: Sequence[Sample] = ()
+        self.inside_after: dict[int, tuple[bytes, list[Sample]]] = {}
+        self.grips: dict[tuple, tuple | None] = {}
+
+    def use(self, samples: Sequence[Sample], windows: Sequence[HoldWindow]) -> HoldTest:
+        """Answer for this plan's samples and hold windows from now on."""
         self.samples = samples
-        self.inside_after: dict[int, list[Sample]] = {}
+        self.inside_after = {}
         for win in windows:
             before = [s for s in samples if s.action < win.first]
             if before:
-                self.inside_after[before[-1].index] = [s for s in samples
-                                                       if win.first <= s.action <= win.last]
-        self.grips: dict[tuple, tuple] = {}
+                inside = [s for s in samples if win.first <= s.action <= win.last]
+                self.inside_after[before[-1].index] = (_content(before[-1], inside), inside)
+        return self
 
-    @staticmethod
-    def key(sample: int, grasp: SliderGrasp, cable: NDArray[np.float64]) -> tuple:
-        return (sample, grasp.index, tuple(np.round(cable[1], 6)))
+    def key(self, index: int, grasp: SliderGrasp, q: NDArray[np.float64],
+            cable: NDArray[np.float64]) -> tuple | None:
+        """What the answer at the sample numbered ``index`` depends on (None: no window
+        after it)."""
+        entry = self.inside_after.get(index)
+        if entry is None:
+            return None
+        q_slider = q[self.ams.w.kin.arms[grasp.arm].q_index]
+        return (entry[0], grasp.index, q_slider.tobytes(), np.asarray(cable).tobytes())
+
+    def grip(self, index: int, grasp: SliderGrasp, q, cable) -> tuple | None:
+        """The grip found for this slider pose before the window after the sample
+        numbered ``index``."""
+        key = self.key(index, grasp, q, cable)
+        return None if key is None else self.grips.get(key)
 
     def __call__(self, k: int, grasp: SliderGrasp, q: NDArray[np.float64],
                  cable: NDArray[np.float64]) -> bool:
         start = self.samples[k]
-        inside = self.inside_after.get(start.index)
-        if inside is None:
+        key = self.key(start.index, grasp, q, cable)
+        if key is None:
             return True
+        if key in self.grips:
+            return self.grips[key] is not None
+        inside = self.inside_after[start.index][1]
         ams = self.ams
         free = ams.free_arm(grasp)
         qf = q.copy()
         idx = ams.w.kin.arms[free].q_index
         qf[idx] = ams.w.home[idx]
         grip = next(hold_grips(ams, grasp, free, start, qf, cable, inside, Counter()), None)
-        if grip is not None:
-            self.grips[self.key(start.index, grasp, cable)] = grip
+        self.grips[key] = grip
         return grip is not None
+
+
+def _content(start: Sample, inside: Sequence[Sample]) -> bytes:
+    """A digest of the samples a hold test looks at."""
+    m = hashlib.blake2b(digest_size=16)
+    for s in (start, *inside):
+        m.update(np.asarray(s.q, float).tobytes())
+        m.update(np.asarray(s.T_world_tool, float).tobytes())
+        m.update(f"{s.kind}|{sorted(s.holders)}".encode())
+    return m.digest()
 
 
 def hold_grips(ams: AMSPlanner, grasp: SliderGrasp, free: str, start: Sample,

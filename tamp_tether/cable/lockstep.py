@@ -14,7 +14,8 @@ A tied move is checked over everything that moves meanwhile: the master's
 samples, the slider's steps (the transitions too, during which the master and
 the free hand wait) and the free hand along its path, every ``CHECK_STEP`` rad
 of any joint, against robots, tool, slider, table and the cable as predicted at
-each state; the free hand also keeps ``CABLE_MARGIN`` from the cable (it closes
+each state; the free hand's arm keeps ``ROBOT_MARGIN`` from the robots and
+``CABLE_MARGIN`` from the cable (it closes
 on the cable only in the grab's approach, which is not tied). Where the check
 fails the move is tied to fewer samples (halved, while the hand moves at most
 ``MAX_FREE_STEP`` per sample), else it stays a move on its own.
@@ -47,6 +48,10 @@ CHECK_STEP = 0.01
 MAX_FREE_STEP = 0.1
 #: Distance the free hand keeps from the cable during a tied move [m].
 CABLE_MARGIN = 0.01
+#: Distance the free hand's arm keeps from every robot body off it during a tied
+#: move [m]: the timed move passes between the checked states (a tied move of task
+#: iv once grazed the slider arm by 0.14 mm there).
+ROBOT_MARGIN = 0.005
 #: Fewest samples a move is tied to.
 MIN_SAMPLES = 3
 
@@ -135,7 +140,8 @@ class _Tie:
         ams = self.ams
         slider = ams.slider_point(q, self.plan.grasp)
         pts = ams.cable_shape(ams.attach(s)[0], slider, ams.source(q)).points
-        return ams.scene(s, self.plan.grasp, pts)
+        return replace(ams.scene(s, self.plan.grasp, pts),
+                       margin_arms=frozenset({self.plan.free_arm}), margin=ROBOT_MARGIN)
 
     def _free(self, idx: Sequence[int], rows: NDArray[np.float64]) -> bool:
         coll = self.ams.w.collision

@@ -62,6 +62,9 @@ class Scene:
         cable: Cable segments as (p0, p1) capsule axes in the world [m]; the caller
             trims the ends where the cable is attached (tool, slider, source).
         cable_touching: Arms allowed to touch the cable (grabbing it, holding its source).
+        margin_arms: Arms whose links and hand must keep ``margin`` [m] from every
+            robot body off that arm (closer counts as a collision).
+        margin: See ``margin_arms``.
     """
 
     tool: Placement | None = None
@@ -71,6 +74,8 @@ class Scene:
     slider_holder: str | None = None
     cable: tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...] = ()
     cable_touching: frozenset[str] = frozenset()
+    margin_arms: frozenset[str] = frozenset()
+    margin: float = 0.0
 
     @property
     def all_tool_holders(self) -> frozenset[str]:
@@ -165,6 +170,11 @@ class CollisionWorld:
         for go in gm.geometryObjects:
             go.geometry.computeLocalAABB()  # shapes built in Python start without one
         self.geom_model = gm
+        joint_arm = {self.model.getJointId(j): a.name for a in kin.arms.values()
+                     for j in a.joints}
+        #: per body, the arm it belongs to ("" for none)
+        self._arm_of = [joint_arm.get(b.joint, "") if b.kind == "robot" else ""
+                        for b in self._bodies]
         self._pairs = self._candidate_pairs()
         for a, b in self._pairs:
             gm.addCollisionPair(pin.CollisionPair(a, b))
@@ -257,7 +267,8 @@ class CollisionWorld:
     def _mode(self, scene: Scene, probe: bool = False) -> tuple:
         return (scene.tool is not None, scene.all_tool_holders, scene.tool_resting,
                 scene.slider is not None, scene.all_slider_holder, len(scene.cable),
-                scene.cable_touching, probe)
+                scene.cable_touching, probe,
+                (scene.margin_arms, scene.margin) if scene.margin > 0 else None)
 
     def _data_for(self, mode: tuple) -> pin.GeometryData:
         gd = self._datas.get(mode)
@@ -272,12 +283,21 @@ class CollisionWorld:
         if mode == ("static",):
             self._datas[mode] = gd
             return gd
-        tool_on, holders, resting, slider_on, slider_holder, n_cable, touching, probe = mode
+        (tool_on, holders, resting, slider_on, slider_holder, n_cable, touching, probe,
+         margin) = mode
         gd.deactivateAllCollisionPairs()
         for k, (ia, ib) in enumerate(self._pair_bodies):
-            if self._pair_active(self._bodies[ia], self._bodies[ib], tool_on, holders, resting,
-                                 slider_on, slider_holder, n_cable, touching, probe):
+            ba, bb = self._bodies[ia], self._bodies[ib]
+            if self._pair_active(ba, bb, tool_on, holders, resting, slider_on, slider_holder,
+                                 n_cable, touching, probe):
                 gd.activateCollisionPair(k)
+                if margin and ba.kind == bb.kind == "robot":
+                    arms, m = margin
+                    a, b = self._arm_of[ia], self._arm_of[ib]
+                    if a != b and (a in arms or b in arms):
+                        # coal reports the pair colliding closer than this; the broad
+                        # phase built on this data inflates the pair's boxes to match
+                        gd.collisionRequests[k].security_margin = m
         self._datas[mode] = gd
         return gd
 

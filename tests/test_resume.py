@@ -1,0 +1,120 @@
+"""Alg. 1 after a master replan: it resumes from the state its inputs still give."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check
+from tamp_tether.cable.resume import digests
+from tamp_tether.cable.slider import AMSOptions
+from tamp_tether.gadgets import load_gadget
+from tamp_tether.task.trajectory import Sample
+
+LOOKAHEAD = 3
+
+
+def _lifting(world, scenario, n, per_action=5, turn_from=None):
+    """The tool rises 1 cm per sample above its start (an action every ``per_action``
+    samples); from sample ``turn_from`` on it rises faster (1.5 cm per sample)."""
+    T0 = scenario.tool_pose("start")
+    out = []
+    p = T0[:3, 3].copy()
+    for k in range(n):
+        T = T0.copy()
+        if k:
+            p = p + np.array([0.0, 0.0, 0.015 if turn_from is not None and k >= turn_from
+                              else 0.01])
+        T[:3, 3] = p
+        out.append(Sample(k, k // per_action, 0, world.home, T, frozenset(), "free"))
+    return out
+
+
+def _planner(world, scenario, cls=AMSPlanner):
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    return cls(world, gadget, np.random.default_rng(0), replace(AMSOptions(),
+                                                                 lookahead=LOOKAHEAD))
+
+
+def test_digests_tell_which_states_a_change_leaves_alone(world, scenario):
+    a = _lifting(world, scenario, 30)
+    b = _lifting(world, scenario, 30, turn_from=20)
+    da, db = digests(a, [False] * 30, LOOKAHEAD), digests(b, [False] * 30, LOOKAHEAD)
+    assert da.first_difference(db) == 20
+    # the state before k looks at samples up to k - 1 + LOOKAHEAD
+    assert [da.key(k) == db.key(k) for k in range(30)] == [k - 1 + LOOKAHEAD < 20
+                                                          for k in range(30)]
+    # a hold window after sample k-1: the state before k depends on all of it
+    held = [10 <= k < 18 for k in range(30)]
+    dh = digests(a, held, LOOKAHEAD)
+    assert dh.depends[10] == 17 and dh.depends[9] == 8 + LOOKAHEAD
+    # one sample shorter: the states whose look-ahead reaches the end are others
+    short = digests(a[:29], [False] * 29, LOOKAHEAD)
+    assert short.first_difference(da) == 29
+    assert [short.key(k) == da.key(k) for k in range(29)] == [k - 1 + LOOKAHEAD < 28
+                                                             for k in range(29)]
+
+
+def test_a_resumed_run_plans_what_a_fresh_one_plans(world, scenario):
+    """The master's plan changes from sample 20 on: the planner that ran the first
+    plan resumes and gives the plan a fresh planner gives, evaluating fewer samples."""
+    first = _lifting(world, scenario, 30)
+    second = _lifting(world, scenario, 30, turn_from=20)
+    warm = _planner(world, scenario)
+    warm.plan(first, world.home)
+    before = warm.evaluated
+    resumed = warm.plan(second, world.home)
+    fresh_planner = _planner(world, scenario)
+    fresh = fresh_planner.plan(second, world.home)
+    assert warm.evaluated - before == 30 - (20 - LOOKAHEAD)
+    assert fresh_planner.evaluated == 30
+    assert resumed.grasp == fresh.grasp and len(resumed.steps) == len(fresh.steps)
+    for r, f in zip(resumed.steps, fresh.steps, strict=True):
+        assert (r.sample, r.transition, r.candidate) == (f.sample, f.transition, f.candidate)
+        np.testing.assert_array_equal(r.q_arm, f.q_arm)
+        np.testing.assert_array_equal(r.cable, f.cable)
+
+
+class _StuckFrom(AMSPlanner):
+    """Nothing passes (not even reuse) from sample ``k`` on, for every grasp."""
+
+    k = 10**9
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if sample.index >= self.k:
+            return _Check(False, "forced")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+def test_stuck_in_the_changed_action_runs_again_from_a_random_first_pose(world, scenario):
+    ams = _planner(world, scenario, _StuckFrom)
+    used = ams.plan(_lifting(world, scenario, 30), world.home).grasp.index
+    ams.k = 21  # in action 4, where the second plan starts to differ
+    before = ams.evaluated
+    with pytest.raises(AssistantFailed) as err:
+        ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
+    assert err.value.sample == 21
+    # the grasp that ran: resumed at 17 (stuck at 21), then afresh from 0 (stuck at 21);
+    # the others had not run: from 0
+    others = len(ams.memo) - 1
+    assert others >= 1
+    assert ams.evaluated - before == (21 - 17 + 1) + 22 + others * 22
+    assert ams.memo[used].restarts == 1
+    assert all(m.failed_at == 21 for m in ams.memo.values())
+    assert all(m.restarts == 0 for g, m in ams.memo.items() if g != used)
+    # the same inputs again: the same dead end, nothing evaluated
+    before = ams.evaluated
+    with pytest.raises(AssistantFailed):
+        ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
+    assert ams.evaluated == before
+
+
+def test_stuck_after_the_changed_action_keeps_the_resumed_state(world, scenario):
+    ams = _planner(world, scenario, _StuckFrom)
+    ams.plan(_lifting(world, scenario, 30), world.home)
+    ams.k = 27  # action 5: the change starts in action 4
+    before = ams.evaluated
+    with pytest.raises(AssistantFailed):
+        ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
+    assert ams.evaluated - before == (27 - 17 + 1) + (len(ams.memo) - 1) * 28
+    assert all(m.restarts == 0 for m in ams.memo.values())
