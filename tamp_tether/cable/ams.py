@@ -401,7 +401,8 @@ class AMSPlanner:
                 log.debug("Alg. 1 (slider grasp %d) resumed at sample %d is stuck at %d in the "
                           "first changed action: run again afresh", g.index, k0, fail[0])
                 again = Marks(dig, restarts=restarts + 1)
-                steps, fail2 = self._run(g, samples, q_start, frozen, touching, hold_ok, again)
+                steps, fail2 = self._run(g, samples, q_start, frozen, touching, hold_ok, again,
+                                         random_start=True)
                 marks = again
                 fail = fail2 if steps is not None or fail2[0] >= fail[0] else fail
         self.memo[g.index] = marks
@@ -409,15 +410,16 @@ class AMSPlanner:
 
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
              hold_ok: HoldCheck | None, marks: Marks, resume: Marks | None = None,
-             k0: int = 0):
+             k0: int = 0, random_start: bool = False):
         """One run of Alg. 1 with slider grasp g, its state recorded in ``marks``;
-        from sample k0 with the state ``resume`` recorded there."""
+        from sample k0 with the state ``resume`` recorded there, or from the first
+        sample (``random_start``: its IK warm-started from a random arm configuration)."""
         w = self.w
         n = len(self.candidates)
         idx = w.kin.arms[g.arm].q_index
         steps: list[AssistantSample] = marks.steps
         q_prev = np.array(q_start, dtype=float, copy=True)
-        if marks.restarts:  # a fresh run: the first pose from a random arm configuration
+        if random_start:
             arm = w.kin.arms[g.arm]
             q_prev[idx] = self.rng.uniform(arm.lower, arm.upper)
         s_prev: NDArray[np.float64] | None = None

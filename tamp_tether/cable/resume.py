@@ -94,7 +94,7 @@ class Marks:
     loop state before each sample it reached (steps so far, assistant configuration,
     slider point, last candidate). ``failed_at``: the sample where it got stuck
     (None: it went through); ``why``: the reason; ``restarts``: how many times the
-    grasp's run was started afresh from a random first pose."""
+    grasp's runs were started again afresh from a random first pose."""
 
     digests: Digests
     steps: list = field(default_factory=list)
