@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import Counter
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -30,7 +31,7 @@ from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.methods import get_method, master_problem
 from tamp_tether.scenario.schema import Scenario
-from tamp_tether.task.actions import Action
+from tamp_tether.task.actions import Action, Regrasp
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
@@ -170,6 +171,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
+    grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
     for feedback in range(MAX_AMS_FEEDBACK + 1):
         deadline.check(f"the master's replan {feedback}", str(last or ""))
         task = plan_task(graph, opt.tms)
@@ -191,6 +193,12 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                      task.actions[exc.action].describe(), exc, ams.evaluated)
             if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
+            if isinstance(exc, HoldFailed) and exc.grab:
+                node = _resting_node(task, exc.action)
+                grab_failures[node] += 1
+                if grab_failures[node] > 1:  # reached another way, it failed again there
+                    graph.blocked_nodes.add(node)
+                    continue
             _block(graph, task.edges[exc.action])
             continue
         log.info("Alg. 1 went through %d master samples in all (this plan has %d)",
@@ -242,6 +250,14 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
             tried |= {plan.grasp.index}
         finally:
             timings["holds"] += time.perf_counter() - t
+
+
+def _resting_node(task: TaskPlan, first: int):
+    """The graph node where the master lets go of the tool at the start of the hold
+    window whose first action is ``first``: a release at the node where it placed
+    the tool, a regrasp from the node of its old grasp."""
+    prev, node = task.edges[first]
+    return prev if isinstance(task.actions[first], Regrasp) and prev is not None else node
 
 
 def _block(graph, edge) -> None:

@@ -30,12 +30,54 @@ def world(scenario):
     return build_world(scenario)
 
 
-@pytest.fixture(scope="session")
-def solutions():
-    """tms+ams plans of the benchmark tasks i-v (solved once per test session)."""
+def _solve_apart(path: str):
+    """solve() of a scenario file in a worker process: the solution without its
+    scenario and world (the parent loads and builds those again from the file)."""
+    import dataclasses
+
     from tamp_tether.solve import solve
 
-    return {name: solve(load_scenario(path)) for name, path in TASKS.items()}
+    return dataclasses.replace(solve(load_scenario(path)), scenario=None, world=None)
+
+
+def pytest_collection_modifyitems(items):
+    """The tests that use the shared tms+ams plans run last: the plans are solved in
+    a process of their own meanwhile (``_solving``), while the other tests run."""
+    items.sort(key=lambda item: "solutions" in getattr(item, "fixturenames", ()))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _solving(request):
+    """Starts solving the benchmark tasks i-v (tms+ams) in one worker process as the
+    session starts, when a selected test needs them (``solutions``)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    if not any("solutions" in getattr(item, "fixturenames", ())
+               for item in request.session.items):
+        yield None
+        return
+    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    # the longest first: the others, shorter, come after
+    futures = {name: pool.submit(_solve_apart, str(TASKS[name]))
+               for name in ("iv", "i", "ii", "v", "iii")}
+    yield futures
+    pool.shutdown(cancel_futures=True)
+
+
+@pytest.fixture(scope="session")
+def solutions(_solving):
+    """tms+ams plans of the benchmark tasks i-v (solved once per test session, in a
+    process of its own: each solve depends only on its scenario and seed, so the
+    plans are those a solve in this process gives)."""
+    import dataclasses
+
+    out = {}
+    for name, path in TASKS.items():
+        sc = load_scenario(path)
+        out[name] = dataclasses.replace(_solving[name].result(), scenario=sc,
+                                        world=build_world(sc))
+    return out
 
 
 @pytest.fixture(scope="session")

@@ -152,44 +152,33 @@ def test_a_gadget_constraint_is_checked_and_named(world, scenario):
         _resting_samples(world, scenario, 2), world.home)
 
 
-def test_no_pose_to_grab_the_cable_from_stops_before_the_hold_window(ams, world, scenario):
-    """Before a hold window (samples 3-4) the free hand must be able to grab the
-    cable from the slider pose kept through it: when the hold test refuses every
-    candidate and the pose kept from the sample before, Alg. 1 is stuck there."""
-    from tamp_tether.cable.ams import HOLD_STUCK
+class _KeptCollidesAt(AMSPlanner):
+    """The slider kept where it was collides with the master from sample ``k`` on."""
 
-    samples = _resting_samples(world, scenario, 5)
-    held = [False, False, False, True, True]
-    asked = []
+    k = 10**9
 
-    def refuse(k, g, q, cable):
-        asked.append(k)
-        return False
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if q_arm is not None and sample.index >= self.k:
+            return _Check(False, "collision")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
+
+def test_a_move_to_a_far_candidate_starts_from_a_state_that_is_checked(world, scenario):
+    """The master arrives at a sample with the slider where it was, then waits while
+    the slider moves to a far candidate: that arrival state is checked like a reused
+    pose. The tool is 6 cm further on at sample 2 (every candidate is far); when the
+    kept pose collides there, no move may start there."""
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    samples = _resting_samples(world, scenario, 4)
+    for k in (2, 3):
+        T = samples[k].T_world_tool.copy()
+        T[2, 3] += 0.06
+        samples[k] = Sample(k, 0, 0, world.home, T, frozenset(), "free")
+    ok = _KeptCollidesAt(world, gadget, np.random.default_rng(0)).plan(samples, world.home)
+    assert any(s.transition and s.sample == 2 for s in ok.steps)
+    ams = _KeptCollidesAt(world, gadget, np.random.default_rng(0))
+    ams.k = 2
     with pytest.raises(AssistantFailed) as err:
-        ams.plan(samples, world.home, held, hold_ok=refuse)
-    assert err.value.sample == 2 and err.value.why.startswith(HOLD_STUCK)
-    assert set(asked) == {2}
-
-
-def test_the_kept_pose_is_taken_when_only_it_lets_the_hand_grab_the_cable(ams, world, scenario):
-    """The hold test is asked about the pose kept from the sample before too, and
-    that pose is taken when it is the only one it accepts."""
-    samples = _resting_samples(world, scenario, 5)
-    before = ams.plan(samples[:2], world.home)  # Alg. 1's poses at samples 0 and 1
-    g = before.grasp
-    kept = before.steps[-1].q_arm.tobytes()
-    asked = []
-
-    def only_the_kept_pose(k, grasp, q, cable):
-        mine = q[world.kin.arms[grasp.arm].q_index].tobytes()
-        asked.append((k, grasp.index, mine == kept))
-        return grasp.index == g.index and mine == kept
-
-    plan = ams.plan(samples, world.home, [False, False, False, True, True],
-                    hold_ok=only_the_kept_pose)
-    assert plan.grasp.index == g.index
-    assert (2, g.index, True) in asked and (2, g.index, False) in asked
-    at2 = next(s for s in plan.steps if s.sample == 2 and not s.transition)
-    assert at2.candidate == -1
-    assert at2.q_arm.tobytes() == kept
+        ams.plan(samples, world.home)
+    assert err.value.sample == 2
+    assert "master arrives with the slider kept: collision" in str(err.value)

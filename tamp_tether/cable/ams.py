@@ -74,11 +74,6 @@ class AssistantFailed(PlanningFailed):
         self.sample, self.action, self.why = sample, action, why
 
 
-#: How Alg. 1 says that no slider pose before a hold window lets the free hand grab
-#: the cable.
-HOLD_STUCK = "no slider pose from which the free hand can hold the cable"
-
-
 _X = np.array([1.0, 0.0, 0.0])
 #: Largest turn of the slider hand about the vertical between two steps of a slider
 #: move [rad] (a candidate with a roll farther than this from the hand is moved to).
@@ -444,6 +439,7 @@ class AMSPlanner:
                 if entering:  # the slider stays through the window: more places to try
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
                 yaw_prev: float | None = None  # the hand's turn at q_prev, when needed
+                arrive: _Check | None = None  # the slider kept at this sample, when needed
                 for i in order:
                     cs, j = self.candidate(i)
                     s_pt = cs.point(j, t, R)
@@ -460,7 +456,13 @@ class AMSPlanner:
                                    first=s_prev is None, jump=not far, yaw=yaw)
                     cable_prev = steps[-1].cable if steps else None
                     if c.ok and far:
-                        # move the slider there in IK steps (the master waits)
+                        # the master arrives here with the slider where it was, then waits
+                        # while the slider moves there in IK steps
+                        if arrive is None:
+                            arrive = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
+                        if not arrive.ok:
+                            tally[f"master arrives with the slider kept: {arrive.why}"] += 1
+                            continue
                         tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k],
                                               cable_prev, yaw)
                         if tr is None:
@@ -492,13 +494,6 @@ class AMSPlanner:
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
-                if found is None and entering:
-                    # the slider stays through the window: from nowhere the free hand
-                    # can grab the cable, the tension hold cannot be planned
-                    kept = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
-                    if not (kept.ok and hold_ok(k, g, kept.q, kept.cable)):  # type: ignore[misc]
-                        return self._stuck(marks, k, f"{HOLD_STUCK}: {self._summary(tally)}")
-                    found, s_cur = kept, s_prev
                 if found is None and fallback is not None and not self._reusable(
                         s_prev, sample, g, q_prev, touching[k]):
                     c, i, s_cur, trans = fallback

@@ -49,9 +49,11 @@ class HoldFailed(PlanningFailed):
     """A tension hold (or its let-go) cannot be planned; ``action`` is the index of
     the master action where it was needed."""
 
-    def __init__(self, message: str, action: int) -> None:
+    def __init__(self, message: str, action: int, grab: bool = False) -> None:
         super().__init__(message)
         self.action = action
+        #: the free hand cannot grab the cable before the window starting at ``action``
+        self.grab = grab
 
 
 @dataclass(frozen=True)
@@ -165,7 +167,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             raise HoldFailed(f"tension hold before action {win.first} "
                                  f"({actions[win.first].describe()}): "
                                  + (", ".join(f"{k}: {v}" for k, v in why.most_common())
-                                    or "no hold point"), win.first)
+                                    or "no hold point"), win.first, grab=True)
         release = None
         if win.last < len(actions) - 1 or not isinstance(actions[win.last], Release):
             end = inside[-1]
