@@ -51,18 +51,18 @@ def _solving(request):
     """Starts solving the benchmark tasks i-v (tms+ams) in one worker process as the
     session starts, when a selected test needs them (``solutions``)."""
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
 
     if not any("solutions" in getattr(item, "fixturenames", ())
                for item in request.session.items):
         yield None
         return
-    pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+    pool = multiprocessing.get_context("spawn").Pool(1)
     # the longest first: the others, shorter, come after
-    futures = {name: pool.submit(_solve_apart, str(TASKS[name]))
+    results = {name: pool.apply_async(_solve_apart, (str(TASKS[name]),))
                for name in ("iv", "i", "ii", "v", "iii")}
-    yield futures
-    pool.shutdown(cancel_futures=True)
+    yield results
+    pool.terminate()  # a session ended early (-x, a selection) does not wait for it
+    pool.join()
 
 
 @pytest.fixture(scope="session")
@@ -75,7 +75,7 @@ def solutions(_solving):
     out = {}
     for name, path in TASKS.items():
         sc = load_scenario(path)
-        out[name] = dataclasses.replace(_solving[name].result(), scenario=sc,
+        out[name] = dataclasses.replace(_solving[name].get(), scenario=sc,
                                         world=build_world(sc))
     return out
 

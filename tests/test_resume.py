@@ -118,3 +118,12 @@ def test_stuck_after_the_changed_action_keeps_the_resumed_state(world, scenario)
         ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
     assert ams.evaluated - before == (27 - 17 + 1) + (len(ams.memo) - 1) * 28
     assert all(m.restarts == 0 for m in ams.memo.values())
+
+
+def test_another_start_configuration_leaves_no_state_to_resume(world, scenario):
+    a = _lifting(world, scenario, 10)
+    q = world.home.copy()
+    q[world.kin.arms["assistant.larm"].q_index] += 0.1
+    one, other = (digests(a, [False] * 10, LOOKAHEAD, s) for s in (world.home, q))
+    assert one.first_difference(other) == 0
+    assert all(one.key(k) != other.key(k) for k in range(1, 10))

@@ -332,7 +332,7 @@ class AMSPlanner:
         grasps = self.grasp_order(samples)
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
         tried = 0
-        dig = digests(samples, frozen, self.opt.lookahead)
+        dig = digests(samples, frozen, self.opt.lookahead, q_start)
         for g in grasps:
             if g.index in exclude:
                 continue

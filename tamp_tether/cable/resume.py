@@ -56,11 +56,14 @@ class Digests:
         return lo
 
 
-def digests(samples: Sequence[Sample], frozen: Sequence[bool], lookahead: int) -> Digests:
-    """The rolling digests and dependency ends of a run's inputs."""
+def digests(samples: Sequence[Sample], frozen: Sequence[bool], lookahead: int,
+            q_start: NDArray[np.float64] | None = None) -> Digests:
+    """The rolling digests and dependency ends of a run's inputs (``q_start``: the
+    configuration the run starts from, part of every digest)."""
     n = len(samples)
     rolling: list[bytes] = []
-    h = b""
+    h = b"" if q_start is None else hashlib.blake2b(
+        np.asarray(q_start, float).tobytes(), digest_size=16).digest()
     for s, f in zip(samples, frozen, strict=True):
         m = hashlib.blake2b(h, digest_size=16)
         m.update(np.asarray(s.q, float).tobytes())
