@@ -26,7 +26,7 @@ from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
 from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.winding import StepCommand, plan_commands
-from tamp_tether.errors import PlanningFailed, ScenarioError
+from tamp_tether.errors import PlanningFailed, PlanningTimeout, ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.methods import get_method, master_problem
@@ -174,7 +174,14 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
     for feedback in range(MAX_AMS_FEEDBACK + 1):
         deadline.check(f"the master's replan {feedback}", str(last or ""))
-        task = plan_task(graph, opt.tms)
+        try:
+            task = plan_task(graph, opt.tms)
+        except PlanningFailed as exc:
+            if last is None or isinstance(exc, PlanningTimeout):
+                raise
+            # the graph ran out of ways round what the assistant could not do
+            raise PlanningFailed(f"{exc}, after {feedback} replans of the master around the "
+                                 f"assistant's failures; the last: {last}") from None
         for k, v in task.timings.items():
             timings[k] += v
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,

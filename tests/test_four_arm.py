@@ -127,3 +127,32 @@ def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(tmp_path)
     assert handovers
     assert all(graph.poses[a.at].kind == "air" for a in handovers)
     assert handovers[-1].to_arm == "master.larm"
+
+
+def test_a_graph_run_out_by_replans_says_what_the_assistant_could_not_do(monkeypatch):
+    """When the master's replans around the assistant's failures leave its graph no
+    way to a goal, the failure names both: the graph's and the assistant's last."""
+    import tamp_tether.solve as solve_mod
+    from tamp_tether.cable.ams import AssistantFailed
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.scenario.loader import load_scenario
+
+    real_plan_task = solve_mod.plan_task
+    calls = []
+
+    def plan_task(graph, options=None):
+        calls.append(1)
+        if len(calls) > 1:
+            raise PlanningFailed("goal 1 (goal2): no sequence of transfers, regrasps and "
+                                 "handovers from start to goal2")
+        return real_plan_task(graph, options)
+
+    def stuck(ams, samples, task, *args):
+        raise AssistantFailed("assistant: stuck on purpose", 5, samples[5].action, "forced")
+
+    monkeypatch.setattr(solve_mod, "plan_task", plan_task)
+    monkeypatch.setattr(solve_mod, "_assistant", stuck)
+    with pytest.raises(PlanningFailed) as err:
+        solve_mod.solve(load_scenario(TASKS["iii"]))
+    msg = str(err.value)
+    assert "no sequence" in msg and "after 1 replans" in msg and "stuck on purpose" in msg
