@@ -434,12 +434,12 @@ class AMSPlanner:
             chosen = -1
             tally: Counter = Counter()
             entering = hold_ok is not None and k + 1 < len(samples) and frozen[k + 1]
+            kept: _Check | None = None  # the previous pose at this sample, when needed
             if not frozen[k]:
                 order: Iterable[int] = self.candidates.order(i_last)
                 if entering:  # the slider stays through the window: more places to try
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
                 yaw_prev: float | None = None  # the hand's turn at q_prev, when needed
-                arrive: _Check | None = None  # the slider kept at this sample, when needed
                 for i in order:
                     cs, j = self.candidate(i)
                     s_pt = cs.point(j, t, R)
@@ -458,8 +458,9 @@ class AMSPlanner:
                     if c.ok and far:
                         # the master arrives here with the slider where it was, then waits
                         # while the slider moves there in IK steps
-                        if arrive is None:
-                            arrive = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
+                        if kept is None:
+                            kept = self._kept(s_prev, sample, g, q_prev, touching[k])
+                        arrive = self._no_jump(kept, steps)
                         if not arrive.ok:
                             tally[f"master arrives with the slider kept: {arrive.why}"] += 1
                             continue
@@ -494,16 +495,20 @@ class AMSPlanner:
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
-                if found is None and fallback is not None and not self._reusable(
-                        s_prev, sample, g, q_prev, touching[k]):
-                    c, i, s_cur, trans = fallback
-                    steps.extend(trans)
-                    found, chosen = c, i
-                    i_last = i if i < n else i_last
+                if found is None and fallback is not None:
+                    if kept is None:
+                        kept = self._kept(s_prev, sample, g, q_prev, touching[k])
+                    if not kept.ok:
+                        c, i, s_cur, trans = fallback
+                        steps.extend(trans)
+                        found, chosen = c, i
+                        i_last = i if i < n else i_last
             if found is None:
                 if s_prev is None:
                     return self._stuck(marks, k, self._summary(tally))
-                c = self._kept(s_prev, sample, g, q_prev, touching[k], steps)
+                if kept is None:
+                    kept = self._kept(s_prev, sample, g, q_prev, touching[k])
+                c = self._no_jump(kept, steps)
                 if not c.ok:
                     why = c.why
                     if why == "collision":
@@ -535,21 +540,18 @@ class AMSPlanner:
         qa = q[self.w.kin.arms[g.arm].q_index]
         return self.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
 
-    def _kept(self, s_prev, sample, g, q_prev, touching, steps) -> _Check:
+    def _kept(self, s_prev, sample, g, q_prev, touching) -> _Check:
         """isReusable: the previous slider pose and arm configuration at this sample."""
         if s_prev is None:
             return _Check(False, "no previous pose")
-        c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[self.w.kin.arms[g.arm].q_index],
-                       touching=touching)
+        return self.check(s_prev, sample, g, q_prev,
+                          q_arm=q_prev[self.w.kin.arms[g.arm].q_index], touching=touching)
+
+    def _no_jump(self, c: _Check, steps: Sequence[AssistantSample]) -> _Check:
+        """``c`` unless its cable's length jumps from the last step's (winding)."""
         if c.ok and steps and self.cable_jump(steps[-1].cable, c.cable):
             return _Check(False, "cable length jump (winding)")
         return c
-
-    def _reusable(self, s_prev, sample, g, q_prev, touching) -> bool:
-        if s_prev is None:
-            return False
-        qa = q_prev[self.w.kin.arms[g.arm].q_index]
-        return self.check(s_prev, sample, g, q_prev, q_arm=qa, touching=touching).ok
 
     def _q_from(self, step: AssistantSample, sample: Sample, g: SliderGrasp):
         q = sample.q.copy()

@@ -416,7 +416,7 @@ class CollisionWorld:
         The broad phase visits every pair whose bounding boxes overlap (so every
         colliding pair) and runs the narrow phase on it; pairs it did not visit keep
         their last result, so each pair it leaves marked is tested again alone
-        (0.1 ms instead of 2.8 ms for the narrow phase over all pairs).
+        (1.0 ms a call here, against 2.7 ms for the narrow phase over all pairs).
         """
         mode = self._mode(scene)
         gd = self._data_for(mode)
