@@ -172,6 +172,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
     grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
+    failed: dict[tuple, PlanningFailed] = {}  # master plan (its edges) -> where it failed
     for feedback in range(MAX_AMS_FEEDBACK + 1):
         deadline.check(f"the master's replan {feedback}", str(last or ""))
         try:
@@ -184,6 +185,12 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                                  f"assistant's failures; the last: {last}") from None
         for k, v in task.timings.items():
             timings[k] += v
+        again = failed.get(task.edges)
+        if again is not None:  # the same master plan: the assistant fails the same way
+            log.info("replan %d: the master's plan is one the assistant already failed on",
+                     feedback)
+            _route_around(graph, task, again, grab_failures)
+            continue
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                             max_step=AMS_SAMPLE_STEP))
         # a cable fixed to a master hand does not pull on the tool it lets go of
@@ -194,19 +201,13 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             test = hold_test.use(samples, windows) if windows else None
             plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings)
         except (AssistantFailed, HoldFailed) as exc:
-            last = exc
+            last = failed[task.edges] = exc
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
                      "gone through %d master samples)", feedback, exc.action,
                      task.actions[exc.action].describe(), exc, ams.evaluated)
             if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
-            if isinstance(exc, HoldFailed) and exc.grab:
-                node = _resting_node(task, exc.action)
-                grab_failures[node] += 1
-                if grab_failures[node] > 1:  # reached another way, it failed again there
-                    graph.blocked_nodes.add(node)
-                    continue
-            _block(graph, task.edges[exc.action])
+            _route_around(graph, task, exc, grab_failures)
             continue
         log.info("Alg. 1 went through %d master samples in all (this plan has %d)",
                  ams.evaluated, len(samples))
@@ -267,12 +268,27 @@ def _resting_node(task: TaskPlan, first: int):
     return prev if isinstance(task.actions[first], Regrasp) and prev is not None else node
 
 
-def _block(graph, edge) -> None:
-    """Keep the master's next plan away from the graph edge where the assistant failed."""
-    prev, node = edge
+def _route_around(graph, task: TaskPlan, exc: AssistantFailed | HoldFailed,
+                  grab_failures: Counter) -> None:
+    """Send the master's next search round the action where the assistant failed:
+    a second failed grab of the cable at the same resting node (reached another way,
+    it failed again there) blocks that node; any other failure makes its edge dearer."""
+    if isinstance(exc, HoldFailed) and exc.grab:
+        node = _resting_node(task, exc.action)
+        grab_failures[node] += 1
+        if grab_failures[node] > 1:
+            graph.blocked_nodes.add(node)
+            return
+    _add_trouble(graph, task.edges[exc.action])
+
+
+def _add_trouble(graph, edge) -> None:
+    """Make the graph edge where the assistant failed dearer for the master's next
+    search, and with the cable on the tool its handover pose too: whether the slider
+    can follow there depends on where the tool is, not only on the grasps. Costs, not
+    blocks: a way that failed after one path may work after another, and the master is
+    never left without a plan by the assistant alone (the replans are counted)."""
+    node = edge[1]
+    graph.trouble[edge] += 1
     if graph.poses[node[0]].kind == "air" and graph.world.cable_end.on_tool:
-        graph.blocked_poses.add(node[0])  # that handover pose: the cable cannot follow
-    elif prev is None:
-        graph.blocked_nodes.add(node)
-    else:
-        graph.blocked.add((prev, node))
+        graph.trouble_at[node[0]] += 1

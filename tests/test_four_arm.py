@@ -156,3 +156,43 @@ def test_a_graph_run_out_by_replans_says_what_the_assistant_could_not_do(monkeyp
         solve_mod.solve(load_scenario(TASKS["iii"]))
     msg = str(err.value)
     assert "no sequence" in msg and "after 1 replans" in msg and "stuck on purpose" in msg
+
+
+@pytest.mark.parametrize("free", [False, True], ids=["costed", "trouble_free"])
+def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_the_same(
+        monkeypatch, free):
+    """Each failure of the assistant makes its edge dearer (nothing is blocked), and a
+    master plan the assistant already failed on is not handed to it again (with the
+    trouble costing nothing, the master's plan stays the same: one assistant run)."""
+    import tamp_tether.solve as solve_mod
+    from tamp_tether.cable.ams import AssistantFailed
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.scenario.loader import load_scenario
+
+    plans, graphs = [], []
+    real_plan_task = solve_mod.plan_task
+
+    def plan_task(graph, options=None):
+        graphs.append(graph)
+        return real_plan_task(graph, options)
+
+    def stuck(ams, samples, task, *args):
+        plans.append(task.edges)
+        k = next(i for i, a in enumerate(task.actions) if a.kind == "transfer")
+        s = next(j for j, x in enumerate(samples) if x.action == k)
+        raise AssistantFailed("assistant: stuck on purpose", s + 1, k, "forced")
+
+    monkeypatch.setattr(solve_mod, "plan_task", plan_task)
+    monkeypatch.setattr(solve_mod, "_assistant", stuck)
+    monkeypatch.setattr(solve_mod, "MAX_AMS_FEEDBACK", 4)
+    if free:
+        import tamp_tether.task.regrasp as regrasp_mod
+        monkeypatch.setattr(regrasp_mod, "TROUBLE_COST", 0.0)
+        monkeypatch.setattr(regrasp_mod, "POSE_TROUBLE_COST", 0.0)
+    with pytest.raises(PlanningFailed, match="stuck on purpose"):
+        solve_mod.solve(load_scenario(TASKS["iii"]))
+    graph = graphs[-1]
+    assert len(graphs) == 5 and len(set(plans)) == len(plans)
+    assert len(plans) == 1 if free else len(plans) > 1
+    assert sum(graph.trouble.values()) == 5
+    assert not (graph.blocked_nodes or graph.blocked_poses)

@@ -213,17 +213,19 @@ def test_cms_with_the_tube_on_the_slider_hand_is_bad_input(tmp_path):
     assert err.value.key == "cable.hand.arm"
 
 
-def test_a_stuck_handover_blocks_the_grasp_pair_not_the_pose(handover):
+def test_a_stuck_handover_costs_the_grasp_pair_not_the_pose(handover):
     """With the tube on a hand, whether the slider can follow a handover depends on the
     hands' grasps, not on where the block is: the replan avoids that pair only."""
-    from tamp_tether.solve import _block
+    from collections import Counter
+
+    from tamp_tether.solve import _add_trouble
 
     _, sol, _ = handover
     graph = SimpleNamespace(world=sol.world, poses={"h": SimpleNamespace(kind="air")},
-                            blocked=set(), blocked_poses=set(), blocked_nodes=set())
+                            trouble=Counter(), trouble_at=Counter())
     edge = (("h", 1, "master.rarm"), ("h", 2, "master.larm"))
-    _block(graph, edge)
-    assert graph.blocked == {edge} and not graph.blocked_poses
+    _add_trouble(graph, edge)
+    assert graph.trouble == {edge: 1} and not graph.trouble_at
 
 
 def test_the_carry_limits_look_at_the_hand_the_tube_leaves(stack):

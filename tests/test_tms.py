@@ -137,3 +137,41 @@ def test_unreachable_goal_says_which_goal_and_why(tmp_path):
     data = json.loads((tmp_path / "x.json").read_text())
     jsonschema.validate(data, PLAN_SCHEMA)
     assert data["status"] == "no_plan" and "goal 1 (far)" in data["reason"]
+
+
+def _graph(path, method="tms+ams"):
+    import numpy as np
+
+    from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.methods import get_method, master_problem
+    from tamp_tether.task.placements import task_poses
+    from tamp_tether.task.tms import build_graph
+    from tamp_tether.world.world import build_world
+
+    sc = load_scenario(path)
+    world = build_world(sc)
+    p = master_problem(get_method(method, sc.source), world, scenario_gadget(sc))
+    graph = build_graph(world, p.grasps, task_poses(sc), p.via, np.random.default_rng(0),
+                        p.options, p.arms)
+    return sc, graph, [n for n in graph.poses if n not in sc.task.poses]
+
+
+def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it():
+    """Trouble on an edge or at a pose makes it dearer: the next path goes round it,
+    and with the trouble gone the first path comes back (nothing was blocked)."""
+    sc, graph, via = _graph(TASKS["ii"])
+    start, goal = sc.task.start, sc.task.goals[0]
+    first = [s.node for s in graph.search(start, goal, via)]
+    assert len(first) > 2, first  # the tool goes through an intermediate pose
+    edge = (first[0], first[1])
+    graph.trouble[edge] += 1
+    second = [s.node for s in graph.search(start, goal, via)]
+    assert edge not in set(itertools.pairwise(second)), second
+    middle = first[1][0]
+    graph.trouble_at[middle] += 1
+    third = [s.node for s in graph.search(start, goal, via)]
+    assert middle not in {n[0] for n in third}, third
+    assert not (graph.blocked or graph.blocked_nodes or graph.blocked_poses)
+    graph.trouble.clear()
+    graph.trouble_at.clear()
+    assert [s.node for s in graph.search(start, goal, via)] == first

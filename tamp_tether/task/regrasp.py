@@ -10,7 +10,11 @@ lift; each collision-free) and memoised. Edges:
 
 Cost: ``REGRASP_COST`` per regrasp and handover, plus the joint-space length
 [rad] of the arm moves, so fewer regrasps and handovers always win and motion
-length breaks ties. The search is A* with lazy node evaluation: a node's
+length breaks ties. A later stage (the assistant) adds its trouble to the costs:
+``trouble(edge)`` and ``trouble_at(pose)`` count its failures there, and each
+costs ``TROUBLE_COST`` (a failed edge) or ``POSE_TROUBLE_COST`` (entering a pose
+where it failed) more, so the search tries other ways first but is never left
+without one by the assistant alone. The search is A* with lazy node evaluation: a node's
 feasibility and its real edge cost are computed when it is popped; the
 heuristic (0 when the node's grasp can place the tool at the goal, else one
 regrasp; one handover for a tool just carried into the air, which is handed over
@@ -42,6 +46,12 @@ from tamp_tether.world.world import World
 log = logging.getLogger(__name__)
 
 REGRASP_COST = 100.0
+#: Extra cost of an edge per failure of a later stage on it: the search takes up to
+#: two more regrasps or handovers before it tries that edge again.
+TROUBLE_COST = 2.0 * REGRASP_COST
+#: Extra cost of entering a pose per failure of a later stage at it (another grasp
+#: or arm there is tried after one more regrasp or handover elsewhere).
+POSE_TROUBLE_COST = REGRASP_COST
 #: A TCP moves at most this far per radian of joint-space motion of a NEXTAGE-
 #: class arm (sum of link lengths, rounded up) [m/rad]: distance / this is a
 #: lower bound of the joint-space length of a transfer.
@@ -145,6 +155,8 @@ class RegraspGraph:
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
         self.blocked_poses: set[str] = set()
+        self.trouble: Counter = Counter()  # (prev node or None, node) -> failures there
+        self.trouble_at: Counter = Counter()  # pose name -> failures entering it
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
@@ -314,7 +326,11 @@ class RegraspGraph:
         return r.q_lift if r.q_lift is not None else r.q_grasp
 
     def edge_cost(self, prev: Node | None, node: Node, edge: str) -> float:
-        """Real cost of reaching ``node`` (evaluated) from ``prev`` (evaluated)."""
+        """Real cost of reaching ``node`` (evaluated) from ``prev`` (evaluated), with
+        the later stages' trouble there."""
+        return self._motion_cost(prev, node, edge) + self._trouble_cost(prev, node)
+
+    def _motion_cost(self, prev: Node | None, node: Node, edge: str) -> float:
         r = self._reach[node]
         assert isinstance(r, NodeReach)
         arm = node[2]
@@ -325,6 +341,12 @@ class RegraspGraph:
         if edge == "transfer":
             return self._arm_distance(arm, self._carry_config(prev, p), self._carry_config(node, r))
         return REGRASP_COST + self._arm_distance(arm, self.world.home, r.q_pre)
+
+    def _trouble_cost(self, prev: Node | None, node: Node) -> float:
+        cost = TROUBLE_COST * self.trouble[(prev, node)]
+        if prev is None or prev[0] != node[0]:  # entering the pose
+            cost += POSE_TROUBLE_COST * self.trouble_at[node[0]]
+        return cost
 
     # --- search --------------------------------------------------------------------
     def search(self, start: str, goal: str, via: list[str], held: Node | None = None
