@@ -175,3 +175,31 @@ def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it
     graph.trouble.clear()
     graph.trouble_at.clear()
     assert [s.node for s in graph.search(start, goal, via)] == first
+
+
+def test_a_replan_on_the_same_graph_reuses_the_grounded_motions(monkeypatch):
+    """The master's motions of a node path are grounded once per solve: planning again
+    on the same graph grounds nothing and gives the same actions."""
+    import numpy as np
+
+    from tamp_tether.task import tms
+    from tamp_tether.task.ground import Grounder
+
+    _, graph, _ = _graph(TASKS["iii"])
+    calls = []
+    real = Grounder.ground
+
+    def ground(self, *args, **kwargs):
+        calls.append(1)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Grounder, "ground", ground)
+    first = tms.plan_task(graph)
+    n = len(calls)
+    again = tms.plan_task(graph)
+    assert n >= 1 and len(calls) == n
+    assert again.edges == first.edges and len(again.actions) == len(first.actions)
+    for a, b in zip(first.actions, again.actions, strict=True):
+        assert a.describe() == b.describe()
+        for sa, sb in zip(a.segments, b.segments, strict=True):
+            assert np.array_equal(sa.path, sb.path) and not sb.path.flags.writeable

@@ -157,6 +157,8 @@ class RegraspGraph:
         self.blocked_poses: set[str] = set()
         self.trouble: Counter = Counter()  # (prev node or None, node) -> failures there
         self.trouble_at: Counter = Counter()  # pose name -> failures entering it
+        #: grounded motions of node paths (``tms.plan_task``'s memo across replans)
+        self.grounded: dict = {}
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}

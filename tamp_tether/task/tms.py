@@ -117,7 +117,7 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
                 t_search += time.perf_counter() - t0
             t0 = time.perf_counter()
             try:
-                new, new_edges, q_end = grounder.ground(steps, q, not opt.hold_at_goals)
+                new, new_edges, q_end = _ground(grounder, steps, q, opt)
             except GroundingFailed as exc:
                 prev, node = exc.edge
                 log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
@@ -145,3 +145,21 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
                     sc.tool_pose(sc.task.start), tuple(graph.grasps),
                     {"tms_search": t_search, "tms_motion": t_ground},
                     graph.stats.evaluated, repairs)
+
+
+def _ground(grounder: Grounder, steps: list, q: NDArray[np.float64], opt: TMSOptions):
+    """The grounded motions of one goal's node path from ``q``, memoised on the graph
+    across the replans of one solve: every query's random numbers come from the query
+    (:func:`tamp_tether.motion.rrt.query_seed`), so the same path from the same
+    configuration grounds to the same motions. Failures are not kept (their edge is
+    blocked, so the search does not return the path)."""
+    key = (tuple(steps), q.tobytes(), opt.hold_at_goals, opt.motion, opt.carry)
+    hit = grounder.g.grounded.get(key)
+    if hit is None:
+        actions, edges, q_end = grounder.ground(steps, q, not opt.hold_at_goals)
+        for a in actions:  # shared by the plans of later replans: read-only
+            for seg in a.segments:
+                seg.path.flags.writeable = False
+        q_end.flags.writeable = False
+        hit = grounder.g.grounded[key] = (tuple(actions), tuple(edges), q_end)
+    return hit
