@@ -13,6 +13,7 @@ import numpy as np
 from tamp_tether import deadline
 from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
 from tamp_tether.cable.blend import blend_transitions
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import (
     HoldFailed,
     HoldMotion,
@@ -166,8 +167,9 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     stuck, the master replans around the action where it did. ``slider_arms``:
     who may hold the slider (None: the assistant; its free hand holds the cable
     when the master lets go of the tool, else the slider hand holds it)."""
-    ams = AMSPlanner(world, gadget, rng, opt.ams, slider_arms)
-    hold_test = HoldTest(ams)  # one for all replans: it keeps its answers by content
+    checks = CableChecks(world, gadget, rng, opt.ams, slider_arms)
+    ams = AMSPlanner(checks)
+    hold_test = HoldTest(checks)  # one for all replans: it keeps its answers by content
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
     last: PlanningFailed | None = None
@@ -212,9 +214,9 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         log.info("Alg. 1 went through %d master samples in all (this plan has %d)",
                  ams.evaluated, len(samples))
         t = time.perf_counter()
-        holds = tie_free_moves(ams, plan, samples, holds)
+        holds = tie_free_moves(checks, plan, samples, holds)
         timings["holds"] += time.perf_counter() - t
-        state0, commands = plan_commands(ams, plan)
+        state0, commands = plan_commands(gadget, plan)
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"
@@ -242,7 +244,7 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
         t = time.perf_counter()
         try:
             plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
-            plan = blend_transitions(ams, plan, samples, held)
+            plan = blend_transitions(ams.checks, plan, samples, held)
         except AssistantFailed:
             if hold_failure is not None:
                 raise hold_failure from None
@@ -251,8 +253,8 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
             timings["ams"] += time.perf_counter() - t
         t = time.perf_counter()
         try:
-            return plan, plan_holds(ams, plan, samples, task.actions, windows, opt.tms.motion,
-                                    test)
+            return plan, plan_holds(ams.checks, plan, samples, task.actions, windows,
+                                    opt.tms.motion, test)
         except HoldFailed as exc:
             hold_failure = exc
             tried |= {plan.grasp.index}

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check
-from tamp_tether.cable.candidates import nexti
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
+from tamp_tether.cable.candidates import nexti, slider_candidates
+from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -17,10 +18,15 @@ def test_nexti_stays_close_to_the_last_candidate():
     assert sorted(nexti(1, 4)) == [0, 1, 2, 3]
 
 
+def _planner(world, gadget, checks=CableChecks, options=None):
+    """Alg. 1 asking ``checks`` (a subclass makes some constraints fail on purpose)."""
+    return AMSPlanner(checks(world, gadget, np.random.default_rng(0), options))
+
+
 @pytest.fixture
 def ams(world, scenario):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
-    return AMSPlanner(world, gadget, np.random.default_rng(0))
+    return _planner(world, gadget)
 
 
 def _resting_samples(world, scenario, n):
@@ -33,7 +39,7 @@ def test_slider_candidates_are_found_for_a_resting_tool(ams, world, scenario):
     plan = ams.plan(samples, world.home)
     assert len([s for s in plan.steps if not s.transition]) == 4
     first = plan.steps[0]
-    t, _ = ams.attach(samples[0])
+    t, _ = ams.checks.attach(samples[0])
     # on the sphere of its candidate (within omega -+ tolerance)
     assert np.linalg.norm(first.slider - t) == pytest.approx(
         ams.candidates.omegas[first.candidate])
@@ -48,56 +54,56 @@ def test_slider_candidates_are_found_for_a_resting_tool(ams, world, scenario):
                                                              / 2], atol=1e-4)
 
 
-class _NoNewCandidates(AMSPlanner):
+class _NoNewCandidates(CableChecks):
     """Every fresh candidate fails from sample ``k`` on (reuse checks still run)."""
 
     k = 2
 
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if q_arm is None and sample.index >= self.k:
-            return _Check(False, "forced")
+            return Check(False, "forced")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
 
 def test_no_candidate_falls_back_to_reusing_the_previous_pose(world, scenario):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
-    ams = _NoNewCandidates(world, gadget, np.random.default_rng(0))
+    ams = _planner(world, gadget, _NoNewCandidates)
     plan = ams.plan(_resting_samples(world, scenario, 5), world.home)
     cands = [s.candidate for s in plan.steps if not s.transition]
     assert cands[2:] == [-1, -1, -1] and cands[0] >= 0
     assert plan.reused >= 3  # (sample 1 may reuse too: new candidates need a margin)
 
 
-class _FirstGraspStuck(AMSPlanner):
+class _FirstGraspStuck(CableChecks):
     """The first slider grasp tried can neither find nor reuse a pose at sample 2."""
 
     stuck = -1
 
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if g.index == self.stuck and sample.index >= 2:
-            return _Check(False, "forced")
+            return Check(False, "forced")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
 
 def test_stuck_grasp_restarts_with_the_next_slider_grasp(world, scenario):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
-    ams = _FirstGraspStuck(world, gadget, np.random.default_rng(0))
+    ams = _planner(world, gadget, _FirstGraspStuck)
     samples = _resting_samples(world, scenario, 4)
-    ams.stuck = ams.grasp_order(samples)[0].index
+    ams.checks.stuck = ams.grasp_order(samples)[0].index
     plan = ams.plan(samples, world.home)
-    assert plan.grasp.index != ams.stuck and plan.grasps_tried >= 2
+    assert plan.grasp.index != ams.checks.stuck and plan.grasps_tried >= 2
 
 
-class _AllStuck(AMSPlanner):
+class _AllStuck(CableChecks):
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if sample.index >= 1:
-            return _Check(False, "bend at the slider")
+            return Check(False, "bend at the slider")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
 
 def test_failure_names_the_sample_and_the_constraint(world, scenario):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
-    ams = _AllStuck(world, gadget, np.random.default_rng(0))
+    ams = _planner(world, gadget, _AllStuck)
     with pytest.raises(AssistantFailed) as err:
         ams.plan(_resting_samples(world, scenario, 3), world.home)
     assert err.value.sample == 1 and "bend at the slider" in str(err.value)
@@ -112,20 +118,21 @@ def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):
 
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
     samples = _resting_samples(world, scenario, 6)
-    plain = AMSPlanner(world, gadget, np.random.default_rng(0),
-                       replace(AMSOptions(), lookahead=0)).plan(samples, world.home)
+    plain = _planner(world, gadget, options=replace(AMSOptions(), lookahead=0)).plan(
+        samples, world.home)
     i0 = plain.steps[0].candidate
+    candidates = slider_candidates(scenario.cable)
     assert i0 >= 0
 
-    class _BlockedLater(AMSPlanner):
+    class _BlockedLater(CableChecks):
         def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
             t, R = self.attach(sample)
-            if sample.index >= 3 and np.allclose(s_pt, self.candidates.point(i0, t, R)):
-                return _Check(False, "forced")
+            if sample.index >= 3 and np.allclose(s_pt, candidates.point(i0, t, R)):
+                return Check(False, "forced")
             return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
-    ahead = _BlockedLater(world, gadget, np.random.default_rng(0),
-                          replace(AMSOptions(), lookahead=3)).plan(samples, world.home)
+    ahead = _planner(world, gadget, _BlockedLater, replace(AMSOptions(), lookahead=3)).plan(
+        samples, world.home)
     assert ahead.grasp == plain.grasp or ahead.grasps_tried > 1
     firsts = [s for s in ahead.steps if not s.transition]
     assert firsts[0].candidate not in (i0, -1)
@@ -142,24 +149,24 @@ def test_a_gadget_constraint_is_checked_and_named(world, scenario):
             return "cable budget exceeded" if shape.length > 0.5 else None
 
     reel = ShortReel.from_params(dict(scenario.gadget.params), scenario.source)
-    planner = AMSPlanner(world, reel, np.random.default_rng(0))
+    planner = _planner(world, reel)
     with pytest.raises(AssistantFailed) as err:
         planner.plan(_resting_samples(world, scenario, 2), world.home)
     assert err.value.sample == 0 and "gadget: cable budget exceeded" in str(err.value)
     # the same reel without the limit plans
     plain = Balancer.from_params(dict(scenario.gadget.params), scenario.source)
-    AMSPlanner(world, plain, np.random.default_rng(0)).plan(
+    _planner(world, plain).plan(
         _resting_samples(world, scenario, 2), world.home)
 
 
-class _KeptCollidesAt(AMSPlanner):
+class _KeptCollidesAt(CableChecks):
     """The slider kept where it was collides with the master from sample ``k`` on."""
 
     k = 10**9
 
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if q_arm is not None and sample.index >= self.k:
-            return _Check(False, "collision")
+            return Check(False, "collision")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
 
@@ -174,10 +181,10 @@ def test_a_move_to_a_far_candidate_starts_from_a_state_that_is_checked(world, sc
         T = samples[k].T_world_tool.copy()
         T[2, 3] += 0.06
         samples[k] = Sample(k, 0, 0, world.home, T, frozenset(), "free")
-    ok = _KeptCollidesAt(world, gadget, np.random.default_rng(0)).plan(samples, world.home)
+    ok = _planner(world, gadget, _KeptCollidesAt).plan(samples, world.home)
     assert any(s.transition and s.sample == 2 for s in ok.steps)
-    ams = _KeptCollidesAt(world, gadget, np.random.default_rng(0))
-    ams.k = 2
+    ams = _planner(world, gadget, _KeptCollidesAt)
+    ams.checks.k = 2
     with pytest.raises(AssistantFailed) as err:
         ams.plan(samples, world.home)
     assert err.value.sample == 2

@@ -17,6 +17,7 @@ from tamp_tether.cable.candidates import (
     nexti,
     slider_candidates,
 )
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.errors import ScenarioError
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.scenario import load_scenario
@@ -133,7 +134,7 @@ def test_alg1_with_the_wide_preset_plans_a_master_motion(wide_world, master_plan
     part = [s for s in samples if s.action <= 1]
     assert len(part) > 20
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
-    ams = AMSPlanner(w, gadget, np.random.default_rng(0))
+    ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
     assert ams.candidates.preset == "wide"
     plan = ams.plan(part, task.q_start)
     own = [st for st in plan.steps if not st.transition]
@@ -144,11 +145,11 @@ def test_alg1_with_the_wide_preset_plans_a_master_motion(wide_world, master_plan
         q = sample.q.copy()
         q[idx] = st.q_arm
         # the same constraints again, with the arm where the plan puts it (no IK)
-        c = ams.check(st.slider, sample, plan.grasp, q, q_arm=st.q_arm, margin=False,
-                      tol=ams.omega if st.transition else None)
+        c = ams.checks.check(st.slider, sample, plan.grasp, q, q_arm=st.q_arm, margin=False,
+                             tol=ams.checks.omega if st.transition else None)
         assert c.ok, (st.sample, c.why)
         assert st.clearance > 0
-        t, _ = ams.attach(sample)
+        t, _ = ams.checks.attach(sample)
         if not st.transition and st.candidate >= 0:
             assert abs(np.linalg.norm(st.slider - t) - sc.cable.omega) <= (
                 sc.cable.omega_tolerance + 1e-9)

@@ -4,6 +4,7 @@ slider transitions are checked, not assumed."""
 import numpy as np
 
 from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.lockstep import _Tie
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import along_joint_path
@@ -16,10 +17,10 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     h = next(h for h in sol.holds if h.lead)
     w, sc, task = sol.world, sol.scenario, sol.task
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
-    ams = AMSPlanner(w, gadget, np.random.default_rng(0))
+    ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
-    tie = _Tie(ams, sol.assistant, samples)
+    tie = _Tie(ams.checks, sol.assistant, samples)
     rows = h.hold.segments[0].path
     assert tie._free(h.lead, rows)  # what the planner tied passes the check again
     # the same move with the free hand swung, half way, into a colliding configuration
@@ -54,13 +55,14 @@ def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
     sol = solutions["iii"]
     w, sc, task = sol.world, sol.scenario, sol.task
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
-    ams = AMSPlanner(w, gadget, np.random.default_rng(0))
+    ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
     windows = hold_windows(task.actions)
     held = held_flags(samples, windows)
-    raw = ams.plan(samples, task.q_start, held, hold_ok=HoldTest(ams).use(samples, windows))
-    blended = blend_transitions(ams, raw, samples, held)
+    test = HoldTest(ams.checks).use(samples, windows)
+    raw = ams.plan(samples, task.q_start, held, hold_ok=test)
+    blended = blend_transitions(ams.checks, raw, samples, held)
     n_trans = [sum(st.transition for st in p.steps) for p in (raw, blended)]
     assert n_trans[1] < n_trans[0]
     # the master and the slider alone (no holds): the same master plan in both

@@ -5,7 +5,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantFailed, _Check
+from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
+from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.cable.resume import digests
 from tamp_tether.cable.slider import AMSOptions
 from tamp_tether.gadgets import load_gadget
@@ -30,10 +31,10 @@ def _lifting(world, scenario, n, per_action=5, turn_from=None):
     return out
 
 
-def _planner(world, scenario, cls=AMSPlanner):
+def _planner(world, scenario, checks=CableChecks):
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
-    return cls(world, gadget, np.random.default_rng(0), replace(AMSOptions(),
-                                                                 lookahead=LOOKAHEAD))
+    return AMSPlanner(checks(world, gadget, np.random.default_rng(0),
+                             replace(AMSOptions(), lookahead=LOOKAHEAD)))
 
 
 def test_digests_tell_which_states_a_change_leaves_alone(world, scenario):
@@ -75,21 +76,21 @@ def test_a_resumed_run_plans_what_a_fresh_one_plans(world, scenario):
         np.testing.assert_array_equal(r.cable, f.cable)
 
 
-class _StuckFrom(AMSPlanner):
+class _StuckFrom(CableChecks):
     """Nothing passes (not even reuse) from sample ``k`` on, for every grasp."""
 
     k = 10**9
 
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if sample.index >= self.k:
-            return _Check(False, "forced")
+            return Check(False, "forced")
         return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
 
 
 def test_stuck_in_the_changed_action_runs_again_from_a_random_first_pose(world, scenario):
     ams = _planner(world, scenario, _StuckFrom)
     used = ams.plan(_lifting(world, scenario, 30), world.home).grasp.index
-    ams.k = 21  # in action 4, where the second plan starts to differ
+    ams.checks.k = 21  # in action 4, where the second plan starts to differ
     before = ams.evaluated
     with pytest.raises(AssistantFailed) as err:
         ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
@@ -112,7 +113,7 @@ def test_stuck_in_the_changed_action_runs_again_from_a_random_first_pose(world, 
 def test_stuck_after_the_changed_action_keeps_the_resumed_state(world, scenario):
     ams = _planner(world, scenario, _StuckFrom)
     ams.plan(_lifting(world, scenario, 30), world.home)
-    ams.k = 27  # action 5: the change starts in action 4
+    ams.checks.k = 27  # action 5: the change starts in action 4
     before = ams.evaluated
     with pytest.raises(AssistantFailed):
         ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)

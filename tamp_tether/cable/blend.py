@@ -29,7 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.slider import AssistantPlan, AssistantSample
 from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
@@ -42,7 +42,7 @@ BLEND_STEP = 0.03
 UPRIGHT = 0.999
 
 
-def blend_transitions(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
                       held: Sequence[bool]) -> AssistantPlan:
     """The plan with as many transitions as possible spread over the samples before
     them (``held``: per sample, the cable is held there, so the slider stays)."""
@@ -54,7 +54,7 @@ def blend_transitions(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sa
         steps = steps_at[k]
         if not any(st.transition for st in steps):
             continue
-        new = _hand_over(ams, plan, samples, steps_at, keep, held, k, busy_until)
+        new = _hand_over(checks, plan, samples, steps_at, keep, held, k, busy_until)
         if new is not None:
             for st in new:
                 steps_at[st.sample] = [st]
@@ -64,12 +64,12 @@ def blend_transitions(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sa
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
-def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, held, k: int,
+def _hand_over(checks: CableChecks, plan: AssistantPlan, samples, steps_at, keep, held, k: int,
                busy_until: int) -> list[AssistantSample] | None:
     """Slider steps for the samples before k that do the transition at k while the
     master moves (None when no such spread passes the checks)."""
     g = plan.grasp
-    kin = ams.w.kin
+    kin = checks.w.kin
     arm = kin.arms[g.arm]
     steps = steps_at[k]
     lo_limit = max(busy_until, 1)
@@ -98,21 +98,22 @@ def _hand_over(ams: AMSPlanner, plan: AssistantPlan, samples, steps_at, keep, he
         q[arm.q_index] = q_arm
         if abs(kin.tcp_pose(q, g.arm)[2, 0]) < UPRIGHT:
             return None
-        s_pt = ams.slider_point(q, g)
+        s_pt = checks.slider_point(q, g)
         touching = frozenset({free}) if held[i] and free else frozenset()
-        c = ams.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
-        if not c.ok or ams.sweep_collides(q_prev, c.q, arm, ams.scene(s, g, c.cable, touching)):
+        c = checks.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
+        if not c.ok or checks.sweep_collides(q_prev, c.q, arm,
+                                             checks.scene(s, g, c.cable, touching)):
             return None
-        if ams.cable_jump(cable_prev, c.cable):  # a motor command would be needed mid-step
+        if checks.cable_jump(cable_prev, c.cable):  # a motor command would be needed mid-step
             return None
         cable_prev = c.cable
         out.append(AssistantSample(i, False, q_arm, s_pt, c.cable, -1,
-                                   ams.clearance_of(c, s, g, touching)))
+                                   checks.clearance_of(c, s, g, touching)))
         q_prev = c.q
     final = steps[-1]
     q_to = samples[k].q.copy()
     q_to[arm.q_index] = final.q_arm
-    if ams.sweep_collides(q_prev, q_to, arm, ams.scene(samples[k], g, final.cable)) or \
-            ams.cable_jump(cable_prev, final.cable):
+    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, final.cable)) or \
+            checks.cable_jump(cable_prev, final.cable):
         return None
     return out

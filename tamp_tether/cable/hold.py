@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
-from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.slider import AssistantPlan, SliderGrasp
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
@@ -112,7 +112,7 @@ class HoldMotion:
     trail: tuple[int, ...] = ()
 
 
-def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
                actions: Sequence[Action], windows: Sequence[HoldWindow],
                motion: MotionOptions | None = None,
                known: HoldTest | None = None) -> list[HoldMotion]:
@@ -124,7 +124,7 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
     """
     if not windows:
         return []
-    w = ams.w
+    w = checks.w
     kin = w.kin
     free = plan.free_arm
     if free is None:
@@ -141,12 +141,12 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
         q = start.q.copy()
         q[kin.arms[plan.grasp.arm].q_index] = step.q_arm
         q[fa.q_index] = w.home[fa.q_index]
-        free_scene = ams.scene(start, plan.grasp, step.cable)
-        touch_scene = ams.scene(start, plan.grasp, step.cable, frozenset({free}))
+        free_scene = checks.scene(start, plan.grasp, step.cable)
+        touch_scene = checks.scene(start, plan.grasp, step.cable, frozenset({free}))
         why: Counter = Counter()
         hold = None
         cached = known.grip(start.index, plan.grasp, q, step.cable) if known else None
-        grips = hold_grips(ams, plan.grasp, free, start, q, step.cable, inside, why)
+        grips = hold_grips(checks, plan.grasp, free, start, q, step.cable, inside, why)
         for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
             deadline.check(f"the free hand's grab before action {win.first}")
             try:
@@ -177,13 +177,13 @@ def plan_holds(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
             T_h = kin.tcp_pose(qe, free)
             T_back = T_h.copy()
             T_back[:3, 3] -= PRE_HOLD * T_h[:3, 2]
-            end_scene = ams.scene(end, plan.grasp, step.cable, frozenset({free}))
+            end_scene = checks.scene(end, plan.grasp, step.cable, frozenset({free}))
             try:
                 back = cartesian_line(w, qe, free, T_back, end_scene)
                 qb = qe.copy()
                 qb[fa.q_index] = back[-1]
                 home = plan_free_move(w, qb, free, w.home[fa.q_index],
-                                      ams.scene(end, plan.grasp, step.cable), motion)
+                                      checks.scene(end, plan.grasp, step.cable), motion)
             except (MotionFailed, CartesianFailed) as exc:
                 raise HoldFailed(f"letting go of the cable after action {win.last}: {exc}",
                                  win.last) from None
@@ -204,8 +204,8 @@ class HoldTest:
     samples and windows): its answers are kept under the content of the samples
     they looked at, so a resumed Alg. 1 run finds the grips of the part it reuses."""
 
-    def __init__(self, ams: AMSPlanner) -> None:
-        self.ams = ams
+    def __init__(self, checks: CableChecks) -> None:
+        self.checks = checks
         self.samples: Sequence[Sample] = ()
         self.inside_after: dict[int, tuple[bytes, list[Sample]]] = {}
         self.grips: dict[tuple, tuple | None] = {}
@@ -228,7 +228,7 @@ class HoldTest:
         entry = self.inside_after.get(index)
         if entry is None:
             return None
-        q_slider = q[self.ams.w.kin.arms[grasp.arm].q_index]
+        q_slider = q[self.checks.w.kin.arms[grasp.arm].q_index]
         return (entry[0], grasp.index, q_slider.tobytes(), np.asarray(cable).tobytes())
 
     def grip(self, index: int, grasp: SliderGrasp, q, cable) -> tuple | None:
@@ -246,12 +246,12 @@ class HoldTest:
         if key in self.grips:
             return self.grips[key] is not None
         inside = self.inside_after[start.index][1]
-        ams = self.ams
-        free = ams.free_arm(grasp)
+        checks = self.checks
+        free = checks.free_arm(grasp)
         qf = q.copy()
-        idx = ams.w.kin.arms[free].q_index
-        qf[idx] = ams.w.home[idx]
-        grip = next(hold_grips(ams, grasp, free, start, qf, cable, inside, Counter()), None)
+        idx = checks.w.kin.arms[free].q_index
+        qf[idx] = checks.w.home[idx]
+        grip = next(hold_grips(checks, grasp, free, start, qf, cable, inside, Counter()), None)
         self.grips[key] = grip
         return grip is not None
 
@@ -266,7 +266,7 @@ def _content(start: Sample, inside: Sequence[Sample]) -> bytes:
     return m.digest()
 
 
-def hold_grips(ams: AMSPlanner, grasp: SliderGrasp, free: str, start: Sample,
+def hold_grips(checks: CableChecks, grasp: SliderGrasp, free: str, start: Sample,
                q: NDArray[np.float64], cable: NDArray[np.float64], inside: Sequence[Sample],
                why: Counter) -> Iterator[tuple[NDArray[np.float64], Mat4,
                                                NDArray[np.float64]]]:
@@ -277,21 +277,21 @@ def hold_grips(ams: AMSPlanner, grasp: SliderGrasp, free: str, start: Sample,
     configuration holding the cable, TCP pose there, pre-hold configuration), each
     collision-free at the start of the window and all through it; counts in ``why``
     what failed."""
-    w, kin = ams.w, ams.w.kin
+    w, kin = checks.w, checks.w.kin
     fa = kin.arms[free]
     slider_idx = kin.arms[grasp.arm].q_index
     top, source = cable[2], cable[-1]
-    free_scene = ams.scene(start, grasp, cable)
-    touch_scene = ams.scene(start, grasp, cable, frozenset({free}))
+    free_scene = checks.scene(start, grasp, cable)
+    touch_scene = checks.scene(start, grasp, cable, frozenset({free}))
     for f in HOLD_FRACTIONS:
         p = top + f * (source - top)
         for target in _hold_targets(fa.tcp_frame, p, source - top):
-            res = _collision_free_ik(w, q, target, free, touch_scene, ams.rng, why)
+            res = _collision_free_ik(w, q, target, free, touch_scene, checks.rng, why)
             if res is None:
                 continue
             if any(w.collision.in_collision(_with(s.q, res.q, fa.q_index, slider_idx,
                                                   q[slider_idx]),
-                                            ams.scene(s, grasp, cable, frozenset({free})))
+                                            checks.scene(s, grasp, cable, frozenset({free})))
                    for s in inside):
                 why["the master's motion hits the holding hand"] += 1
                 continue

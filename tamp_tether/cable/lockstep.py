@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.ams import AMSPlanner
+from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import HoldMotion
 from tamp_tether.cable.slider import AssistantPlan
 from tamp_tether.geometry import along_joint_path, joint_arclength
@@ -56,13 +56,13 @@ ROBOT_MARGIN = 0.005
 MIN_SAMPLES = 3
 
 
-def tie_free_moves(ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample],
+def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
                    holds: Sequence[HoldMotion]) -> list[HoldMotion]:
     """The holds with their free moves tied to the master's samples where that is
     collision-free (``lead`` / ``trail`` set, those segments' paths resampled)."""
     if not holds or plan.free_arm is None:
         return list(holds)
-    tie = _Tie(ams, plan, samples)
+    tie = _Tie(checks, plan, samples)
     out: list[HoldMotion] = []
     lo = 0  # first sample at which the free hand is at home and may leave
     for k, h in enumerate(holds):
@@ -88,9 +88,9 @@ class _Tie:
     """The states of the master and the slider per sample, and the check of the
     free hand moving along them."""
 
-    def __init__(self, ams: AMSPlanner, plan: AssistantPlan, samples: Sequence[Sample]) -> None:
-        self.ams, self.plan, self.samples = ams, plan, samples
-        kin = ams.w.kin
+    def __init__(self, checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample]) -> None:
+        self.checks, self.plan, self.samples = checks, plan, samples
+        kin = checks.w.kin
         self.free_idx = kin.arms[plan.free_arm].q_index
         self.slider_idx = kin.arms[plan.grasp.arm].q_index
         self.steps = plan.by_sample()
@@ -137,14 +137,14 @@ class _Tie:
         return steps[-1].q_arm
 
     def _scene(self, s: Sample, q: NDArray[np.float64]) -> Scene:
-        ams = self.ams
-        slider = ams.slider_point(q, self.plan.grasp)
-        pts = ams.cable_shape(ams.attach(s)[0], slider, ams.source(q)).points
-        return replace(ams.scene(s, self.plan.grasp, pts),
+        checks = self.checks
+        slider = checks.slider_point(q, self.plan.grasp)
+        pts = checks.cable_shape(checks.attach(s)[0], slider, checks.source(q)).points
+        return replace(checks.scene(s, self.plan.grasp, pts),
                        margin_arms=frozenset({self.plan.free_arm}), margin=ROBOT_MARGIN)
 
     def _free(self, idx: Sequence[int], rows: NDArray[np.float64]) -> bool:
-        coll = self.ams.w.collision
+        coll = self.checks.w.collision
         prev = None
         for q, scene in self._states(idx, rows):
             qs = [q]
@@ -158,7 +158,7 @@ class _Tie:
         return True
 
     def _near_cable(self, q: NDArray[np.float64], scene: Scene) -> bool:
-        coll = self.ams.w.collision
+        coll = self.checks.w.collision
         r = coll.cable_radius + CABLE_MARGIN
         for p0, p1 in scene.cable:
             for name in coll.segment_contacts(q, scene, p0, p1, radius=r):

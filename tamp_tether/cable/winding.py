@@ -13,9 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from tamp_tether.cable.ams import AMSPlanner
 from tamp_tether.cable.slider import AssistantPlan
-from tamp_tether.gadgets.api import CableShape, GadgetCommand
+from tamp_tether.gadgets.api import CableShape, Gadget, GadgetCommand
 
 
 @dataclass(frozen=True)
@@ -37,9 +36,8 @@ class StepCommand:
     length: float
 
 
-def plan_commands(ams: AMSPlanner, plan: AssistantPlan) -> tuple[Any, tuple[StepCommand, ...]]:
+def plan_commands(gadget: Gadget, plan: AssistantPlan) -> tuple[Any, tuple[StepCommand, ...]]:
     """(initial state, commands in step order)."""
-    gadget = ams.gadget
     if "over_extension" not in gadget.policies:
         return gadget.initial_state(None), ()
     if not plan.steps:
