@@ -221,3 +221,49 @@ def test_a_margin_arm_collides_closer_than_its_margin(world):
         n_free += 1
         n_near += d < 0.01
     assert n_free > 50 and n_near >= 5  # the sample holds both kinds
+
+
+def test_near_flags_the_pairs_a_moving_arm_brings_closer_than_the_margin(world):
+    """``near`` is True where a pair with a body the arm moves (its links and hand, the
+    tool it carries) is closer than the margin, as the pairs' distances say, or where
+    anything collides; a close pair that the arm does not move does not count."""
+    import pinocchio as pin
+
+    c = world.collision
+    arm, margin = "master.larm", 0.005
+    T_tcp_tool = np.eye(4)
+    T_tcp_tool[2, 3] = 0.12
+    rng = np.random.default_rng(5)
+    n_near = n_far = 0
+    for scene in (Scene(), Scene(tool=Attached(arm, T_tcp_tool))):
+        gd = c._data_for(c._mode(scene))
+        moving = {"tool"} if scene.tool is not None else set()
+        for _ in range(400):
+            q = world.home.copy()
+            idx = world.kin.arms[arm].q_index
+            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.7, len(idx)), world.kin.lower[idx],
+                             world.kin.upper[idx])
+            if c.in_collision(q, scene):
+                assert c.near(q, scene, margin, arm)
+                continue
+            c._place(q, scene, gd)
+            d = np.inf
+            for k, (ia, ib) in enumerate(c._pair_bodies):
+                moves = any(c._arm_of[i] == arm or c._bodies[i].kind in moving
+                            for i in (ia, ib))
+                if gd.activeCollisionPairs[k] and moves:
+                    pin.computeDistance(c.geom_model, gd, k)
+                    d = min(d, gd.distanceResults[k].min_distance)
+            assert c.near(q, scene, margin, arm) == (d < margin), d
+            n_near += d < margin
+            n_far += d >= margin
+    assert n_near > 10 and n_far > 10
+    # the closest pair at home is near for an arm that moves one of its bodies, not
+    # for an arm of the other robot (whose own pairs are farther apart here)
+    home = c.clearance(world.home, Scene())
+    arms = {c._arm_of[i] for i, b in enumerate(c._bodies) if b.name in (home.body_a, home.body_b)}
+    mover = next(a for a in sorted(arms) if a)
+    other = next(a for a in world.kin.arms if a.split(".")[0] != mover.split(".")[0])
+    assert c.near(world.home, Scene(), home.distance + 1e-4, mover)
+    assert not c.near(world.home, Scene(), home.distance - 1e-4, mover)
+    assert not c.near(world.home, Scene(), home.distance + 1e-4, other)

@@ -22,13 +22,24 @@ def densify(path: NDArray[np.float64], max_step: float) -> NDArray[np.float64]:
     return np.array(out)
 
 
+#: The dense re-check looks again, this many times finer, at the steps next to a
+#: configuration where a checked pair is closer than NEAR_MARGIN [m]: a shallow graze
+#: between two checks (a wrist link passing 0.03 mm inside the forearm's box between
+#: two 5 mm-rad checks, found by the validator on Table I task ii) is found there.
+REFINE = 5
+NEAR_MARGIN = 0.002
+
+
 def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
                     path: NDArray[np.float64], scene: Scene,
                     max_step: float = 0.01,
                     constraint: Callable[[NDArray[np.float64]], bool] | None = None,
                     ) -> int | None:
     """Index (in the densified path) of the first colliding configuration (or the
-    first one violating ``constraint``), or None.
+    first one violating ``constraint``), or None. Where a body the arm moves comes
+    within :data:`NEAR_MARGIN` of a contact, the steps to the configuration's
+    neighbours are checked :data:`REFINE` times finer (a graze there counts at that
+    index; bodies that do not move cannot graze between two checks).
 
     Args:
         q_base: Full configuration; the arm's joints are taken from ``path``.
@@ -37,13 +48,34 @@ def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
         constraint: Path constraint on the full configuration (True: allowed).
     """
     idx = world.kin.arms[arm].q_index
+    coll = world.collision
     q = np.array(q_base, dtype=float, copy=True)
-    for k, qa in enumerate(densify(path, max_step)):
+    dense = densify(path, max_step)
+    refined: set[int] = set()  # intervals (k, k + 1) checked finely
+    for k, qa in enumerate(dense):
         q[idx] = qa
-        if world.collision.in_collision(q, scene) or (constraint is not None
-                                                       and not constraint(q)):
+        if constraint is not None and not constraint(q):
             return k
+        if not coll.near(q, scene, NEAR_MARGIN, arm):
+            continue
+        if coll.in_collision(q, scene):
+            return k
+        for j in (k - 1, k):
+            if 0 <= j < len(dense) - 1 and j not in refined:
+                refined.add(j)
+                if _grazes(coll, q.copy(), idx, dense[j], dense[j + 1], scene):
+                    return k
     return None
+
+
+def _grazes(coll, q: NDArray[np.float64], idx, a: NDArray[np.float64],
+            b: NDArray[np.float64], scene: Scene) -> bool:
+    """A configuration strictly between a and b (REFINE - 1 of them) collides."""
+    for i in range(1, REFINE):
+        q[idx] = a + (b - a) * (i / REFINE)
+        if coll.in_collision(q, scene):
+            return True
+    return False
 
 
 def path_length(path: NDArray[np.float64]) -> float:

@@ -397,6 +397,39 @@ class CollisionWorld:
         """
         return bool(pin.computeCollisions(self.model, self._data, self._broad(scene), q, True))
 
+    def near(self, q: NDArray[np.float64], scene: Scene, margin: float, arm: str) -> bool:
+        """True if a checked pair collides, or a pair with a body that ``arm`` moves (its
+        links and hand, the tool or slider it carries) is closer than ``margin`` [m]:
+        the scene's pairs, those with coal's security margin set to ``margin`` (at
+        least), in a pair mode of their own whose broad phase is inflated to match.
+        About as fast as :meth:`in_collision`."""
+        self._broad(scene)  # places the scene's movable bodies
+        base = self._mode(scene)
+        carried = tuple(isinstance(p, Attached) and p.arm == arm
+                        for p in (scene.tool, scene.slider))
+        mode = (*base, ("near", margin, arm, carried))
+        bp = self._broadphase.get(mode)
+        if bp is None:
+            kinds = {"tool"} if carried[0] else set()
+            kinds |= {"slider"} if carried[1] else set()
+            moves = [self._arm_of[i] == arm or b.kind in kinds
+                     for i, b in enumerate(self._bodies)]
+            gd = pin.GeometryData(self.geom_model)
+            ref = self._data_for(base)
+            gd.deactivateAllCollisionPairs()
+            for k, active in enumerate(ref.activeCollisionPairs):
+                req = gd.collisionRequests[k]
+                req.enable_contact = True  # see _data_for
+                req.security_margin = ref.collisionRequests[k].security_margin
+                ia, ib = self._pair_bodies[k]
+                if active:
+                    gd.activateCollisionPair(k)
+                    if moves[ia] or moves[ib]:
+                        req.security_margin = max(margin, req.security_margin)
+            bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
+            self._broadphase[mode] = bp
+        return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+
     def _broad(self, scene: Scene) -> pin.BroadPhaseManager_SSaPCollisionManager:
         """The broad-phase manager of the scene's pair mode, movable bodies placed."""
         if scene is not self._last_scene or self._last_bp is None:

@@ -1,0 +1,63 @@
+"""The dense re-check of joint paths (motion/paths.py)."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from tamp_tether.motion import paths
+from tamp_tether.world import Scene
+
+
+class _Slab:
+    """A stand-in collision model over one joint: contact where |q_j - c| < half, near
+    (closer than any margin asked) where |q_j - c| < reach."""
+
+    def __init__(self, j: int, c: float, half: float, reach: float) -> None:
+        self.j, self.c, self.half, self.reach = j, c, half, reach
+        self.calls = 0
+
+    def in_collision(self, q, scene):
+        self.calls += 1
+        return abs(q[self.j] - self.c) < self.half
+
+    def near(self, q, scene, margin, arm):
+        self.calls += 1
+        return abs(q[self.j] - self.c) < self.reach
+
+
+@pytest.fixture
+def arm_world(world):
+    return world, "master.larm", world.kin.arms["master.larm"].q_index
+
+
+@pytest.mark.parametrize("reach", [0.004, 0.0])
+def test_a_graze_between_two_checks_is_found_where_a_body_comes_near(arm_world, reach):
+    """A contact 1.2 mrad wide between two checks 5 mrad apart: found when the checks
+    next to it report a body near (the steps beside them are checked 5 times finer),
+    missed when nothing says near (what the re-check did before)."""
+    world, arm, idx = arm_world
+    j = idx[0]
+    q0 = world.home.copy()
+    a = q0[idx].copy()
+    b = a.copy()
+    b[0] += 0.05  # 10 checks of 5 mrad
+    slab = _Slab(j, a[0] + 0.0124, 0.0006, reach)  # between checks 2 and 3
+    fake = SimpleNamespace(kin=world.kin, collision=slab)
+    bad = paths.first_collision(fake, q0, arm, np.array([a, b]), Scene(), max_step=0.005)
+    if reach:
+        assert bad in (2, 3)
+    else:
+        assert bad is None
+        assert slab.calls == 11  # one query per check: no refinement where nothing is near
+
+
+def test_a_clear_path_near_nothing_costs_one_query_per_check(arm_world):
+    world, arm, idx = arm_world
+    q0 = world.home.copy()
+    a = q0[idx].copy()
+    b = a + 0.03
+    slab = _Slab(idx[0], 10.0, 0.0003, 0.004)
+    fake = SimpleNamespace(kin=world.kin, collision=slab)
+    assert paths.first_collision(fake, q0, arm, np.array([a, b]), Scene(), 0.005) is None
+    assert slab.calls == len(paths.densify(np.array([a, b]), 0.005))
