@@ -203,3 +203,29 @@ def test_a_replan_on_the_same_graph_reuses_the_grounded_motions(monkeypatch):
         assert a.describe() == b.describe()
         for sa, sb in zip(a.segments, b.segments, strict=True):
             assert np.array_equal(sa.path, sb.path) and not sb.path.flags.writeable
+
+
+def test_a_search_is_run_again_only_when_a_block_or_trouble_it_read_changed(monkeypatch):
+    sc, graph, via = _graph(TASKS["ii"])
+    start, goal = sc.task.start, sc.task.goals[0]
+    runs = []
+    real = graph._search
+
+    def counted(*args):
+        runs.append(1)
+        return real(*args)
+
+    monkeypatch.setattr(graph, "_search", counted)
+    first = graph.search(start, goal, via)
+    assert graph.search(start, goal, via) == first and len(runs) == 1
+    far = (("nowhere", 0, "master.rarm"), ("nowhere", 1, "master.rarm"))
+    graph.trouble[far] += 1  # an edge this search never looked at
+    graph.blocked_nodes.add(("nowhere", 2, "master.larm"))
+    assert graph.search(start, goal, via) == first and len(runs) == 1
+    graph.trouble[(first[0].node, first[1].node)] += 1  # one it took
+    second = graph.search(start, goal, via)
+    assert len(runs) == 2 and second != first
+    _, fresh, _ = _graph(TASKS["ii"])
+    fresh.trouble.update(graph.trouble)
+    fresh.blocked_nodes |= graph.blocked_nodes
+    assert fresh.search(start, goal, via) == second  # the memo changes nothing

@@ -157,6 +157,9 @@ class RegraspGraph:
         self.blocked_poses: set[str] = set()
         self.trouble: Counter = Counter()  # (prev node or None, node) -> failures there
         self.trouble_at: Counter = Counter()  # pose name -> failures entering it
+        # search results, with what each search read of the blocks and troubles above
+        self._searches: dict[tuple, tuple[list[Step], dict[tuple, object]]] = {}
+        self._reads: dict[tuple, object] | None = None  # the running search's reads
         #: grounded motions of node paths (``tms.plan_task``'s memo across replans)
         self.grounded: dict = {}
         self._estimates: dict[tuple[str, str], float] = {}
@@ -345,14 +348,50 @@ class RegraspGraph:
         return REGRASP_COST + self._arm_distance(arm, self.world.home, r.q_pre)
 
     def _trouble_cost(self, prev: Node | None, node: Node) -> float:
-        cost = TROUBLE_COST * self.trouble[(prev, node)]
+        cost = TROUBLE_COST * self._read("trouble", (prev, node))
         if prev is None or prev[0] != node[0]:  # entering the pose
-            cost += POSE_TROUBLE_COST * self.trouble_at[node[0]]
+            cost += POSE_TROUBLE_COST * self._read("trouble_at", node[0])
         return cost
+
+    # --- what a search reads of the later stages' blocks and troubles --------------
+    def _read(self, what: str, key) -> object:
+        """``what`` (blocked, blocked_nodes, blocked_poses: membership; trouble,
+        trouble_at: count) at ``key``, recorded for the running search."""
+        table = getattr(self, what)
+        value = table[key] if isinstance(table, Counter) else key in table
+        if self._reads is not None:
+            self._reads[(what, key)] = value
+        return value
+
+    def _still(self, reads: dict[tuple, object]) -> bool:
+        """Every block and trouble a finished search read is as it was then."""
+        for (what, key), value in reads.items():
+            table = getattr(self, what)
+            if (table[key] if isinstance(table, Counter) else key in table) != value:
+                return False
+        return True
 
     # --- search --------------------------------------------------------------------
     def search(self, start: str, goal: str, via: list[str], held: Node | None = None
                ) -> list[Step]:
+        """Cheapest node path from the tool resting at ``start`` to resting at ``goal``
+        (see :meth:`_search`). Memoised: a search whose every read of the blocks and
+        troubles is unchanged would pop the same states in the same order (nodes and
+        their costs are memoised too), so its path is returned again."""
+        key = (start, goal, tuple(via), held)
+        hit = self._searches.get(key)
+        if hit is not None and self._still(hit[1]):
+            return list(hit[0])
+        self._reads = {}
+        try:
+            steps = self._search(start, goal, via, held)
+            self._searches[key] = (list(steps), self._reads)
+        finally:
+            self._reads = None
+        return steps
+
+    def _search(self, start: str, goal: str, via: list[str], held: Node | None = None
+                ) -> list[Step]:
         """Cheapest node path from the tool resting at ``start`` to resting at ``goal``.
 
         Args:
@@ -373,7 +412,7 @@ class RegraspGraph:
                          + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
         start_ok = [(gi, arm) for gi in range(len(self.grasps)) for arm in self.arms
                     if self.reach((start, gi, arm)) is not None
-                    and (start, gi, arm) not in self.blocked_nodes]
+                    and not self._read("blocked_nodes", (start, gi, arm))]
         if held is not None:
             start_ok = [(held[1], held[2])]
         if not start_ok:
@@ -409,7 +448,8 @@ class RegraspGraph:
             deadline.check(f"the regrasp graph's search from {start} to {goal}")
             _f, _, c, state, prev, edge, exact = heapq.heappop(heap)
             node = state[0]
-            if state in closed or node in self.blocked_nodes or node[0] in self.blocked_poses:
+            if state in closed or self._read("blocked_nodes", node) or self._read(
+                    "blocked_poses", node[0]):
                 continue
             if self.reach(node) is None:
                 continue
@@ -437,7 +477,7 @@ class RegraspGraph:
                         continue
                     n2 = (other, gi, arm)
                     s2 = (n2, self._mode(n2, "transfer"))
-                    if s2 in closed or (node, n2) in self.blocked:
+                    if s2 in closed or self._read("blocked", (node, n2)):
                         continue
                     est = self._estimate(node, n2, "transfer")
                     heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state,
@@ -453,7 +493,7 @@ class RegraspGraph:
                         continue
                     n2 = (pose_name, gj, arm2)
                     s2 = (n2, self._mode(n2, edge2))
-                    if s2 in closed or (node, n2) in self.blocked:
+                    if s2 in closed or self._read("blocked", (node, n2)):
                         continue
                     est = REGRASP_COST
                     heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state, edge2,
