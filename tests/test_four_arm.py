@@ -195,4 +195,4 @@ def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_th
     assert len(graphs) == 5 and len(set(plans)) == len(plans)
     assert len(plans) == 1 if free else len(plans) > 1
     assert sum(graph.trouble.values()) == 5
-    assert not (graph.blocked_nodes or graph.blocked_poses)
+    assert not graph.blocked_nodes

@@ -171,7 +171,7 @@ def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it
     graph.trouble_at[middle] += 1
     third = [s.node for s in graph.search(start, goal, via)]
     assert middle not in {n[0] for n in third}, third
-    assert not (graph.blocked or graph.blocked_nodes or graph.blocked_poses)
+    assert not (graph.blocked or graph.blocked_nodes)
     graph.trouble.clear()
     graph.trouble_at.clear()
     assert [s.node for s in graph.search(start, goal, via)] == first

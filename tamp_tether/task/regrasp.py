@@ -154,7 +154,6 @@ class RegraspGraph:
         self.stats = SearchStats()
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
-        self.blocked_poses: set[str] = set()
         self.trouble: Counter = Counter()  # (prev node or None, node) -> failures there
         self.trouble_at: Counter = Counter()  # pose name -> failures entering it
         # search results, with what each search read of the blocks and troubles above
@@ -355,8 +354,8 @@ class RegraspGraph:
 
     # --- what a search reads of the later stages' blocks and troubles --------------
     def _read(self, what: str, key) -> object:
-        """``what`` (blocked, blocked_nodes, blocked_poses: membership; trouble,
-        trouble_at: count) at ``key``, recorded for the running search."""
+        """``what`` (blocked, blocked_nodes: membership; trouble, trouble_at: count) at
+        ``key``, recorded for the running search."""
         table = getattr(self, what)
         value = table[key] if isinstance(table, Counter) else key in table
         if self._reads is not None:
@@ -448,8 +447,7 @@ class RegraspGraph:
             deadline.check(f"the regrasp graph's search from {start} to {goal}")
             _f, _, c, state, prev, edge, exact = heapq.heappop(heap)
             node = state[0]
-            if state in closed or self._read("blocked_nodes", node) or self._read(
-                    "blocked_poses", node[0]):
+            if state in closed or self._read("blocked_nodes", node):
                 continue
             if self.reach(node) is None:
                 continue
