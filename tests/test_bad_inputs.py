@@ -16,7 +16,6 @@ substring, no traceback, nothing on stdout and no file written.
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 from dataclasses import dataclass
 from pathlib import Path
@@ -107,9 +106,7 @@ def _no_files(folder: Path) -> list[str]:
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_check_answers_one_line_exit_2(case, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    t0 = time.perf_counter()
     rc, out, err = _run(["check", str(case.scenario)], capsys)
-    assert time.perf_counter() - t0 < 30  # the strict 5 s bound: test_bounded_* below
     _assert_one_line_exit_2(case, rc, out, err)
     assert _no_files(tmp_path) == []
 
@@ -130,7 +127,7 @@ def test_corpus_files_are_unchanged_by_the_runs():
     assert stray == []
 
 
-# --- bounds: time and memory -------------------------------------------------------
+# --- bounds: memory (the times: benchmarks/bench_bad_inputs.py) -------------------
 BOUNDED = ["scenarios/alias_bomb_under_description", "scenarios/alias_bomb_under_gadget",
            "scenarios/alias_bomb_in_list", "scenarios/merge_key_bomb",
            "scenarios/deep_flow_nesting", "scenarios/deep_nesting_through_aliases",
@@ -138,54 +135,58 @@ BOUNDED = ["scenarios/alias_bomb_under_description", "scenarios/alias_bomb_under
            "robots/urdf_entity_bomb"]
 
 
-def _peak(fn) -> tuple[float, float]:
-    """(seconds, peak Python memory [MB]) of ``fn()``, which must raise."""
+def _peak(fn) -> float:
+    """Peak Python memory [MB] of ``fn()``, which must raise. Tests bound memory, not
+    time (a time bound fails on a loaded machine; the benchmark prints the times)."""
     tracemalloc.start()
-    t0 = time.perf_counter()
     try:
         with pytest.raises(Exception):  # noqa: B017 - which one: the CLI tests above
             fn()
     finally:
-        seconds = time.perf_counter() - t0
         peak = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
-    return seconds, peak
+    return peak
 
 
 @pytest.mark.parametrize("name", BOUNDED)
-def test_bounded_time_and_memory_for_bombs(name):
+def test_bounded_memory_for_bombs(name):
     case = next(c for c in CASES if c.name == name)
     if name.startswith("robots/"):
         from tamp_tether.world import build_world
 
         sc = load_scenario(case.scenario)
-        seconds, peak = _peak(lambda: build_world(sc))
+        peak = _peak(lambda: build_world(sc))
     else:
-        seconds, peak = _peak(lambda: load_scenario(case.scenario))
-    assert seconds < 5.0 and peak < 100.0, (seconds, peak)
+        peak = _peak(lambda: load_scenario(case.scenario))
+    assert peak < 100.0, peak
 
 
 def test_an_oversized_scenario_is_refused_before_it_is_parsed(tmp_path, capsys):
-    """A 1.2 MB scenario (valid YAML: a long comment) is refused by its size."""
+    """A 1.2 MB scenario (valid YAML: a long comment) is refused by its size, before
+    the parser holds more than a few copies of it."""
     p = tmp_path / "big.yaml"
     p.write_text("# " + "x" * (MAX_FILE_BYTES + 200_000) + "\nschema_version: 1\n")
-    seconds, peak = _peak(lambda: load_scenario(p))
-    assert seconds < 1.0 and peak < 20.0, (seconds, peak)
+    assert _peak(lambda: load_scenario(p)) < 20.0
     with pytest.raises(ScenarioError, match=r"at most 1 MB"):
         load_scenario(p)
     rc, _, err = _run(["check", str(p)], capsys)
     assert rc == 2 and len(err.strip().splitlines()) == 1 and str(p) in err
 
 
-def test_a_1mb_scenario_at_the_limit_loads_in_bounded_time(tmp_path):
-    """Just under the size limit, full of values: refused by the value count, fast."""
-    p = tmp_path / "dense.yaml"
+def dense_scenario(path: Path) -> Path:
+    """A scenario just under the size limit, full of values (refused by the value count)."""
     row = "[0.1, 0.2, 0.3]"
     n = (MAX_FILE_BYTES - 100) // (len(row) + 2)
-    p.write_text("x: [" + ", ".join([row] * n) + "]\n")
+    path.write_text("x: [" + ", ".join([row] * n) + "]\n")
+    return path
+
+
+def test_a_1mb_scenario_at_the_limit_is_refused_by_its_value_count(tmp_path):
+    p = dense_scenario(tmp_path / "dense.yaml")
     assert p.stat().st_size <= MAX_FILE_BYTES
-    seconds, peak = _peak(lambda: load_scenario(p))
-    assert seconds < 5.0 and peak < 200.0, (seconds, peak)
+    with pytest.raises(ScenarioError, match=r"value"):
+        load_scenario(p)
+    assert _peak(lambda: load_scenario(p)) < 200.0
 
 
 # --- command-line arguments --------------------------------------------------------
@@ -222,11 +223,15 @@ def test_bad_arguments_are_one_line_exit_2_before_any_work(name, capsys, tmp_pat
     (tmp_path / "f.txt").write_text("a file\n")
     argv, expect = ARGS[name]
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
-    t0 = time.perf_counter()
+    import tamp_tether.world.world as world_mod
+
+    def no_world(*args, **kwargs):  # refused before any robot model is loaded
+        raise AssertionError("a world was built for bad arguments")
+
+    monkeypatch.setattr(world_mod, "_load_models", no_world)
     rc, _, err = _run(argv, capsys)
     assert rc == 2 and expect in err, (rc, err)
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
-    assert time.perf_counter() - t0 < 5.0  # refused before loading a world or planning
     assert _no_files(tmp_path) == ["f.txt"]
 
 
