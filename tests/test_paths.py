@@ -34,7 +34,7 @@ def arm_world(world):
 @pytest.mark.parametrize("reach", [0.004, 0.0])
 def test_a_graze_between_two_checks_is_found_where_a_body_comes_near(arm_world, reach):
     """A contact 1.2 mrad wide between two checks 5 mrad apart: found when the checks
-    next to it report a body near (the steps beside them are checked 5 times finer),
+    next to it report a body near (the steps beside them are checked every 1 mrad),
     missed when nothing says near (what the re-check did before)."""
     world, arm, idx = arm_world
     j = idx[0]
@@ -61,3 +61,20 @@ def test_a_clear_path_near_nothing_costs_one_query_per_check(arm_world):
     fake = SimpleNamespace(kin=world.kin, collision=slab)
     assert paths.first_collision(fake, q0, arm, np.array([a, b]), Scene(), 0.005) is None
     assert slab.calls == len(paths.densify(np.array([a, b]), 0.005))
+
+
+@pytest.mark.parametrize("span", [0.05, 0.015])
+def test_a_move_grazing_between_its_ends_collides_where_the_arm_is_near(arm_world, span):
+    """The slider arm's moves between two steps: a contact 1.2 mrad wide strictly
+    inside a 20 mrad sweep step is found beside a near configuration, the ends
+    included (a move shorter than one sweep step has no other configuration)."""
+    world, arm, idx = arm_world
+    q_to = world.home.copy()
+    a = q_to[idx].copy()
+    q_to[idx[0]] += span
+    slab = _Slab(idx[0], a[0] + span * 0.62, 0.0006, 0.03)
+    fake = SimpleNamespace(kin=world.kin, collision=slab)
+    assert paths.move_collides(fake, q_to, arm, a, Scene(), 0.02)
+    far = _Slab(idx[0], 10.0, 0.0006, 0.03)
+    assert not paths.move_collides(SimpleNamespace(kin=world.kin, collision=far), q_to, arm,
+                                   a, Scene(), 0.02)

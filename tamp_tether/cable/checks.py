@@ -20,6 +20,7 @@ from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_T
 from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp
 from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
+from tamp_tether.motion.paths import move_collides
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
@@ -224,15 +225,11 @@ class CableChecks:
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
         """The slider arm's straight joint move from the previous step (the master and
         the cable as at this sample) hits something in between (checked every
-        ``sweep_step`` rad; the end itself is checked by the caller)."""
-        a, b = q_from[arm.q_index], q_to[arm.q_index]
-        n = int(np.ceil(np.max(np.abs(b - a)) / self.opt.sweep_step))
-        q = q_to.copy()
-        for k in range(1, n):
-            q[arm.q_index] = a + (b - a) * (k / n)
-            if self.w.collision.in_collision(q, scene):
-                return True
-        return False
+        ``sweep_step`` rad, finer beside a configuration where the arm is near a
+        contact: :func:`tamp_tether.motion.paths.move_collides`; the end itself is
+        checked by the caller)."""
+        return move_collides(self.w, q_to, arm.name, q_from[arm.q_index], scene,
+                             self.opt.sweep_step)
 
     def _exit_clearance(self, q, scene: Scene) -> float:
         """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):

@@ -22,11 +22,12 @@ def densify(path: NDArray[np.float64], max_step: float) -> NDArray[np.float64]:
     return np.array(out)
 
 
-#: The dense re-check looks again, this many times finer, at the steps next to a
-#: configuration where a checked pair is closer than NEAR_MARGIN [m]: a shallow graze
-#: between two checks (a wrist link passing 0.03 mm inside the forearm's box between
-#: two 5 mm-rad checks, found by the validator on Table I task ii) is found there.
-REFINE = 5
+#: Where a body the moving arm moves comes within NEAR_MARGIN [m] of a contact, the
+#: steps beside that configuration are checked again every FINE_STEP [rad]: a shallow
+#: graze between two checks (a wrist link passing 0.016-0.03 mm inside the forearm's
+#: box between two 5 mrad checks, found by the validator on Table I task ii) is
+#: found there.
+FINE_STEP = 0.001
 NEAR_MARGIN = 0.002
 
 
@@ -38,7 +39,7 @@ def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
     """Index (in the densified path) of the first colliding configuration (or the
     first one violating ``constraint``), or None. Where a body the arm moves comes
     within :data:`NEAR_MARGIN` of a contact, the steps to the configuration's
-    neighbours are checked :data:`REFINE` times finer (a graze there counts at that
+    neighbours are checked every :data:`FINE_STEP` (a graze there counts at that
     index; bodies that do not move cannot graze between two checks).
 
     Args:
@@ -68,11 +69,40 @@ def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
     return None
 
 
+def move_collides(world: World, q_to: NDArray[np.float64], arm: str,
+                  qa_from: NDArray[np.float64], scene: Scene, step: float) -> bool:
+    """The straight joint move of ``arm`` from ``qa_from`` to its joints in ``q_to``
+    (the other joints as in ``q_to``) hits something strictly between its ends: checked
+    every ``step`` [rad], and every :data:`FINE_STEP` beside a configuration (the
+    ends too) where a body the arm moves is near a contact. The ends themselves are
+    the caller's to check."""
+    idx = world.kin.arms[arm].q_index
+    coll = world.collision
+    a, b = np.asarray(qa_from, dtype=float), q_to[idx]
+    n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step)))
+    pts = [a + (b - a) * (k / n) for k in range(n + 1)]
+    q = np.array(q_to, dtype=float, copy=True)
+    refined: set[int] = set()
+    for k, qa in enumerate(pts):
+        q[idx] = qa
+        if not coll.near(q, scene, NEAR_MARGIN, arm):
+            continue
+        if 0 < k < n and coll.in_collision(q, scene):
+            return True
+        for j in (k - 1, k):
+            if 0 <= j < n and j not in refined:
+                refined.add(j)
+                if _grazes(coll, q.copy(), idx, pts[j], pts[j + 1], scene):
+                    return True
+    return False
+
+
 def _grazes(coll, q: NDArray[np.float64], idx, a: NDArray[np.float64],
             b: NDArray[np.float64], scene: Scene) -> bool:
-    """A configuration strictly between a and b (REFINE - 1 of them) collides."""
-    for i in range(1, REFINE):
-        q[idx] = a + (b - a) * (i / REFINE)
+    """A configuration strictly between a and b, every FINE_STEP, collides."""
+    n = max(2, int(np.ceil(np.max(np.abs(b - a)) / FINE_STEP)))
+    for i in range(1, n):
+        q[idx] = a + (b - a) * (i / n)
         if coll.in_collision(q, scene):
             return True
     return False
