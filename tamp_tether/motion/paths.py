@@ -48,25 +48,8 @@ def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
         max_step: Re-check resolution [rad].
         constraint: Path constraint on the full configuration (True: allowed).
     """
-    idx = world.kin.arms[arm].q_index
-    coll = world.collision
     q = np.array(q_base, dtype=float, copy=True)
-    dense = densify(path, max_step)
-    refined: set[int] = set()  # intervals (k, k + 1) checked finely
-    for k, qa in enumerate(dense):
-        q[idx] = qa
-        if constraint is not None and not constraint(q):
-            return k
-        if not coll.near(q, scene, NEAR_MARGIN, arm):
-            continue
-        if coll.in_collision(q, scene):
-            return k
-        for j in (k - 1, k):
-            if 0 <= j < len(dense) - 1 and j not in refined:
-                refined.add(j)
-                if _grazes(coll, q.copy(), idx, dense[j], dense[j + 1], scene):
-                    return k
-    return None
+    return _first_hit(world, arm, q, densify(path, max_step), scene, constraint, ends=True)
 
 
 def move_collides(world: World, q_to: NDArray[np.float64], arm: str,
@@ -77,24 +60,37 @@ def move_collides(world: World, q_to: NDArray[np.float64], arm: str,
     ends too) where a body the arm moves is near a contact. The ends themselves are
     the caller's to check."""
     idx = world.kin.arms[arm].q_index
-    coll = world.collision
     a, b = np.asarray(qa_from, dtype=float), q_to[idx]
     n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step)))
-    pts = [a + (b - a) * (k / n) for k in range(n + 1)]
+    pts = np.array([a + (b - a) * (k / n) for k in range(n + 1)])
     q = np.array(q_to, dtype=float, copy=True)
-    refined: set[int] = set()
+    return _first_hit(world, arm, q, pts, scene, None, ends=False) is not None
+
+
+def _first_hit(world: World, arm: str, q: NDArray[np.float64], pts: NDArray[np.float64],
+               scene: Scene, constraint, ends: bool) -> int | None:
+    """Index of the first of the arm's configurations ``pts`` (the other joints as in
+    ``q``, which is overwritten) that violates ``constraint``, collides (the ends only
+    when ``ends``) or has a graze in a step beside it (checked every FINE_STEP where a
+    body the arm moves is within NEAR_MARGIN of a contact); None when there is none."""
+    idx = world.kin.arms[arm].q_index
+    coll = world.collision
+    last = len(pts) - 1
+    refined: set[int] = set()  # steps (j, j + 1) checked finely
     for k, qa in enumerate(pts):
         q[idx] = qa
+        if constraint is not None and not constraint(q):
+            return k
         if not coll.near(q, scene, NEAR_MARGIN, arm):
             continue
-        if 0 < k < n and coll.in_collision(q, scene):
-            return True
+        if (ends or 0 < k < last) and coll.in_collision(q, scene):
+            return k
         for j in (k - 1, k):
-            if 0 <= j < n and j not in refined:
+            if 0 <= j < last and j not in refined:
                 refined.add(j)
                 if _grazes(coll, q.copy(), idx, pts[j], pts[j + 1], scene):
-                    return True
-    return False
+                    return k
+    return None
 
 
 def _grazes(coll, q: NDArray[np.float64], idx, a: NDArray[np.float64],
