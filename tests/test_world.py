@@ -118,7 +118,9 @@ def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
               Scene(tool=Attached("master.larm", pose((0, 0, 0.05)))),
               Scene(tool=Attached("master.rarm", pose((0, 0, 0.05))), cable=cable,
                     slider=Attached("assistant.larm", np.eye(4)))]
-    n_coll = 0
+    arms = sorted(world.kin.arms)
+    arm_of = dict(zip(world.collision.body_names, world.collision._arm_of, strict=True))
+    n_coll = n_mine = 0
     for k in range(1000):
         q = world.home + rng.normal(0.0, 0.12, world.kin.nq)
         q = np.clip(q, world.kin.lower, world.kin.upper)
@@ -126,8 +128,15 @@ def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
         full = _every_pair(world.collision, q, s)
         assert world.collision.in_collision(q, s) == bool(full)
         assert [(c.body_a, c.body_b) for c in world.collision.contacts(q, s)] == full
+        # asked for one arm: its pairs when it hits something, else all of them
+        arm = arms[k % len(arms)]
+        mine = [p for p in full if arm in (arm_of[p[0]], arm_of[p[1]])]
+        got = [(c.body_a, c.body_b) for c in world.collision.contacts(q, s, arm)]
+        assert got == (mine or full)
         n_coll += bool(full)
+        n_mine += bool(mine) and mine != full
     assert 200 < n_coll < 800  # the sample holds both kinds
+    assert n_mine > 50  # and configurations where the arm's pairs are only some of them
 
 
 def test_queries_do_not_depend_on_call_history(world, scenario):

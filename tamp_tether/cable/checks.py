@@ -243,7 +243,7 @@ class CableChecks:
         return self.w.collision.segment_clearance(q, scene, p0 + d * (skip / length), p1).distance
 
     def why_collision(self, q, sample, g, pts, touching) -> str:
-        contacts = self.w.collision.contacts(q, self.scene(sample, g, pts, touching))
+        contacts = self.w.collision.contacts(q, self.scene(sample, g, pts, touching), g.arm)
         return f"collision {contacts[0]}" if contacts else "collision"
 
     def free_arm(self, g: SliderGrasp) -> str | None:

@@ -329,7 +329,7 @@ def _collision_free_ik(w, q, target, arm: str, scene, rng, why: Counter, tries: 
             why["no IK for the free hand at the cable"] += 1
             continue
         if w.collision.in_collision(res.q, scene):
-            c = w.collision.contacts(res.q, scene)
+            c = w.collision.contacts(res.q, scene, arm)
             why[f"free hand at the cable: collision {c[0] if c else ''}".strip()] += 1
             continue
         return res

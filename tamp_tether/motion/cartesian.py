@@ -75,7 +75,7 @@ def cartesian_line(world: World, q_start: NDArray[np.float64], arm: str, T_end: 
             raise CartesianFailed("joint jump", k)
         q = res.q
         if (k < n or check_last) and world.collision.in_collision(q, scene):
-            c = world.collision.contacts(q, scene)
+            c = world.collision.contacts(q, scene, arm)
             raise CartesianFailed(f"collision {c[0] if c else ''}".strip(), k)
         path.append(q[a.q_index].copy())
     out = np.array(path)

@@ -123,7 +123,7 @@ def plan_free_move(world: World, q_start: NDArray[np.float64], arm: str,
     for name, qa in (("start", qa0), ("goal", qa1)):
         q[idx] = qa
         if world.collision.in_collision(q, scene):
-            c = world.collision.contacts(q, scene)
+            c = world.collision.contacts(q, scene, arm)
             raise MotionFailed(f"{name} configuration collides ({c[0] if c else '?'})")
         if constraint is not None and not constraint(q):
             raise MotionFailed(f"{name} configuration violates the path constraint")

@@ -188,6 +188,9 @@ class CollisionWorld:
                            for a in kin.arms.values()}
         self._broadphase: dict[tuple, pin.BroadPhaseManager_SSaPCollisionManager] = {}
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
+        #: per pair mode and arm, the indices of its active pairs with a body the arm moves
+        self._active_arm: dict[tuple, list[int]] = {}
+        self._no_pairs: dict[int, bool] = {}  # id of a pair mode's data -> no active pair
 
     # --- pair selection -----------------------------------------------------
     def _adjacent(self, ja: int, jb: int) -> bool:
@@ -443,8 +446,12 @@ class CollisionWorld:
             self._last_bp = bp
         return self._last_bp
 
-    def contacts(self, q: NDArray[np.float64], scene: Scene = Scene()) -> list[Contact]:
+    def contacts(self, q: NDArray[np.float64], scene: Scene = Scene(),
+                 arm: str | None = None) -> list[Contact]:
         """Every colliding pair, by body name, in pair order (empty when collision-free).
+        ``arm``: the pairs with a body of that arm (its links and hand) when any of
+        them collides, else every colliding pair (for naming what an arm that just
+        moved hits: the scan is a fifth as long).
 
         The broad phase visits every pair whose bounding boxes overlap (so every
         colliding pair) and runs the narrow phase on it; pairs it did not visit keep
@@ -455,13 +462,32 @@ class CollisionWorld:
         gd = self._data_for(mode)
         if not pin.computeCollisions(self.model, self._data, self._broad(scene), q, False):
             return []
+        if arm is not None:
+            found = self._marked(gd, self._arm_pairs(mode, arm))
+            if found:
+                return found
+        return self._marked(gd, self._active_pairs(mode))
+
+    def _marked(self, gd: pin.GeometryData, pairs: list[int]) -> list[Contact]:
+        """The pairs among ``pairs`` the last broad phase marked that collide."""
         seen: dict[tuple[str, str], None] = {}
         results = gd.collisionResults
-        for k in self._active_pairs(mode):
+        for k in pairs:
             if results[k].isCollision() and pin.computeCollision(self.geom_model, gd, k):
                 ia, ib = self._pair_bodies[k]
                 seen[(self._bodies[ia].name, self._bodies[ib].name)] = None
         return [Contact(a, b) for a, b in seen]
+
+    def _arm_pairs(self, mode: tuple, arm: str) -> list[int]:
+        """Indices of a pair mode's active pairs with a body of ``arm``."""
+        key = (mode, arm)
+        out = self._active_arm.get(key)
+        if out is None:
+            out = [k for k in self._active_pairs(mode)
+                   if arm in (self._arm_of[self._pair_bodies[k][0]],
+                              self._arm_of[self._pair_bodies[k][1]])]
+            self._active_arm[key] = out
+        return out
 
     def _active_pairs(self, mode: tuple) -> list[int]:
         """Indices of the pairs checked in a pair mode."""
@@ -497,16 +523,20 @@ class CollisionWorld:
         self._place(q, scene, gd)
         pin.computeCollisions(self.geom_model, gd, False)
         out: dict[str, None] = {}
-        active = gd.activeCollisionPairs
-        for k, (ia, ib) in enumerate(self._pair_bodies):
-            if active[k] and gd.collisionResults[k].isCollision():
+        results = gd.collisionResults
+        for k in self._active_pairs(self._mode(scene, probe=True)):
+            if results[k].isCollision():
+                ia, ib = self._pair_bodies[k]
                 other = ib if self._bodies[ia].kind == "probe" else ia
                 out[self._bodies[other].name] = None
         return list(out)
 
     def _min_distance(self, gd: pin.GeometryData) -> Clearance:
         k = pin.computeDistances(self.geom_model, gd)
-        if not any(gd.activeCollisionPairs):
+        empty = self._no_pairs.get(id(gd))
+        if empty is None:
+            empty = self._no_pairs[id(gd)] = not any(gd.activeCollisionPairs)
+        if empty:
             return Clearance(float("inf"), "", "")
         ia, ib = self._pair_bodies[k]
         d = gd.distanceResults[k].min_distance
