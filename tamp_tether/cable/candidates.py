@@ -170,17 +170,19 @@ class Candidates:
     def distinct_points(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The distinct directions (first seen first) and the largest omega of each:
         what the cable may cover whatever the roll and the distance."""
-        dirs: list[NDArray[np.float64]] = []
-        reach: list[float] = []
+        n = len(self.directions)
+        dirs = np.empty((n, 3))
+        reach = np.empty(n)
+        m = 0
         for d, w in zip(self.directions, self.omegas, strict=True):
-            for k, e in enumerate(dirs):
-                if float(np.linalg.norm(d - e)) <= 1e-9:
-                    reach[k] = max(reach[k], float(w))
-                    break
+            same = np.flatnonzero(np.linalg.norm(dirs[:m] - d, axis=1) <= 1e-9)
+            if same.size:  # the first one seen
+                k = int(same[0])
+                reach[k] = max(reach[k], float(w))
             else:
-                dirs.append(d)
-                reach.append(float(w))
-        return np.array(dirs).reshape(-1, 3), np.array(reach)
+                dirs[m], reach[m] = d, float(w)
+                m += 1
+        return dirs[:m].copy(), reach[:m].copy()
 
     def hold_extras(self, omega: float) -> Candidates:
         """Extra candidates tried at the last sample before a tension hold window, when
