@@ -12,6 +12,7 @@ import json
 import logging
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 from tamp_tether import __version__
@@ -20,6 +21,7 @@ from tamp_tether.scenario.schema import METHODS as METHOD_NAMES  # light: no pla
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 SEED_LIMIT = 2**32  # OMPL's and numpy's seeds: 0 <= seed < 2^32
+PROFILE_LINES = 15  # functions `solve --profile` prints
 
 
 class _Parser(argparse.ArgumentParser):
@@ -106,13 +108,34 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     _check_output_path("--out (none given: the current folder)", None if args.out else ".",
                        folder=True)
     _check_output_path("--html", args.html)
+    _check_output_path("--profile", args.profile)
     if args.timeout is not None and not 0 < args.timeout < float("inf"):
         raise BadArgument("--timeout", "a positive number of seconds", str(args.timeout))
-    with time_cap(args.timeout):  # from the command's start: loading the world counts
-        scenario = load_scenario(args.scenario)
-        out_path = args.out or f"{scenario.name}.plan.json"
-        job = run_job(scenario, out_path, SolveOptions(method=args.method, seed=args.seed),
-                      args.timeout)
+    profiler = None
+    if args.profile:
+        import cProfile
+
+        profiler = cProfile.Profile()
+        profiler.enable()
+    t_load = time.perf_counter()
+    try:
+        with time_cap(args.timeout):  # from the command's start: loading the world counts
+            scenario = load_scenario(args.scenario)
+            t_load = time.perf_counter() - t_load
+            out_path = args.out or f"{scenario.name}.plan.json"
+            job = run_job(scenario, out_path,
+                          SolveOptions(method=args.method, seed=args.seed), args.timeout)
+    finally:
+        if profiler is not None:
+            profiler.disable()
+    code = _report_job(args, scenario, job)
+    if profiler is not None:
+        _write_profile(profiler, args.profile, t_load, job)
+    return code
+
+
+def _report_job(args: argparse.Namespace, scenario, job) -> int:
+    """What ``solve`` prints about a finished job, and its exit code."""
     if job.solution is None or job.report is None:  # no plan, or stopped by the cap
         print(f"tamp-tether solve: {job.reason} (status {job.status} written to {job.path})",
               file=sys.stderr)
@@ -168,6 +191,32 @@ def _cmd_solve(args: argparse.Namespace) -> int:
         print(f"replay written to {page} (open it in a browser: file://{page.resolve()})")
     # only a validated plan with a clear cable is a success; a Δ plan is written, exit 1
     return EXIT_OK if job.ok else EXIT_INFEASIBLE
+
+
+def _write_profile(profiler, path: str, t_load: float, job) -> None:
+    """``solve --profile``: the job's stages and planning phases, the functions that
+    took the most time, and the cProfile dump (for ``python -m pstats`` or snakeviz)."""
+    import io
+    import pstats
+
+    from tamp_tether.export.atomic import write_atomically
+
+    stages = {"load": t_load, **job.phases}
+    print("profile: stages " + ", ".join(f"{k} {v:.2f} s" for k, v in stages.items())
+          + f" (total {sum(stages.values()):.2f} s)")
+    if job.solution is not None:
+        t = job.solution.timings
+        print("profile: planning phases " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items()))
+    text = io.StringIO()
+    pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(PROFILE_LINES)
+    rows = [line for line in text.getvalue().splitlines() if line.strip()]
+    head = next((i for i, line in enumerate(rows) if line.lstrip().startswith("ncalls")), None)
+    if head is not None:
+        print(f"profile: the {PROFILE_LINES} functions with the most time of their own:")
+        for line in rows[head:head + PROFILE_LINES + 1]:
+            print("  " + line)
+    out = write_atomically(path, profiler.dump_stats)
+    print(f"profile: written to {out} (python -m pstats {out})")
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -378,6 +427,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenario's)")
     v.add_argument("--out", help="plan file to write (default: <scenario name>.plan.json)")
     v.add_argument("--html", help="also write the replay page (one HTML file)")
+    v.add_argument("--profile", metavar="FILE",
+                   help="profile the job: print its stages' and planning phases' times and "
+                   "the functions that took the most time, and write the cProfile dump "
+                   "to FILE (the plan is the same as without it)")
     v.add_argument("--timeout", type=float, default=None,
                    help="wall-clock safety cap of the whole job [s] (default: the "
                    "scenario's planner.time_limit); a run it stops is written with "

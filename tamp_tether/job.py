@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import platform
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -48,6 +48,8 @@ class JobResult:
     wall_time: The whole job [s].
     solution, timed, report: The stages' results (None where the job stopped
         before them).
+    phases: Wall time [s] of each stage the job went through, in order: solve,
+        timing, validate, write.
     """
 
     status: str
@@ -58,6 +60,7 @@ class JobResult:
     solution: Solution | None = None
     timed: TimedPlan | None = None
     report: Report | None = None
+    phases: dict[str, float] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -95,22 +98,34 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
     limit = scenario.planner.time_limit if time_limit is None else time_limit
     t0 = time.perf_counter()
     sol = timed = None
+    phases: dict[str, float] = {}
+    clock = [t0]
+
+    def lap(name: str) -> None:
+        now = time.perf_counter()
+        phases[name] = now - clock[0]
+        clock[0] = now
+
     try:
         with deadline.time_cap(limit):
             sol = solve(scenario, opt)
+            lap("solve")
             timed = time_plan(sol)
+            lap("timing")
             # the re-check reads what a reader of the file will read
             text = json.dumps(plan_to_dict(sol, timed), separators=(",", ":"), allow_nan=False)
             data = json.loads(text)
             report = validate_plan(scenario, data, str(out_path))
+            lap("validate")
     except PlanningFailed as exc:
         status = "timeout" if isinstance(exc, PlanningTimeout) else "no_plan"
         wall = time.perf_counter() - t0
         timings = sol.timings if sol is not None else {"total": wall}
         path = write_json({**no_plan_dict(scenario, method, seed, str(exc), status),
                            "run": run_info(timings, wall)}, out_path)
+        lap("write")
         return JobResult(status, path, str(exc), sum(timings.values()) if sol else 0.0,
-                         wall, sol, timed)
+                         wall, sol, timed, phases=phases)
     status, reason = sol.status, ""
     if status != "success":
         reason = sol.cable.summary()
@@ -122,5 +137,6 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
     data["status"] = status
     data["run"] = run_info(sol.timings, time.perf_counter() - t0)
     path = write_json(data, out_path)
+    lap("write")
     return JobResult(status, path, reason, sum(sol.timings.values()),
-                     time.perf_counter() - t0, sol, timed, report)
+                     time.perf_counter() - t0, sol, timed, report, phases)

@@ -51,3 +51,34 @@ def test_a_rejected_plan_is_written_as_invalid_with_its_violations(monkeypatch, 
     plan.pop("run"), plan.pop("violations"), plan.pop("status")
     same = {k: v for k, v in quick_plan.items() if k not in ("run", "status")}
     assert plan == same  # the plan itself is written in full
+
+
+def test_solve_profile_prints_the_stages_and_writes_a_loadable_dump(quick_plan, tmp_path,
+                                                                    capsys):
+    """`solve --profile`: the job's stages, the planning phases and the top functions
+    are printed, the dump loads in pstats and holds the planner's functions, and the
+    plan is the one without it."""
+    import pstats
+
+    out, prof = tmp_path / "stack.plan.json", tmp_path / "solve.prof"
+    capsys.readouterr()
+    assert main(["solve", str(QUICK), "--out", str(out), "--profile", str(prof)]) == 0
+    text = capsys.readouterr().out
+    stages = next(line for line in text.splitlines() if line.startswith("profile: stages"))
+    for name in ("load", "solve", "timing", "validate", "write"):
+        assert f" {name} " in stages
+    assert "profile: planning phases world" in text and "tottime" in text
+    plan = json.loads(out.read_text())
+    stats = pstats.Stats(str(prof))
+    assert any(f[0].endswith("solve.py") and f[2] == "solve" for f in stats.stats)
+    assert not list(tmp_path.glob(".solve.prof*"))  # written whole, no temporary left
+    plan.pop("run")  # the clock differs, nothing else
+    assert plan == {k: v for k, v in quick_plan.items() if k != "run"}
+
+
+def test_solve_profile_to_a_missing_folder_is_one_line_before_any_work(tmp_path, capsys):
+    code = main(["solve", str(QUICK), "--out", str(tmp_path / "p.json"),
+                 "--profile", str(tmp_path / "nowhere" / "p.prof")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "--profile" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "p.json").exists()
