@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
@@ -30,67 +31,183 @@ def world(scenario):
     return build_world(scenario)
 
 
-def _solve_apart(path: str):
-    """solve() of a scenario file in a worker process: the solution without its
-    scenario and world (the parent loads and builds those again from the file)."""
+def _solve_apart(path: str, text: str | None = None, method: str | None = None):
+    """solve() of a scenario file in a worker process (``text``: written to ``path``
+    first): the solution without its scenario and world (the parent loads and builds
+    those again from the file, :func:`_rebuilt`)."""
     import dataclasses
 
-    from tamp_tether.solve import solve
+    from tamp_tether.solve import SolveOptions, solve
 
-    return dataclasses.replace(solve(load_scenario(path)), scenario=None, world=None)
+    if text is not None:
+        Path(path).write_text(text)
+    sol = solve(load_scenario(path), SolveOptions(method=method))
+    return dataclasses.replace(sol, scenario=None, world=None)
+
+
+def _rebuilt(sol, path):
+    """A solution from :func:`_solve_apart` with its scenario and world again."""
+    import dataclasses
+
+    sc = load_scenario(path)
+    return dataclasses.replace(sol, scenario=sc, world=build_world(sc))
+
+
+def _job_apart(path: str, out: str):
+    """The whole job (plan, time, validate, write) of a scenario file in a worker
+    process: (ok, reason, the plan's actions)."""
+    from tamp_tether.job import run_job
+
+    job = run_job(load_scenario(path), Path(out))
+    actions = job.solution.actions if job.solution is not None else ()
+    return job.ok, job.reason, tuple(actions)
+
+
+def _draw(root: str, suite: str):
+    """Two tasks of two goals drawn from seed 7 of a random suite into ``root``."""
+    from tamp_tether.suite import draw_tasks, load_suite
+
+    base = Path(root)
+    base.mkdir(parents=True, exist_ok=True)
+    (base / "suite.yaml").write_text(suite)
+    return draw_tasks(2, 7, 2, base / "tasks", load_suite(base / "suite.yaml"))
+
+
+#: The random suite the suite tests draw from (obstacles and balancer anchors).
+RANDOM_SUITE = """\
+obstacles: {count: [1, 2], size: [[0.04, 0.04, 0.04], [0.08, 0.08, 0.08]]}
+anchors: [[0.70, 0.0, 1.80], [0.60, 0.30, 1.80]]
+"""
+
+#: goal 4 with a regrasp spot on the right only (``left_handover``)
+LEFT_HANDOVER = (f"extends: {WORKCELL}\nname: left\n"
+                 "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
+POWER_CORD = SCENARIOS / "pulley" / "power_cord.yaml"
+#: Session fixture -> the background jobs it takes its results from, each
+#: (name, function, arguments; "{tmp}" in an argument: the session's folder for them).
+BACKGROUND = {
+    "solutions": [(f"solve/{t}", _solve_apart, (str(path),)) for t, path in TASKS.items()],
+    "paper_handover": [("paper_handover", _job_apart,
+                        (str(PAPER_TASKS["i"].parent / "handover.yaml"),
+                         "{tmp}/handover.plan.json"))],
+    "left_handover": [("left_handover", _solve_apart,
+                       ("{tmp}/left.yaml", LEFT_HANDOVER, "tms"))],
+    "power_cord": [("power_cord", _solve_apart, (str(POWER_CORD),))],
+}
+#: The order the worker takes the jobs in: task iv, much the longest, last, so that
+#: the tests of the others run while it is solved; task iii after three others (a
+#: plan must not depend on what ran before in the process).
+_ORDER = ("left_handover", "power_cord", "solve/v", "solve/ii", "solve/i", "solve/iii",
+          "paper_handover", "solve/iv")
+
+
+def _job_rank(item) -> int:
+    """-1 for a test that takes no background result; else the worker's position of
+    the last job it waits for: a test parametrized by ``task`` waits for that task's
+    solve, one marked ``tasks(...)`` for those, any other test of ``solutions`` for
+    all of them. (A test reading a task it does not declare only waits longer.)"""
+    names = getattr(item, "fixturenames", ())
+    ranks = [-1]
+    for name in set(BACKGROUND) & set(names) - {"solutions"}:
+        ranks += [_ORDER.index(job) for job, _, _ in BACKGROUND[name]]
+    if "solutions" in names:
+        task = getattr(getattr(item, "callspec", None), "params", {}).get("task")
+        mark = item.get_closest_marker("tasks")
+        tasks = [task] if task in TASKS else list(mark.args) if mark else list(TASKS)
+        ranks += [_ORDER.index(f"solve/{t}") for t in tasks]
+    return max(ranks)
 
 
 def pytest_collection_modifyitems(items):
-    """The tests that use the shared tms+ams plans run last: the plans are solved in
-    a process of their own meanwhile (``_solving``), while the other tests run."""
-    items.sort(key=lambda item: "solutions" in getattr(item, "fixturenames", ()))
+    """The tests that take results of the background jobs run last, in the order the
+    worker finishes the jobs: the jobs run in a process of their own meanwhile
+    (``_background``), while the other tests run."""
+    items.sort(key=_job_rank)
 
 
 @pytest.fixture(scope="session", autouse=True)
-def _solving(request):
-    """Starts solving the benchmark tasks i-v (tms+ams) in one worker process as the
-    session starts, when a selected test needs them (``solutions``)."""
+def _background(request, tmp_path_factory):
+    """Starts, as the session starts, the expensive computations that the selected
+    tests need (``BACKGROUND``) in one worker process, in the order ``_ORDER``: the
+    benchmark tasks i-v (tms+ams), the paper workcell's handover job and the other
+    shared solves.
+    Yields job name -> async result."""
     import multiprocessing
 
-    if not any("solutions" in getattr(item, "fixturenames", ())
-               for item in request.session.items):
-        yield None
+    needed = {name for item in request.session.items for name in BACKGROUND
+              if name in getattr(item, "fixturenames", ())}
+    if not needed:
+        yield {}
         return
+    tmp = str(tmp_path_factory.mktemp("background"))
+    jobs = {job: (fn, tuple(a.replace("{tmp}", tmp) if isinstance(a, str) else a
+                            for a in args))
+            for name in needed for job, fn, args in BACKGROUND[name]}
     pool = multiprocessing.get_context("spawn").Pool(1)
-    # the longest first: the others, shorter, come after
-    results = {name: pool.apply_async(_solve_apart, (str(TASKS[name]),))
-               for name in ("iv", "i", "ii", "v", "iii")}
+    results = {job: pool.apply_async(*jobs[job]) for job in _ORDER if job in jobs}
     yield results
     pool.terminate()  # a session ended early (-x, a selection) does not wait for it
     pool.join()
 
 
+class _Solutions(Mapping):
+    """Task name -> its tms+ams solution, waited for when first read (a test of one
+    task runs as soon as that task is solved)."""
+
+    def __init__(self, results) -> None:
+        self._results = results
+        self._got: dict[str, object] = {}
+
+    def __getitem__(self, name: str):
+        if name not in self._got:
+            self._got[name] = _rebuilt(self._results[f"solve/{name}"].get(), TASKS[name])
+        return self._got[name]
+
+    def __iter__(self):
+        return iter(TASKS)
+
+    def __len__(self) -> int:
+        return len(TASKS)
+
+
 @pytest.fixture(scope="session")
-def solutions(_solving):
+def solutions(_background):
     """tms+ams plans of the benchmark tasks i-v (solved once per test session, in a
     process of its own: each solve depends only on its scenario and seed, so the
     plans are those a solve in this process gives)."""
-    import dataclasses
-
-    out = {}
-    for name, path in TASKS.items():
-        sc = load_scenario(path)
-        out[name] = dataclasses.replace(_solving[name].get(), scenario=sc,
-                                        world=build_world(sc))
-    return out
+    return _Solutions(_background)
 
 
 @pytest.fixture(scope="session")
-def left_handover(tmp_path_factory):
+def paper_handover(_background):
+    """The job of the paper workcell's handover scenario (goal 4 from the start, no
+    table spot both hands reach): (ok, reason, actions)."""
+    return _background["paper_handover"].get()
+
+
+@pytest.fixture(scope="session")
+def drawn(tmp_path_factory):
+    """The random suite's two tasks drawn twice from one seed (two lists of files;
+    drawn here, not in the background worker: its jobs take as long as the rest)."""
+    root = tmp_path_factory.mktemp("suite")
+    return _draw(str(root / "a"), RANDOM_SUITE), _draw(str(root / "b"), RANDOM_SUITE)
+
+
+@pytest.fixture(scope="session")
+def left_handover(_background, tmp_path_factory):
     """The master alone (tms) on goal 4 with a regrasp spot on the right only: the
     left goal is reached by a handover in the air. (scenario, solution)."""
-    from tamp_tether.solve import SolveOptions, solve
-
+    sol = _background["left_handover"].get()
     p = tmp_path_factory.mktemp("left") / "left.yaml"
-    p.write_text(f"extends: {WORKCELL}\nname: left\n"
-                 "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
-    sc = load_scenario(p)
-    return sc, solve(sc, SolveOptions(method="tms"))
+    p.write_text(LEFT_HANDOVER)
+    sol = _rebuilt(sol, p)
+    return sol.scenario, sol
+
+
+@pytest.fixture(scope="session")
+def power_cord(_background):
+    """The tms+ams solution of the shipped pulley scenario ``power_cord``."""
+    return _rebuilt(_background["power_cord"].get(), POWER_CORD)
 
 
 def write_box_stl(path, half):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import subprocess
 import sys
 
@@ -55,12 +56,17 @@ def _without_run(plan: dict) -> str:
 
 
 @pytest.mark.slow
+@pytest.mark.tasks("iii")
 def test_task_iii_gives_the_same_bytes_in_a_busy_fresh_process(solutions, tmp_path):
-    """The session's in-process plan of task iii (solved after tasks i and ii) against
-    `tamp-tether solve` in a new process while both cores are kept busy."""
+    """The session's in-process plan of task iii (solved after three other tasks in the
+    suite's background worker) against `tamp-tether solve` in a new process on a
+    loaded machine: every core but the solve's kept busy by a spinning process (and
+    the suite's own work)."""
     sol = solutions["iii"]
     here = json.loads(json.dumps(plan_to_dict(sol, time_plan(sol))))
-    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    n_busy = max(1, (os.cpu_count() or 2) - 1)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(n_busy)]
     out = tmp_path / "iii.plan.json"
     try:
         done = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve",

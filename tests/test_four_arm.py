@@ -94,12 +94,11 @@ def test_every_release_is_under_a_tension_hold(solutions, task):
         assert np.linalg.norm(top + t * d - h.point) < 1e-3
 
 
-def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(tmp_path):
+def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(paper_handover):
     """The Table I workcell has no table spot both master hands reach, and the goal on
     the left is out of the right hand's reach: the four arms hand the tool over in
     the air, and the plan the job writes passes the independent re-check."""
     from tamp_tether.gadgets.registry import scenario_gadget
-    from tamp_tether.job import run_job
     from tamp_tether.methods import TMS_AMS, master_problem
     from tamp_tether.scenario.loader import load_scenario
     from tamp_tether.task.actions import Handover
@@ -121,9 +120,9 @@ def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(tmp_path)
             assert sum(any(graph.reach((p.name, g, arm)) for g in grasps)
                        for arm in ("master.rarm", "master.larm")) <= 1, p.name
 
-    job = run_job(sc, tmp_path / "handover.plan.json")
-    assert job.ok, job.reason  # planned, cable clear, and the re-check found nothing
-    handovers = [a for a in job.solution.actions if isinstance(a, Handover)]
+    ok, reason, actions = paper_handover  # run_job on the scenario, in the background
+    assert ok, reason  # planned, cable clear, and the re-check found nothing
+    handovers = [a for a in actions if isinstance(a, Handover)]
     assert handovers
     assert all(graph.poses[a.at].kind == "air" for a in handovers)
     assert handovers[-1].to_arm == "master.larm"

@@ -2,6 +2,7 @@
 slider transitions are checked, not assumed."""
 
 import numpy as np
+import pytest
 
 from tamp_tether.cable.ams import AMSPlanner
 from tamp_tether.cable.checks import CableChecks
@@ -12,6 +13,7 @@ from tamp_tether.solve import AMS_SAMPLE_STEP
 from tamp_tether.task.trajectory import walk
 
 
+@pytest.mark.tasks("i")
 def test_a_tied_move_through_a_collision_is_refused(solutions):
     sol = solutions["i"]
     h = next(h for h in sol.holds if h.lead)
@@ -41,6 +43,7 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     assert not tie._free(h.lead, detour)
 
 
+@pytest.mark.tasks("iii")
 def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
     """On one master plan: Alg. 1's slider plan, and the same with its transitions
     spread over the samples before them. The blended one has fewer transition steps,

@@ -13,6 +13,9 @@ from tamp_tether.export.plan_schema import PLAN_SCHEMA
 from tamp_tether.export.planfile import FORMAT, write_plan
 from tamp_tether.timing.schedule import time_plan
 
+#: the tests of the shared plans read task iii's (see conftest.py)
+pytestmark = pytest.mark.tasks("iii")
+
 
 @pytest.fixture(scope="module")
 def plan_iii(solutions, tmp_path_factory):

@@ -23,10 +23,9 @@ TOL = 1e-5
 
 
 @pytest.fixture(scope="module")
-def pulley_plan():
-    sc = load_scenario(SCENARIO)
-    sol = solve(sc)
-    return sc, sol, plan_to_dict(sol, time_plan(sol))
+def pulley_plan(power_cord):
+    """power_cord's tms+ams plan (solved in the suite's background, conftest.py)."""
+    return power_cord.scenario, power_cord, plan_to_dict(power_cord, time_plan(power_cord))
 
 
 def _length(points) -> float:

@@ -9,24 +9,8 @@ from tamp_tether.bench import Run, table
 from tamp_tether.check import CheckOptions, check_scenario
 from tamp_tether.cli import main
 from tamp_tether.scenario import load_scenario
-from tamp_tether.suite import draw_tasks, format_summary, load_suite, summarize
+from tamp_tether.suite import format_summary, summarize
 from tamp_tether.world import build_world
-
-SUITE = """\
-obstacles: {count: [1, 2], size: [[0.04, 0.04, 0.04], [0.08, 0.08, 0.08]]}
-anchors: [[0.70, 0.0, 1.80], [0.60, 0.30, 1.80]]
-"""
-
-
-@pytest.fixture(scope="module")
-def drawn(tmp_path_factory):
-    """Two tasks of two goals with obstacles and anchors, drawn twice from one seed."""
-    root = tmp_path_factory.mktemp("suite")
-    (root / "suite.yaml").write_text(SUITE)
-    spec = load_suite(root / "suite.yaml")
-    a = draw_tasks(2, 7, 2, root / "a", spec)
-    b = draw_tasks(2, 7, 2, root / "b", spec)
-    return a, b
 
 
 def test_same_seed_and_suite_write_the_same_task_files(drawn):

@@ -11,6 +11,9 @@ from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.viewer.replay import write_replay
 
+#: the tests of the shared plans read task iii's (see conftest.py)
+pytestmark = pytest.mark.tasks("iii")
+
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
                   "--enable-unsafe-swiftshader", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync", "--no-first-run",
