@@ -188,9 +188,8 @@ class CollisionWorld:
                            for a in kin.arms.values()}
         self._broadphase: dict[tuple, pin.BroadPhaseManager_SSaPCollisionManager] = {}
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
-        #: per pair mode and arm, the indices of its active pairs with a body the arm moves
+        #: (pair mode, arm) -> indices of the mode's active pairs with a body of the arm
         self._active_arm: dict[tuple, list[int]] = {}
-        self._no_pairs: dict[int, bool] = {}  # id of a pair mode's data -> no active pair
 
     # --- pair selection -----------------------------------------------------
     def _adjacent(self, ja: int, jb: int) -> bool:
@@ -499,44 +498,45 @@ class CollisionWorld:
 
     def clearance(self, q: NDArray[np.float64], scene: Scene = Scene()) -> Clearance:
         """Smallest distance between checked pairs (negative or 0 when in contact)."""
-        gd = self._data_for(self._mode(scene))
+        mode = self._mode(scene)
+        gd = self._data_for(mode)
         self._place(q, scene, gd)
-        return self._min_distance(gd)
+        return self._min_distance(mode, gd)
 
     def segment_clearance(self, q: NDArray[np.float64], scene: Scene, p0, p1,
                           radius: float | None = None) -> Clearance:
         """Distance [m] from a capsule (axis p0 -> p1, given radius, default the cable's)
         to every body a cable segment is checked against in this scene."""
-        gd = self._data_for(self._mode(scene, probe=True))
+        mode = self._mode(scene, probe=True)
+        gd = self._data_for(mode)
         self._set_capsule(self._probe_geom, p0, p1,
                           self.cable_radius if radius is None else radius)
         self._place(q, scene, gd)
-        return self._min_distance(gd)
+        return self._min_distance(mode, gd)
 
     def segment_contacts(self, q: NDArray[np.float64], scene: Scene, p0, p1,
                          radius: float | None = None) -> list[str]:
         """Names of the bodies a capsule (axis p0 -> p1) collides with, checked as in
         :meth:`segment_clearance`."""
-        gd = self._data_for(self._mode(scene, probe=True))
+        mode = self._mode(scene, probe=True)
+        gd = self._data_for(mode)
         self._set_capsule(self._probe_geom, p0, p1,
                           self.cable_radius if radius is None else radius)
         self._place(q, scene, gd)
         pin.computeCollisions(self.geom_model, gd, False)
         out: dict[str, None] = {}
         results = gd.collisionResults
-        for k in self._active_pairs(self._mode(scene, probe=True)):
+        for k in self._active_pairs(mode):
             if results[k].isCollision():
                 ia, ib = self._pair_bodies[k]
                 other = ib if self._bodies[ia].kind == "probe" else ia
                 out[self._bodies[other].name] = None
         return list(out)
 
-    def _min_distance(self, gd: pin.GeometryData) -> Clearance:
+    def _min_distance(self, mode: tuple, gd: pin.GeometryData) -> Clearance:
+        """The closest of the pair mode's active pairs (its data ``gd``, placed)."""
         k = pin.computeDistances(self.geom_model, gd)
-        empty = self._no_pairs.get(id(gd))
-        if empty is None:
-            empty = self._no_pairs[id(gd)] = not any(gd.activeCollisionPairs)
-        if empty:
+        if not self._active_pairs(mode):
             return Clearance(float("inf"), "", "")
         ia, ib = self._pair_bodies[k]
         d = gd.distanceResults[k].min_distance
