@@ -117,11 +117,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
 
         profiler = cProfile.Profile()
         profiler.enable()
-    t_load = time.perf_counter()
+    t0 = time.perf_counter()
     try:
         with time_cap(args.timeout):  # from the command's start: loading the world counts
             scenario = load_scenario(args.scenario)
-            t_load = time.perf_counter() - t_load
+            t_load = time.perf_counter() - t0
             out_path = args.out or f"{scenario.name}.plan.json"
             job = run_job(scenario, out_path,
                           SolveOptions(method=args.method, seed=args.seed), args.timeout)

@@ -38,6 +38,10 @@ from tamp_tether.validate import Report, validate_plan
 VIOLATION_LINES = 20
 
 
+#: The stages of a job, in order (``JobResult.phases``).
+STAGES = ("solve", "timing", "validate", "write")
+
+
 @dataclass(frozen=True)
 class JobResult:
     """Attributes:
@@ -48,8 +52,8 @@ class JobResult:
     wall_time: The whole job [s].
     solution, timed, report: The stages' results (None where the job stopped
         before them).
-    phases: Wall time [s] of each stage the job went through, in order: solve,
-        timing, validate, write.
+    phases: Wall time [s] of each stage the job went through, in order (``STAGES``;
+        a stage that failed counts until it failed, then ``write``).
     """
 
     status: str
@@ -99,12 +103,12 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
     t0 = time.perf_counter()
     sol = timed = None
     phases: dict[str, float] = {}
-    clock = [t0]
+    last = t0
 
     def lap(name: str) -> None:
+        nonlocal last
         now = time.perf_counter()
-        phases[name] = now - clock[0]
-        clock[0] = now
+        phases[name], last = now - last, now
 
     try:
         with deadline.time_cap(limit):
@@ -119,6 +123,7 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
             lap("validate")
     except PlanningFailed as exc:
         status = "timeout" if isinstance(exc, PlanningTimeout) else "no_plan"
+        lap(next(s for s in STAGES if s not in phases))  # the stage that failed
         wall = time.perf_counter() - t0
         timings = sol.timings if sol is not None else {"total": wall}
         path = write_json({**no_plan_dict(scenario, method, seed, str(exc), status),

@@ -82,3 +82,16 @@ def test_solve_profile_to_a_missing_folder_is_one_line_before_any_work(tmp_path,
     err = capsys.readouterr().err.strip()
     assert code == 2 and "--profile" in err and len(err.splitlines()) == 1
     assert not (tmp_path / "p.json").exists()
+
+
+def test_a_failed_jobs_stages_name_the_stage_that_failed(monkeypatch, tmp_path):
+    """A job whose planner fails counts its time to ``solve`` (not to ``write``)."""
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.scenario import load_scenario
+
+    def fails(scenario, options=None):
+        raise PlanningFailed("no way (stand-in planner)")
+
+    monkeypatch.setattr(job_module, "solve", fails)
+    job = job_module.run_job(load_scenario(QUICK), tmp_path / "p.json")
+    assert job.status == "no_plan" and list(job.phases) == ["solve", "write"]
