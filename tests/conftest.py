@@ -99,6 +99,8 @@ BACKGROUND = {
 #: plan must not depend on what ran before in the process).
 _ORDER = ("left_handover", "power_cord", "solve/v", "solve/ii", "solve/i", "solve/iii",
           "paper_handover", "solve/iv")
+assert sorted(_ORDER) == sorted(job for jobs in BACKGROUND.values() for job, _, _ in jobs), \
+    "every background job has its place in _ORDER (a job without one is never started)"
 
 
 def _job_rank(item) -> int:
