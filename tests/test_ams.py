@@ -189,3 +189,72 @@ def test_a_move_to_a_far_candidate_starts_from_a_state_that_is_checked(world, sc
         ams.plan(samples, world.home)
     assert err.value.sample == 2
     assert "master arrives with the slider kept: collision" in str(err.value)
+
+
+class _CorneredAt(CableChecks):
+    """From sample ``k`` on, the slider kept where it was fails, and so does every
+    slider point at candidate ``blocked`` (any roll, any distance of its direction)."""
+
+    k = 10**9
+    blocked = 0
+    candidates = None
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if sample.index >= self.k and not kw.get("coarse"):
+            t, R = self.attach(sample)
+            d = self.candidates.directions[self.blocked]
+            if q_arm is not None or np.linalg.norm(s_pt - t - R @ d * self.omega) < 0.03:
+                return Check(False, "forced")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+def test_a_dead_end_is_bridged_from_a_sample_before_it(world, scenario, monkeypatch):
+    """The slider follows one candidate; from sample 4 on that candidate and the kept
+    pose fail, and every other candidate is too far to move to with the master
+    arrived (the kept pose fails). Alg. 1 goes back and moves the slider at sample 3
+    to a candidate it can follow through sample 4, instead of giving up the grasp."""
+    from dataclasses import replace
+
+    from tamp_tether.cable import ams as ams_mod
+    from tamp_tether.cable.slider import AMSOptions
+
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    samples = _resting_samples(world, scenario, 7)
+    opt = replace(AMSOptions(), lookahead=0)
+    plain = _planner(world, gadget, options=opt).plan(samples, world.home)
+    i0 = plain.steps[0].candidate
+    assert i0 >= 0 and all(s.candidate in (i0, -1) for s in plain.steps)
+
+    def cornered():
+        planner = _planner(world, gadget, _CorneredAt, opt)
+        planner.checks.k, planner.checks.blocked = 4, i0
+        planner.checks.candidates = planner.candidates
+        return planner
+
+    monkeypatch.setattr(ams_mod, "BRIDGE_BACK", ())
+    with pytest.raises(AssistantFailed) as err:
+        only = cornered()
+        only.plan(samples[:5], world.home, exclude=frozenset(
+            g.index for g in only.grasp_order(samples) if g != plain.grasp))
+    assert err.value.sample == 4 and "not reusable" in str(err.value)
+
+    monkeypatch.setattr(ams_mod, "BRIDGE_BACK", (1, 2))
+    planner = cornered()
+    bridged = planner.plan(samples, world.home)
+    assert bridged.grasp == plain.grasp
+    own = [s for s in bridged.steps if not s.transition]
+    assert [s.sample for s in own] == list(range(7))
+    assert own[3].candidate not in (i0, -1)  # moved at sample 3
+    assert any(s.transition and s.sample == 3 for s in bridged.steps)
+    # every step from sample 3 on passes the constraints again, and none is at the
+    # blocked candidate from sample 4 on
+    ck = CableChecks(world, gadget, np.random.default_rng(0), opt)
+    for s in own[3:]:
+        q = ck.q_from(s, samples[s.sample], bridged.grasp)
+        assert ck.check(s.slider, samples[s.sample], bridged.grasp, q, q_arm=s.q_arm).ok
+    t, R = ck.attach(samples[4])
+    assert np.linalg.norm(own[4].slider - planner.candidates.point(i0, t, R)) > 0.03
+    # the states it chose (up to BRIDGE_AHEAD samples past the dead end at 4, here
+    # the last sample) depend on the samples through there
+    marks = planner.memo[bridged.grasp.index]
+    assert marks.upto == {4: 6, 5: 6, 6: 6}

@@ -128,3 +128,20 @@ def test_another_start_configuration_leaves_no_state_to_resume(world, scenario):
     one, other = (digests(a, [False] * 10, LOOKAHEAD, s) for s in (world.home, q))
     assert one.first_difference(other) == 0
     assert all(one.key(k) != other.key(k) for k in range(1, 10))
+
+
+def test_a_state_a_bridge_chose_is_resumed_only_while_its_dead_end_is_unchanged(world,
+                                                                                 scenario):
+    """A bridge (the slider moved back before a dead end at a later sample) makes the
+    states it chose depend on that sample too: a replan that changes it resumes
+    before them."""
+    from tamp_tether.cable.resume import Marks
+
+    a = _lifting(world, scenario, 30)
+    b = _lifting(world, scenario, 30, turn_from=20)
+    da, db = (digests(s, [False] * 30, LOOKAHEAD, world.home) for s in (a, b))
+    state = (0, world.home, None, 0)
+    assert Marks(da, states=[state] * 30).resume_point(db) == 20 - LOOKAHEAD
+    bridged = Marks(da, states=[state] * 30, upto={16: 21, 17: 21})
+    assert bridged.resume_point(db) == 15
+    assert bridged.resume_point(da) == 29  # the same inputs: everything resumes

@@ -27,6 +27,7 @@ slider move to it then turns the hand too).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import logging
 import math
@@ -60,8 +61,39 @@ class AssistantFailed(PlanningFailed):
 #: move [rad] (a candidate with a roll farther than this from the hand is moved to).
 YAW_STEP = 0.12
 
+#: How far back [samples] Alg. 1 goes from a dead end for a bridge, tried in this order
+#: (:meth:`AMSPlanner._bridge`).
+BRIDGE_BACK = (1, 2, 4, 8, 16, 32, 64)
+#: Samples past the dead end a bridge must carry the slider (so that it does not end
+#: where the next sample is a dead end again).
+BRIDGE_AHEAD = 8
+#: Work budget of the bridges of one run of Alg. 1: candidates tried with IK.
+BRIDGE_BUDGET = 600
+
 #: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
+
+
+class _Here:
+    """Alg. 1 at master sample ``k`` with the slider grasp ``g``, entered with the
+    assistant at ``q_prev`` and the slider at ``s_prev`` (None: the first sample):
+    the attach frame and, computed at most once, the entering pose kept here
+    (isReusable) and the slider hand's turn."""
+
+    def __init__(self, checks: CableChecks, k: int, sample: Sample, g: SliderGrasp,
+                 q_prev: NDArray[np.float64], s_prev: NDArray[np.float64] | None,
+                 touching: frozenset[str]) -> None:
+        self.checks, self.k, self.sample, self.g = checks, k, sample, g
+        self.q_prev, self.s_prev, self.touching = q_prev, s_prev, touching
+        self.t, self.R = checks.attach(sample)
+
+    @functools.cached_property
+    def kept(self) -> Check:
+        return self.checks.kept(self.s_prev, self.sample, self.g, self.q_prev, self.touching)
+
+    @functools.cached_property
+    def yaw_prev(self) -> float:
+        return self.checks.hand_yaw(self.q_prev, self.g)
 
 
 class AMSPlanner:
@@ -197,60 +229,31 @@ class AMSPlanner:
             n_steps, q_prev, s_prev, i_last = resume.states[k0]
             steps.extend(resume.steps[:n_steps])
             marks.states.extend(resume.states[:k0])
+            marks.upto.update({m: u for m, u in resume.upto.items() if m < k0})
+        budget = [BRIDGE_BUDGET]
+        resume_at = k0  # a bridge carries the run past the sample it was stuck at
         for k in range(k0, len(samples)):
+            if k < resume_at:
+                continue
             sample = samples[k]
             marks.states.append((len(steps), q_prev, s_prev, i_last))
             self.evaluated += 1
             deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
-            t, R = ck.attach(sample)
+            here = _Here(ck, k, sample, g, q_prev, s_prev, touching[k])
             found: Check | None = None
             fallback = None
             chosen = -1
             tally: Counter = Counter()
             entering = hold_ok is not None and k + 1 < len(samples) and frozen[k + 1]
-            kept: Check | None = None  # the previous pose at this sample, when needed
             if not frozen[k]:
                 order: Iterable[int] = self.candidates.order(i_last)
                 if entering:  # the slider stays through the window: more places to try
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
-                yaw_prev: float | None = None  # the hand's turn at q_prev, when needed
                 for i in order:
                     cs, j = self.candidate(i)
-                    s_pt = cs.point(j, t, R)
-                    yaw = ck.candidate_yaw(s_pt, g, cs.rolls[j])
-                    trans: list[AssistantSample] = []
-                    far = s_prev is not None and np.linalg.norm(s_pt - s_prev) > self.opt.step
-                    if yaw is not None and s_prev is not None and not far:
-                        if yaw_prev is None:
-                            yaw_prev = ck.hand_yaw(q_prev, g)
-                        far = abs(_wrap(yaw - yaw_prev)) > YAW_STEP  # the hand turns there
-                    # the candidate itself first (cheap); for a far one, the joint jump
-                    # is left to the transition below
-                    c = ck.check(s_pt, sample, g, q_prev, touching=touching[k],
-                                   first=s_prev is None, jump=not far, yaw=yaw)
-                    cable_prev = steps[-1].cable if steps else None
-                    if c.ok and far:
-                        # the master arrives here with the slider where it was, then waits
-                        # while the slider moves there in IK steps
-                        if kept is None:
-                            kept = ck.kept(s_prev, sample, g, q_prev, touching[k])
-                        arrive = ck.no_jump(kept, steps)
-                        if not arrive.ok:
-                            tally[f"master arrives with the slider kept: {arrive.why}"] += 1
-                            continue
-                        tr = self._transition(s_prev, s_pt, sample, g, q_prev, touching[k],
-                                              cable_prev, yaw)
-                        if tr is None:
-                            tally["slider move between samples"] += 1
-                            continue
-                        trans = tr
-                        if trans:
-                            c = ck.check(s_pt, sample, g, ck.q_from(trans[-1], sample, g),
-                                           touching=touching[k], yaw=yaw)
-                    last = trans[-1].cable if trans else cable_prev
-                    if c.ok and last is not None and ck.cable_jump(last, c.cable):
-                        tally["cable length jump (winding)"] += 1
-                        continue
+                    s_pt = cs.point(j, here.t, here.R)
+                    c, trans = self._move(here, s_pt, ck.candidate_yaw(s_pt, g, cs.rolls[j]),
+                                          steps)
                     if c.ok and entering:
                         if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
                             fallback = fallback or (c, i, s_pt, trans)
@@ -269,36 +272,157 @@ class AMSPlanner:
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
-                if found is None and fallback is not None:
-                    if kept is None:
-                        kept = ck.kept(s_prev, sample, g, q_prev, touching[k])
-                    if not kept.ok:
-                        c, i, s_cur, trans = fallback
-                        steps.extend(trans)
-                        found, chosen = c, i
-                        i_last = i if i < n else i_last
+                if found is None and fallback is not None and not here.kept.ok:
+                    c, i, s_cur, trans = fallback
+                    steps.extend(trans)
+                    found, chosen = c, i
+                    i_last = i if i < n else i_last
             if found is None:
                 if s_prev is None:
                     return self._stuck(marks, k, self._summary(tally))
-                if kept is None:
-                    kept = ck.kept(s_prev, sample, g, q_prev, touching[k])
-                c = ck.no_jump(kept, steps)
+                c = ck.no_jump(here.kept, steps)
                 if not c.ok:
+                    bridged = (None if frozen[k] else
+                               self._bridge(g, samples, k, marks, frozen, touching, budget))
+                    if bridged is not None:
+                        q_prev, s_prev, i_last, e = bridged
+                        resume_at = e + 1
+                        continue
                     why = c.why
                     if why == "collision":
                         why = ck.why_collision(q_prev, sample, g, ck.cable_shape(
-                            t, s_prev, ck.source(q_prev)).points, touching[k])
+                            here.t, s_prev, ck.source(q_prev)).points, touching[k])
                     reason = ("cable held, the slider cannot move: " if frozen[k] else
                               "no candidate and the previous pose is not reusable: ")
                     return self._stuck(marks, k, reason + (self._summary(tally) + "; reuse: "
                                                            if tally else "") + why)
                 found, s_cur = c, s_prev
             q_prev = found.q
-            clear = ck.clearance_of(found, sample, g, touching[k])
-            steps.append(AssistantSample(k, False, found.q[idx].copy(), s_cur.copy(),
-                                         found.cable, chosen, clear))
+            steps.append(self._step(here, found, s_cur, chosen))
             s_prev = s_cur
         return steps, None
+
+    def _step(self, here: _Here, c: Check, s_pt, chosen: int) -> AssistantSample:
+        """The slider step at the sample of ``here`` for a passed check (candidate
+        ``chosen``, -1: kept)."""
+        idx = self.w.kin.arms[here.g.arm].q_index
+        return AssistantSample(here.k, False, c.q[idx].copy(), s_pt.copy(), c.cable, chosen,
+                               self.checks.clearance_of(c, here.sample, here.g, here.touching))
+
+    def _move(self, here: _Here, s_pt, yaw: float | None,
+              steps: Sequence[AssistantSample]) -> tuple[Check, list[AssistantSample]]:
+        """checkConstraints for the slider at ``s_pt`` (the hand turned to ``yaw``, None:
+        free) at the sample of ``here``, with the move there: one step when near, else
+        the master arrives with the slider where it was and waits while the slider
+        moves there in IK steps (the transition, returned). Fails (``why``: the
+        reason) when any of it breaks a constraint or the cable's length jumps."""
+        ck = self.checks
+        s_prev, g = here.s_prev, here.g
+        far = s_prev is not None and float(np.linalg.norm(s_pt - s_prev)) > self.opt.step
+        if yaw is not None and s_prev is not None and not far:
+            far = abs(_wrap(yaw - here.yaw_prev)) > YAW_STEP  # the hand turns there
+        # the candidate itself first (cheap); for a far one, the joint jump is left to
+        # the transition below
+        c = ck.check(s_pt, here.sample, g, here.q_prev, touching=here.touching,
+                     first=s_prev is None, jump=not far, yaw=yaw)
+        trans: list[AssistantSample] = []
+        cable_prev = steps[-1].cable if steps else None
+        if c.ok and far:
+            arrive = ck.no_jump(here.kept, steps)
+            if not arrive.ok:
+                return Check(False, f"master arrives with the slider kept: {arrive.why}"), []
+            tr = self._transition(s_prev, s_pt, here.sample, g, here.q_prev, here.touching,
+                                  cable_prev, yaw)
+            if tr is None:
+                return Check(False, "slider move between samples"), []
+            trans = tr
+            if trans:
+                c = ck.check(s_pt, here.sample, g, ck.q_from(trans[-1], here.sample, g),
+                             touching=here.touching, yaw=yaw)
+        last = trans[-1].cable if trans else cable_prev
+        if c.ok and last is not None and ck.cable_jump(last, c.cable):
+            return Check(False, "cable length jump (winding)"), []
+        return c, trans
+
+    def _bridge(self, g: SliderGrasp, samples: Sequence[Sample], k: int, marks: Marks,
+                frozen, touching, budget: list[int]):
+        """Alg. 1 is stuck at sample k: no candidate passes and the kept pose does not.
+        Go back b samples (:data:`BRIDGE_BACK`) to j = k - b and try there each
+        candidate i (in Alg. 1's order, moved to as Alg. 1 moves) that the slider can
+        then follow, candidate i at every sample up to e = k + :data:`BRIDGE_AHEAD`
+        (kept where it was when i fails). The first that reaches e replaces the
+        run's steps and states from j on; the states it chose record that they depend
+        on what made sample k a dead end. Not across a tension hold, nor from the
+        first sample; at most ``budget[0]`` candidates (with IK) per run, counted down.
+
+        Returns: the loop state after e (assistant configuration, slider point, last
+        candidate, e), or None (nothing reaches e)."""
+        ck = self.checks
+        n = len(samples)
+        e = min(k + BRIDGE_AHEAD, n - 1)
+        upto = marks.digests.depends[e + 1] if e + 1 < n else n - 1
+        for b in BRIDGE_BACK:
+            j = k - b
+            if j < 1 or any(frozen[j:min(e + 2, n)]):
+                return None  # the first sample, or the slider held in between
+            n_steps, q0, s0, i0 = marks.states[j]
+            if s0 is None:
+                return None
+            prior = marks.steps[:n_steps]
+            heres = [_Here(ck, m, samples[m], g, q0, s0, touching[m]) for m in range(j, e + 1)]
+            for i in self.candidates.order(i0):
+                if budget[0] <= 0:
+                    return None
+                deadline.check(f"Alg. 1 (slider grasp {g.index}) bridging to master sample "
+                               f"{samples[k].index}")
+                if not all(ck.check(self.candidates.point(i, h.t, h.R), h.sample, g, q0,
+                                    coarse=True).ok for h in (heres[k - j], heres[0])):
+                    continue  # the geometry alone (distance, bends) fails at j or k
+                budget[0] -= 1
+                path = self._follow(i, i0, heres, prior)
+                if path is None:
+                    continue
+                log.debug("Alg. 1 (slider grasp %d) stuck at sample %d: bridged from sample "
+                          "%d with candidate %d", g.index, k, j, i)
+                del marks.steps[n_steps:]
+                del marks.states[j:]
+                for m in [m for m in marks.upto if m >= j]:
+                    del marks.upto[m]
+                for m, (state, new) in enumerate(path, start=j):
+                    marks.states.append((len(marks.steps), *state))
+                    if m > j:  # the state before j is the run's own
+                        marks.upto[m] = upto
+                    marks.steps.extend(new)
+                last = marks.steps[-1]
+                return ck.q_from(last, samples[e], g), last.slider.copy(), i, e
+        return None
+
+    def _follow(self, i: int, i_last: int, heres: list[_Here],
+                prior: list[AssistantSample]):
+        """The slider moved to candidate i at the first sample of ``heres`` (entered
+        with the last candidate ``i_last``), then following it (or kept where it was
+        when it fails) through the last. Returns, per sample, the loop state before
+        it (configuration, slider point, last candidate) and its steps; None when a
+        sample fails."""
+        ck = self.checks
+        cs = self.candidates
+        out = []
+        steps = list(prior)
+        q, s = heres[0].q_prev, heres[0].s_prev
+        for m, h0 in enumerate(heres):
+            h = h0 if m == 0 else _Here(ck, h0.k, h0.sample, h0.g, q, s, h0.touching)
+            s_pt = cs.point(i, h.t, h.R)
+            c, trans = self._move(h, s_pt, ck.candidate_yaw(s_pt, h.g, cs.rolls[i]), steps)
+            chosen = i
+            if not c.ok and m > 0:
+                c, trans, s_pt, chosen = ck.no_jump(h.kept, steps), [], s, -1
+            if not c.ok:
+                return None
+            new = [*trans, self._step(h, c, s_pt, chosen)]
+            out.append(((q, s, i_last if m == 0 else i), new))
+            steps.extend(new)
+            q, s = c.q, s_pt
+        return out
 
     def _stuck(self, marks: Marks, k: int, why: str):
         marks.failed_at, marks.why = k, why

@@ -242,6 +242,19 @@ class CableChecks:
             return float("inf")
         return self.w.collision.segment_clearance(q, scene, p0 + d * (skip / length), p1).distance
 
+    def arm_near_cable(self, q, scene: Scene, arm: str, margin: float) -> bool:
+        """A link or the hand of ``arm`` comes closer than ``margin`` [m] to a cable
+        segment of ``scene`` (surface to surface)."""
+        coll = self.w.collision
+        robot, side = arm.split(".")
+        bodies = (f"{robot}/{side.upper()}_", f"{robot}/{side}_hand")
+        r = coll.cable_radius + margin
+        for p0, p1 in scene.cable:
+            for name in coll.segment_contacts(q, scene, p0, p1, radius=r):
+                if name.startswith(bodies):
+                    return True
+        return False
+
     def why_collision(self, q, sample, g, pts, touching) -> str:
         contacts = self.w.collision.contacts(q, self.scene(sample, g, pts, touching), g.arm)
         return f"collision {contacts[0]}" if contacts else "collision"

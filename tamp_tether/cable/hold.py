@@ -42,6 +42,10 @@ from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
 #: Where on the slider -> source segment the hand grabs (fraction of its length).
 HOLD_FRACTIONS = (0.3, 0.45, 0.6, 0.75, 0.9, 0.2, 0.1)
 PRE_HOLD = 0.06  # back-off along the approach [m]
+#: Distance the free hand's arm keeps from the cable in its free moves to and from the
+#: cable [m]: the timed move rounds the corners of the checked path (mid_spot task ii
+#: once grazed the slider -> source segment by a hand's move home).
+FREE_CABLE_MARGIN = 0.005
 _X = np.array([1.0, 0.0, 0.0])
 
 
@@ -150,7 +154,8 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
             deadline.check(f"the free hand's grab before action {win.first}")
             try:
-                go = plan_free_move(w, q, free, q_pre[fa.q_index], free_scene, motion)
+                go = plan_free_move(w, q, free, q_pre[fa.q_index], free_scene, motion,
+                                    _clear_of_cable(checks, free_scene, free))
                 q_go = q.copy()
                 q_go[fa.q_index] = go[-1]
                 approach = cartesian_line(w, q_go, free, T, touch_scene)
@@ -182,8 +187,9 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
                 back = cartesian_line(w, qe, free, T_back, end_scene)
                 qb = qe.copy()
                 qb[fa.q_index] = back[-1]
-                home = plan_free_move(w, qb, free, w.home[fa.q_index],
-                                      checks.scene(end, plan.grasp, step.cable), motion)
+                home_scene = checks.scene(end, plan.grasp, step.cable)
+                home = plan_free_move(w, qb, free, w.home[fa.q_index], home_scene, motion,
+                                      _clear_of_cable(checks, home_scene, free))
             except (MotionFailed, CartesianFailed) as exc:
                 raise HoldFailed(f"letting go of the cable after action {win.last}: {exc}",
                                  win.last) from None
@@ -364,3 +370,8 @@ def merge_holds(actions: Sequence[Action], holds: Sequence[HoldMotion]) -> list[
         if i in after:
             out.append(after[i])
     return out
+
+
+def _clear_of_cable(checks: CableChecks, scene, arm: str):
+    """Path constraint of a free move of ``arm``: :data:`FREE_CABLE_MARGIN` from the cable."""
+    return lambda q: not checks.arm_near_cable(q, scene, arm, FREE_CABLE_MARGIN)

@@ -94,8 +94,6 @@ class _Tie:
         self.free_idx = kin.arms[plan.free_arm].q_index
         self.slider_idx = kin.arms[plan.grasp.arm].q_index
         self.steps = plan.by_sample()
-        robot, side = plan.free_arm.split(".")
-        self.free_bodies = (f"{robot}/{side.upper()}_", f"{robot}/{side}_hand")
 
     def fit(self, path: NDArray[np.float64], window: range, where: str
             ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
@@ -158,11 +156,4 @@ class _Tie:
         return True
 
     def _near_cable(self, q: NDArray[np.float64], scene: Scene) -> bool:
-        coll = self.checks.w.collision
-        r = coll.cable_radius + CABLE_MARGIN
-        for p0, p1 in scene.cable:
-            for name in coll.segment_contacts(q, scene, p0, p1, radius=r):
-                if name.startswith(self.free_bodies):
-                    return True
-        return False
-
+        return self.checks.arm_near_cable(q, scene, self.plan.free_arm, CABLE_MARGIN)

@@ -38,10 +38,13 @@ class Digests:
     rolling: tuple[bytes, ...]
     depends: tuple[int, ...]
 
-    def key(self, k: int) -> tuple:
-        """What the state before sample k depends on, as a comparable value."""
-        e = self.depends[k]
-        return (e, self.rolling[e] if e >= 0 else b"", e == len(self.rolling) - 1)
+    def key(self, k: int, upto: int = -1) -> tuple:
+        """What the state before sample k depends on, as a comparable value; ``upto``:
+        a later sample it depends on too (a bridge chosen for a dead end there)."""
+        e = max(self.depends[k], upto)
+        if e >= len(self.rolling):
+            return (self.depends[k], None, False)
+        return (self.depends[k], self.rolling[e] if e >= 0 else b"", e == len(self.rolling) - 1)
 
     def first_difference(self, other: Digests) -> int:
         """The first sample index at which the two sample lists differ."""
@@ -97,7 +100,10 @@ class Marks:
     loop state before each sample it reached (steps so far, assistant configuration,
     slider point, last candidate). ``failed_at``: the sample where it got stuck
     (None: it went through); ``why``: the reason; ``restarts``: how many times the
-    grasp's runs were started again afresh from a random first pose."""
+    grasp's runs were started again afresh from a random first pose. ``upto``: per
+    state chosen by a bridge (the slider moved back before a dead end), the last
+    sample that choice depends on (what made the run stuck there), beyond the
+    digests' own dependency."""
 
     digests: Digests
     steps: list = field(default_factory=list)
@@ -106,10 +112,12 @@ class Marks:
     failed_at: int | None = None
     why: str = ""
     restarts: int = 0
+    upto: dict[int, int] = field(default_factory=dict)
 
     def resume_point(self, new: Digests) -> int:
         """The latest sample before which the new run's state is this run's (0: none)."""
         k = min(len(self.states), len(new.depends)) - 1
-        while k > 0 and self.digests.key(k) != new.key(k):
+        while k > 0 and self.digests.key(k, self.upto.get(k, -1)) != new.key(
+                k, self.upto.get(k, -1)):
             k -= 1
         return max(k, 0)
