@@ -136,3 +136,25 @@ def test_mesh_tool_gets_antipodal_grasps_like_the_same_box(tmp_path):
     for g in grasps:  # the jaw axis is normal to the faces it squeezes
         y = g.T_tool_tcp[:3, 1]
         assert np.isclose(np.max(np.abs(y)), 1.0, atol=1e-6)
+
+
+def test_grasp_cache_key_follows_the_mesh_contents_and_the_jaw(tmp_path):
+    """The same mesh file name with other contents, or a gripper that opens less, are
+    other grasps: their keys differ (the cache must not hand back stale grasps)."""
+    keys = []
+    for k, half in enumerate(((0.09, 0.025, 0.02), (0.09, 0.03, 0.02))):
+        d = tmp_path / f"v{k}"
+        d.mkdir()
+        write_box_stl(d / "box.stl", half)
+        (d / "mesh.yaml").write_text(f"extends: {WORKCELL}\ntool:\n  shapes:\n"
+                                     "    - {name: body, shape: mesh, file: box.stl}\n")
+        w = build_world(load_scenario(d / "mesh.yaml"))
+        keys.append(grasp_key(w, "master.rarm", GraspOptions()))
+    assert keys[0] != keys[1]
+    robot = w.kin.arms["master.rarm"].robot
+    model = w.models[robot]
+    narrow = {**model.ee_params, "jaw_max": model.ee_params["jaw_max"] / 2}
+    w.models[robot] = replace(model, ee_params=narrow)
+    assert grasp_key(w, "master.rarm", GraspOptions()) != keys[1]
+    assert len(sample_grasps(w, "master.rarm")) != len(
+        sample_grasps(build_world(load_scenario(tmp_path / "v1" / "mesh.yaml")), "master.rarm"))

@@ -1,7 +1,9 @@
 """Grasps cached on disk per tool and hand, keyed by a content hash (JSON, never pickle).
 
-The key covers everything the grasps depend on: the tool's shapes, the hand's
-collision geometry (from the URDF) and the sampling options. The cache folder
+The key covers everything the grasps depend on: the tool's shapes as built (a
+mesh's vertices and triangles, not only its file name), the hand's collision
+geometry (from the URDF), the end effector and its numbers (the jaw's opening)
+and the sampling options. The cache folder
 is ``$TAMP_TETHER_CACHE`` or ``~/.cache/tamp-tether``; an unreadable or stale
 entry is recomputed, and entries are written to a temporary file and renamed.
 """
@@ -21,23 +23,43 @@ from tamp_tether.task.grasps import Grasp, GraspOptions, hand_solids, sample_gra
 from tamp_tether.world.world import World
 
 FORMAT = "tamp-tether-grasps/1"
+#: Part of every key: raise it when the sampler changes what it returns.
+SAMPLER_VERSION = 2
 
 
 def cache_dir() -> Path:
     return Path(os.environ.get("TAMP_TETHER_CACHE", Path.home() / ".cache" / "tamp-tether"))
 
 
+def _geometry(h, geom) -> None:
+    """Feed a coal geometry's content to the hash ``h``: its type, its dimensions and,
+    for a mesh, its vertices and triangles."""
+    h.update(type(geom).__name__.encode())
+    for attr in ("halfSide", "radius", "halfLength"):
+        if hasattr(geom, attr):
+            h.update(np.round(np.atleast_1d(getattr(geom, attr)), 9).tobytes())
+    n_v = getattr(geom, "num_vertices", 0)
+    if n_v:
+        h.update(np.round(np.asarray(geom.vertices(), float), 9).tobytes())
+        tris = [geom.tri_indices(i) for i in range(geom.num_tris)]
+        h.update(np.array([[t[0], t[1], t[2]] for t in tris], np.int64).tobytes())
+
+
 def grasp_key(world: World, arm: str, options: GraspOptions) -> str:
     h = hashlib.sha256()
-    h.update(FORMAT.encode())
+    h.update(f"{FORMAT}|{SAMPLER_VERSION}".encode())
     h.update(json.dumps([asdict(s) for s in world.scenario.tool.shapes], sort_keys=True,
                         default=str).encode())
+    for solid in world.tool.solids:
+        h.update(f"{solid.name}|{solid.graspable}".encode())
+        h.update(np.round(solid.T_parent_shape, 9).tobytes())
+        _geometry(h, solid.geometry)
+    a = world.kin.arms[arm]
+    model = world.models[a.robot]
+    h.update(json.dumps([a.end_effector, sorted(model.ee_params.items())]).encode())
     for geom, T in hand_solids(world, arm):
-        h.update(type(geom).__name__.encode())
         h.update(np.round(T, 9).tobytes())
-        for attr in ("halfSide", "radius", "halfLength"):
-            if hasattr(geom, attr):
-                h.update(np.round(np.atleast_1d(getattr(geom, attr)), 9).tobytes())
+        _geometry(h, geom)
     h.update(json.dumps(asdict(options), sort_keys=True).encode())
     return h.hexdigest()[:24]
 
