@@ -157,6 +157,8 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
         print(f"execution: {timed.duration:.1f} s with both robots, {timed.master_only:.1f} s "
               f"for the master alone (+{extra:.1f} s waiting for the assistant), "
               f"{timed.moves} rest-to-rest moves")
+        print("waits: " + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s"
+                                    for k, v in (timed.waits or {}).items()))
     print(f"cable: {sol.cable.summary()}")
     if sol.commands:
         moved = sum(c.command.length for c in sol.commands)

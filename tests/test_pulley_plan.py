@@ -102,3 +102,11 @@ def test_a_master_only_plan_with_a_clear_cable_still_leaves_the_pulley_unwound()
     sol = solve(load_scenario(SCENARIO), SolveOptions(method="csh"))
     assert not sol.cable.hits and sol.cable.uncommanded > 0
     assert sol.status == "cable_collision" and "motor commands" in sol.cable.summary()
+
+
+def test_the_motor_commands_are_counted_as_waits(pulley_plan):
+    """Every motor command stops both robots: the plan's waits give their time."""
+    plan = pulley_plan[2]
+    ev = [e for e in plan["gadget"]["events"] if e["kind"] in ("wind", "unwind")]
+    assert ev and plan["metrics"]["waits"]["motor"] == pytest.approx(
+        sum(e["duration"] for e in ev), abs=1e-4 * len(ev))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tamp_tether.timing.parametrize import time_move
-from tamp_tether.timing.schedule import time_plan
+from tamp_tether.timing.schedule import WAIT_CAUSES, time_plan
 
 LIMIT = 1.01  # the issue allows 1 %
 
@@ -73,6 +73,19 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
         assert np.allclose(tp.q[k, idx], seg.path[-1], atol=1e-5), (i, act.describe())
     # the assistant costs time: four-arm >= master alone
     assert tp.duration >= tp.master_only > 0
+    # and says where: the waits by cause add up to the difference, and each cause is
+    # the time of what it names (transitions: the slider steps the master waits for)
+    w = tp.waits
+    assert set(w) == set(WAIT_CAUSES)
+    assert sum(w.values()) == pytest.approx(tp.duration - tp.master_only, abs=1e-6)
+    assert all(v >= 0.0 for k, v in w.items() if k != "master_slowed_by_the_assistant")
+    assert w["motor"] == 0.0  # a balancer has no motor
+    transitions = any(st.transition for st in sol.assistant.steps)
+    assert (w["slider_transitions"] > 0) == transitions
+    grabs = [(b, e) for a, st in zip(sol.actions, tp.segment_times, strict=True)
+             if a.kind in ("cable_hold", "cable_release")
+             for seg, (b, e) in zip(a.segments, st, strict=True) if seg.kind != "free"]
+    assert w["cable_grabs"] == pytest.approx(sum(e - b for b, e in grabs), abs=1e-6)
 
 
 def _tied(sol, seg) -> bool:

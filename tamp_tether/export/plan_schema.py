@@ -175,6 +175,9 @@ _METRICS = {
     "properties": {
         "execution_duration": _TIME,
         "master_only_duration": _TIME,
+        "waits": {"type": ["object", "null"], "description": "the master's waits for the "
+                  "assistant by cause [s] (timing.schedule.WAIT_CAUSES)",
+                  "additionalProperties": {"type": "number"}},
         "min_cable_clearance": _CLEARANCE,
         "handovers": _COUNT,
         "regrasps": _COUNT,

@@ -197,6 +197,8 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
         "metrics": {
             "execution_duration": None if timed is None else _r(timed.duration),
             "master_only_duration": None if timed is None else _r(timed.master_only),
+            "waits": None if timed is None or timed.waits is None else {
+                k: _r(v) for k, v in timed.waits.items()},
             "handovers": sol.n_handovers,
             "holds": sol.n_holds,
             "min_cable_clearance": _finite(v.min_clearance),

@@ -53,6 +53,8 @@ class TimedPlan:
     moves: Number of rest-to-rest moves.
     command_times: (start, end) [s] of each gadget command (``Solution.commands``):
         the robots wait while it runs.
+    waits: Where the four-arm plan takes longer than the master alone, by cause [s]
+        (:data:`WAIT_CAUSES`); they add up to ``duration - master_only``.
     """
 
     joint_names: tuple[str, ...]
@@ -67,6 +69,17 @@ class TimedPlan:
     master_only: float
     moves: int
     command_times: tuple[tuple[float, float], ...] = ()
+    waits: dict[str, float] | None = None
+
+
+#: The causes of the master's waits, as ``TimedPlan.waits`` and the plan's metrics name
+#: them: the slider arm moving alone between two samples (a transition); the free
+#: hand's free moves to and from the cable and its closing on or opening from it,
+#: while the others stand still; the gadget's motor; and the master's own moves taking
+#: longer with the assistant (the slower arm, the slider's or a tied free hand's, sets
+#: the pace, and the master stops where a transition or a motor command is due).
+WAIT_CAUSES = ("slider_transitions", "free_hand_moves", "cable_grabs", "motor",
+               "master_slowed_by_the_assistant")
 
 
 class _Clock:
@@ -82,10 +95,13 @@ class _Clock:
         self.qds = [np.zeros((1, len(q0)))]
         self.qdds = [np.zeros((1, len(q0)))]
         self.moves = 0
+        #: time spent per cause (``master``, or one of :data:`WAIT_CAUSES`) [s]
+        self.spent: dict[str, float] = defaultdict(float)
 
-    def wait(self, duration: float) -> tuple[float, float]:
-        """Stand still for ``duration`` seconds; returns (start, end)."""
+    def wait(self, duration: float, cause: str) -> tuple[float, float]:
+        """Stand still for ``duration`` seconds (``cause``: why); returns (start, end)."""
         t0 = self.t_now
+        self.spent[cause] += max(duration, 0.0)
         if duration > 0:
             self.ts.append(np.array([t0 + duration]))
             self.qs.append(self.q[None, :].copy())
@@ -94,8 +110,9 @@ class _Clock:
             self.t_now += duration
         return t0, self.t_now
 
-    def move(self, configs: list[NDArray[np.float64]]) -> NDArray[np.float64]:
-        """Move through full configurations (the first is where we are); returns the
+    def move(self, configs: list[NDArray[np.float64]], cause: str) -> NDArray[np.float64]:
+        """Move through full configurations (the first is where we are; ``cause``:
+        ``master`` for the master's moves, else why the master waits); returns the
         time at which each of them is reached."""
         Q = np.array(configs)
         moving = np.flatnonzero(np.max(np.abs(Q - Q[0]), axis=0) > 1e-9)
@@ -116,6 +133,7 @@ class _Clock:
         self.qds.append(qd)
         self.qdds.append(qdd)
         self.t_now += m.duration
+        self.spent[cause] += m.duration
         self.q = q[-1].copy()
         self.q[moving] = Q[-1, moving]  # end exactly on the planned configuration
         self.moves += 1
@@ -175,7 +193,8 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                     c = clock.q.copy()
                     c[idx] = row
                     configs.append(c)
-                clock.move([clock.q.copy(), *configs])
+                clock.move([clock.q.copy(), *configs],
+                           "free_hand_moves" if seg.kind == "free" else "cable_grabs")
                 st.append((ts, clock.t_now))
         else:
             st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
@@ -191,10 +210,12 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
         if on and on[0] is not None:  # a grab whose move to the cable began earlier
             times[ai] = (seg_times[ai][0][0], times[ai][1])
     seg_times = [tuple(st) for st in seg_times]
+    spent = {c: clock.spent.get(c, 0.0) for c in WAIT_CAUSES}
+    spent["master_slowed_by_the_assistant"] = clock.spent.get("master", 0.0) - master_only
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
-                     clock.t_now, master_only, clock.moves, waits.times())
+                     clock.t_now, master_only, clock.moves, waits.times(), spent)
 
 
 def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
@@ -249,7 +270,7 @@ class _Waits:
         k = self.at.get(id(step))
         if k is None:
             return False
-        self.done[k] = clock.wait(self.commands[k].command.duration)
+        self.done[k] = clock.wait(self.commands[k].command.duration, "motor")
         return True
 
     def __contains__(self, step) -> bool:
@@ -292,10 +313,10 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
                     cs[slider_idx] = st.q_arm
                     slider.append(cs)
                     if st in waits:  # the gadget's motor runs at this step
-                        clock.move(slider)
+                        clock.move(slider, "slider_transitions")
                         waits.after(clock, st)
                         slider = [clock.q.copy()]
-                clock.move(slider)
+                clock.move(slider, "slider_transitions")
                 configs = [clock.q.copy()]
                 continue
             if slider_idx is not None and steps:
@@ -313,7 +334,7 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
 
 def _flush(clock: _Clock, configs, pending: list[int], sample_times) -> None:
     """Time the move through ``configs``; note when its samples are reached."""
-    reached = clock.move(configs)
+    reached = clock.move(configs, "master")
     for j, k in enumerate(pending):
         sample_times[k] = reached[j + 1]
     pending.clear()
