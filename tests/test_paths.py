@@ -78,3 +78,38 @@ def test_a_move_grazing_between_its_ends_collides_where_the_arm_is_near(arm_worl
     far = _Slab(idx[0], 10.0, 0.0006, 0.03)
     assert not paths.move_collides(SimpleNamespace(kin=world.kin, collision=far), q_to, arm,
                                    a, Scene(), 0.02)
+
+
+class _Crossing:
+    """A stand-in collision model over two joints of two arms: contact only while
+    both are near the middle of their moves (two arms passing each other)."""
+
+    def __init__(self, i: int, ci: float, j: int, cj: float, half: float) -> None:
+        self.i, self.ci, self.j, self.cj, self.half = i, ci, j, cj, half
+
+    def in_collision(self, q, scene):
+        return abs(q[self.i] - self.ci) < self.half and abs(q[self.j] - self.cj) < self.half
+
+    def near(self, q, scene, margin, arm):
+        return (abs(q[self.i] - self.ci) < 3 * self.half
+                and abs(q[self.j] - self.cj) < 3 * self.half)
+
+
+def test_two_arms_moving_together_are_checked_together(world):
+    """The master's arm moves between two samples while the slider arm moves too (or
+    stands still, a reused pose): the check moves both on one line, so arms that
+    meet only half-way are found, where moving one arm with the other at its end
+    finds nothing."""
+    master, slider = world.kin.arms["master.larm"], world.kin.arms["assistant.larm"]
+    q_from = world.home.copy()
+    q_to = q_from.copy()
+    q_to[master.q_index[0]] += 0.04
+    q_to[slider.q_index[0]] += 0.04
+    cross = _Crossing(master.q_index[0], q_from[master.q_index[0]] + 0.02,
+                      slider.q_index[0], q_from[slider.q_index[0]] + 0.02, 0.003)
+    fake = SimpleNamespace(kin=world.kin, collision=cross)
+    assert paths.moves_collide(fake, q_from, q_to, ("master.larm", "assistant.larm"),
+                               Scene(), 0.02)
+    # the slider arm's move alone, the master already at the next sample: clear
+    assert not paths.move_collides(fake, q_to, "assistant.larm",
+                                   q_from[slider.q_index], Scene(), 0.02)

@@ -20,7 +20,7 @@ from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_T
 from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp
 from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
-from tamp_tether.motion.paths import move_collides
+from tamp_tether.motion.paths import moves_collide
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
@@ -223,13 +223,16 @@ class CableChecks:
         return c
 
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
-        """The slider arm's straight joint move from the previous step (the master and
-        the cable as at this sample) hits something in between (checked every
-        ``sweep_step`` rad, finer beside a configuration where the arm is near a
-        contact: :func:`tamp_tether.motion.paths.move_collides`; the end itself is
+        """The move from the previous step ``q_from`` to ``q_to`` (the slider arm, and
+        the master's arm when it moved between the two samples, on one straight joint
+        line; the cable as at ``q_to``) hits something in between: checked every
+        ``sweep_step`` rad, finer beside a configuration where a moving arm is near a
+        contact (:func:`tamp_tether.motion.paths.moves_collide`; the end itself is
         checked by the caller)."""
-        return move_collides(self.w, q_to, arm.name, q_from[arm.q_index], scene,
-                             self.opt.sweep_step)
+        kin = self.w.kin
+        arms = [a.name for a in kin.arms.values() if a.name == arm.name or np.any(
+            np.abs(np.asarray(q_to)[a.q_index] - np.asarray(q_from)[a.q_index]) > 1e-12)]
+        return moves_collide(self.w, q_from, q_to, arms, scene, self.opt.sweep_step)
 
     def _exit_clearance(self, q, scene: Scene) -> float:
         """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):
@@ -267,11 +270,16 @@ class CableChecks:
         return None if other == self.gadget.holding_arm() else other
 
     def kept(self, s_prev, sample, g, q_prev, touching) -> Check:
-        """isReusable: the previous slider pose and arm configuration at this sample."""
+        """isReusable: the previous slider pose and arm configuration at this sample,
+        the master's move from ``q_prev`` (the previous sample) to it included."""
         if s_prev is None:
             return Check(False, "no previous pose")
-        return self.check(s_prev, sample, g, q_prev,
-                          q_arm=q_prev[self.w.kin.arms[g.arm].q_index], touching=touching)
+        arm = self.w.kin.arms[g.arm]
+        c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[arm.q_index], touching=touching)
+        if c.ok and self.sweep_collides(q_prev, c.q, arm,
+                                        self.scene(sample, g, c.cable, touching)):
+            return Check(False, "the master's move to it collides")
+        return c
 
     def no_jump(self, c: Check, steps: Sequence[AssistantSample]) -> Check:
         """``c`` unless its cable's length jumps from the last step's (winding)."""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,21 +59,34 @@ def move_collides(world: World, q_to: NDArray[np.float64], arm: str,
     every ``step`` [rad], and every :data:`FINE_STEP` beside a configuration (the
     ends too) where a body the arm moves is near a contact. The ends themselves are
     the caller's to check."""
-    idx = world.kin.arms[arm].q_index
-    a, b = np.asarray(qa_from, dtype=float), q_to[idx]
+    q_from = np.array(q_to, dtype=float, copy=True)
+    q_from[world.kin.arms[arm].q_index] = qa_from
+    return moves_collide(world, q_from, q_to, (arm,), scene, step)
+
+
+def moves_collide(world: World, q_from: NDArray[np.float64], q_to: NDArray[np.float64],
+                  arms: Sequence[str], scene: Scene, step: float) -> bool:
+    """:func:`move_collides` for the joints of several ``arms`` moving together on one
+    straight joint line from ``q_from`` to ``q_to`` (e.g. the master's arm between two
+    samples while the slider arm follows); near a contact of a body any of them
+    moves, checked every :data:`FINE_STEP`."""
+    idx = np.concatenate([world.kin.arms[a].q_index for a in arms])
+    a, b = np.asarray(q_from, dtype=float)[idx], np.asarray(q_to, dtype=float)[idx]
     n = max(1, int(np.ceil(np.max(np.abs(b - a)) / step)))
     pts = np.array([a + (b - a) * (k / n) for k in range(n + 1)])
     q = np.array(q_to, dtype=float, copy=True)
-    return _first_hit(world, arm, q, pts, scene, None, ends=False) is not None
+    return _first_hit(world, tuple(arms), q, pts, scene, None, ends=False) is not None
 
 
-def _first_hit(world: World, arm: str, q: NDArray[np.float64], pts: NDArray[np.float64],
-               scene: Scene, constraint, ends: bool) -> int | None:
-    """Index of the first of the arm's configurations ``pts`` (the other joints as in
-    ``q``, which is overwritten) that violates ``constraint``, collides (the ends only
-    when ``ends``) or has a graze in a step beside it (checked every FINE_STEP where a
-    body the arm moves is within NEAR_MARGIN of a contact); None when there is none."""
-    idx = world.kin.arms[arm].q_index
+def _first_hit(world: World, arms: str | tuple[str, ...], q: NDArray[np.float64],
+               pts: NDArray[np.float64], scene: Scene, constraint, ends: bool) -> int | None:
+    """Index of the first of the configurations ``pts`` of the joints of ``arms`` (the
+    other joints as in ``q``, which is overwritten) that violates ``constraint``,
+    collides (the ends only when ``ends``) or has a graze in a step beside it (checked
+    every FINE_STEP where a body an arm moves is within NEAR_MARGIN of a contact);
+    None when there is none."""
+    arms = (arms,) if isinstance(arms, str) else arms
+    idx = np.concatenate([world.kin.arms[a].q_index for a in arms])
     coll = world.collision
     last = len(pts) - 1
     refined: set[int] = set()  # steps (j, j + 1) checked finely
@@ -81,7 +94,7 @@ def _first_hit(world: World, arm: str, q: NDArray[np.float64], pts: NDArray[np.f
         q[idx] = qa
         if constraint is not None and not constraint(q):
             return k
-        if not coll.near(q, scene, NEAR_MARGIN, arm):
+        if not any(coll.near(q, scene, NEAR_MARGIN, a) for a in arms):
             continue
         if (ends or 0 < k < last) and coll.in_collision(q, scene):
             return k
