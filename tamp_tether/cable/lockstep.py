@@ -150,10 +150,8 @@ class _Tie:
                 n = math.ceil(float(np.max(np.abs(q - prev))) / CHECK_STEP)
                 qs = [prev + (q - prev) * (k / n) for k in range(1, n + 1)] if n else []
             for qk in qs:
-                if coll.in_collision(qk, scene) or self._near_cable(qk, scene):
+                if coll.in_collision(qk, scene) or self.checks.arm_near_cable(
+                        qk, scene, self.plan.free_arm, CABLE_MARGIN):
                     return False
             prev = q
         return True
-
-    def _near_cable(self, q: NDArray[np.float64], scene: Scene) -> bool:
-        return self.checks.arm_near_cable(q, scene, self.plan.free_arm, CABLE_MARGIN)

@@ -49,7 +49,7 @@ def first_collision(world: World, q_base: NDArray[np.float64], arm: str,
         constraint: Path constraint on the full configuration (True: allowed).
     """
     q = np.array(q_base, dtype=float, copy=True)
-    return _first_hit(world, arm, q, densify(path, max_step), scene, constraint, ends=True)
+    return _first_hit(world, (arm,), q, densify(path, max_step), scene, constraint, ends=True)
 
 
 def move_collides(world: World, q_to: NDArray[np.float64], arm: str,
@@ -78,14 +78,13 @@ def moves_collide(world: World, q_from: NDArray[np.float64], q_to: NDArray[np.fl
     return _first_hit(world, tuple(arms), q, pts, scene, None, ends=False) is not None
 
 
-def _first_hit(world: World, arms: str | tuple[str, ...], q: NDArray[np.float64],
+def _first_hit(world: World, arms: tuple[str, ...], q: NDArray[np.float64],
                pts: NDArray[np.float64], scene: Scene, constraint, ends: bool) -> int | None:
     """Index of the first of the configurations ``pts`` of the joints of ``arms`` (the
     other joints as in ``q``, which is overwritten) that violates ``constraint``,
     collides (the ends only when ``ends``) or has a graze in a step beside it (checked
     every FINE_STEP where a body an arm moves is within NEAR_MARGIN of a contact);
     None when there is none."""
-    arms = (arms,) if isinstance(arms, str) else arms
     idx = np.concatenate([world.kin.arms[a].q_index for a in arms])
     coll = world.collision
     last = len(pts) - 1
