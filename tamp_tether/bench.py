@@ -97,7 +97,7 @@ def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None
     try:
         from tamp_tether.job import run_job
         from tamp_tether.scenario import load_scenario
-        from tamp_tether.solve import SolveOptions
+        from tamp_tether.solver import SolveOptions
 
         sc = load_scenario(scenario)
         job = run_job(sc, plan_path, SolveOptions(method=method, seed=seed))

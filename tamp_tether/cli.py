@@ -102,7 +102,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from tamp_tether.deadline import time_cap
     from tamp_tether.job import run_job
     from tamp_tether.scenario import load_scenario
-    from tamp_tether.solve import SolveOptions
+    from tamp_tether.solver import SolveOptions
 
     _check_output_path("--out", args.out)  # bad output paths: before any planning
     _check_output_path("--out (none given: the current folder)", None if args.out else ".",
@@ -186,7 +186,7 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
     else:
         print(f"status: {job.status}; plan written to {out}")
     if args.html:
-        from tamp_tether.validate import load_plan
+        from tamp_tether.validator import load_plan
         from tamp_tether.viewer.replay import write_replay
 
         page = write_replay(scenario, load_plan(out), args.html)
@@ -223,7 +223,7 @@ def _write_profile(profiler, path: str, t_load: float, job) -> None:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from tamp_tether.export.plan_reader import require_plan
-    from tamp_tether.validate import load_plan, validate_plan
+    from tamp_tether.validator import load_plan, validate_plan
 
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
@@ -264,7 +264,7 @@ def _plan_scenario(plan: dict, scenario_arg: str | None, plan_file: str):
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from tamp_tether.export.plan_reader import require_plan
-    from tamp_tether.validate import load_plan
+    from tamp_tether.validator import load_plan
     from tamp_tether.viewer.replay import write_replay
 
     _check_output_path("--html", args.html)

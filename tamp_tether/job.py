@@ -30,9 +30,10 @@ from tamp_tether import deadline
 from tamp_tether.errors import PlanningFailed, PlanningTimeout
 from tamp_tether.export.planfile import no_plan_dict, plan_to_dict, write_json
 from tamp_tether.scenario.schema import Scenario
-from tamp_tether.solve import Solution, SolveOptions, solve
+from tamp_tether.solver import Solution, SolveOptions, solve
 from tamp_tether.timing.schedule import TimedPlan, time_plan
-from tamp_tether.validate import Report, validate_plan
+from tamp_tether.validator import Report, validate_plan
+from tamp_tether.world.world import World
 
 #: Violation lines an ``invalid`` plan file carries.
 VIOLATION_LINES = 20
@@ -46,7 +47,7 @@ STAGES = ("solve", "timing", "validate", "write")
 class JobResult:
     """Attributes:
     status: The plan file's status (see the module's docstring).
-    path: The plan file written.
+    path: The plan file written (None: none was asked for).
     reason: Why it is not a success ("" for one).
     planning_time: Sum of the planning phases [s] (0 when no plan was found).
     wall_time: The whole job [s].
@@ -54,10 +55,11 @@ class JobResult:
         before them).
     phases: Wall time [s] of each stage the job went through, in order (``STAGES``;
         a stage that failed counts until it failed, then ``write``).
+    data: The plan file's content.
     """
 
     status: str
-    path: Path
+    path: Path | None
     reason: str
     planning_time: float
     wall_time: float
@@ -65,6 +67,7 @@ class JobResult:
     timed: TimedPlan | None = None
     report: Report | None = None
     phases: dict[str, float] = field(default_factory=dict)
+    data: dict[str, Any] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -83,15 +86,17 @@ def run_info(timings: dict[str, float], wall_time: float) -> dict[str, Any]:
     }
 
 
-def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | None = None,
-            time_limit: float | None = None) -> JobResult:
+def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptions | None = None,
+            time_limit: float | None = None, world: World | None = None) -> JobResult:
     """Plan ``scenario`` and write its plan file (atomically, whatever the outcome).
 
     Args:
-        out_path: The plan file.
+        out_path: The plan file (None: nothing is written; ``JobResult.data`` holds
+            the content).
         options: Method, seed and planner options.
         time_limit: The wall-clock safety cap [s] of the whole job (None: the
             scenario's ``planner.time_limit``).
+        world: The scenario's world, built once and reused (None: built here).
 
     Raises:
         ScenarioError, GadgetError, ...: bad input (nothing is written).
@@ -112,25 +117,25 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
 
     try:
         with deadline.time_cap(limit):
-            sol = solve(scenario, opt)
+            sol = solve(scenario, opt, world)
             lap("solve")
             timed = time_plan(sol)
             lap("timing")
             # the re-check reads what a reader of the file will read
             text = json.dumps(plan_to_dict(sol, timed), separators=(",", ":"), allow_nan=False)
             data = json.loads(text)
-            report = validate_plan(scenario, data, str(out_path))
+            report = validate_plan(scenario, data, str(out_path or "plan"))
             lap("validate")
     except PlanningFailed as exc:
         status = "timeout" if isinstance(exc, PlanningTimeout) else "no_plan"
         lap(next(s for s in STAGES if s not in phases))  # the stage that failed
         wall = time.perf_counter() - t0
         timings = sol.timings if sol is not None else {"total": wall}
-        path = write_json({**no_plan_dict(scenario, method, seed, str(exc), status),
-                           "run": run_info(timings, wall)}, out_path)
-        lap("write")
+        data = {**no_plan_dict(scenario, method, seed, str(exc), status),
+                "run": run_info(timings, wall)}
+        path = _write(data, out_path, lap)
         return JobResult(status, path, str(exc), sum(timings.values()) if sol else 0.0,
-                         wall, sol, timed, phases=phases)
+                         wall, sol, timed, phases=phases, data=data)
     status, reason = sol.status, ""
     if status != "success":
         reason = sol.cable.summary()
@@ -141,7 +146,14 @@ def run_job(scenario: Scenario, out_path: str | Path, options: SolveOptions | No
         data["violations"] = lines
     data["status"] = status
     data["run"] = run_info(sol.timings, time.perf_counter() - t0)
+    path = _write(data, out_path, lap)
+    return JobResult(status, path, reason, sum(sol.timings.values()),
+                     time.perf_counter() - t0, sol, timed, report, phases, data)
+
+
+def _write(data: dict[str, Any], out_path: str | Path | None, lap) -> Path | None:
+    if out_path is None:
+        return None
     path = write_json(data, out_path)
     lap("write")
-    return JobResult(status, path, reason, sum(sol.timings.values()),
-                     time.perf_counter() - t0, sol, timed, report, phases)
+    return path

@@ -37,7 +37,7 @@ def _solve_apart(path: str, text: str | None = None, method: str | None = None):
     those again from the file, :func:`_rebuilt`)."""
     import dataclasses
 
-    from tamp_tether.solve import SolveOptions, solve
+    from tamp_tether.solver import SolveOptions, solve
 
     if text is not None:
         Path(path).write_text(text)

@@ -6,10 +6,10 @@ from conftest import WORKCELL
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.methods import CMS
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import SolveOptions, solve
+from tamp_tether.solver import SolveOptions, solve
 from tamp_tether.task.actions import Handover, Place, Regrasp, Release
 from tamp_tether.timing.schedule import time_plan
-from tamp_tether.validate import validate_plan
+from tamp_tether.validator import validate_plan
 
 pytestmark = pytest.mark.slow
 CMS_SLIDER_ARM, CMS_TOOL_ARM = CMS.slider_arms[0], CMS.tool_arms[0]

@@ -114,7 +114,7 @@ def wide_world(scenario):
 @pytest.fixture(scope="module")
 def master_plan():
     """The master's plan of task iii and its samples (tms+ams, the paper preset)."""
-    from tamp_tether.solve import AMS_SAMPLE_STEP, solve
+    from tamp_tether.solver import AMS_SAMPLE_STEP, solve
     from tamp_tether.task.trajectory import walk
 
     sol = solve(load_scenario(TASKS["iii"]))

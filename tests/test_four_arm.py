@@ -10,7 +10,7 @@ from conftest import PAPER_TASKS, TASKS
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import trim_segment
-from tamp_tether.solve import AMS_SAMPLE_STEP
+from tamp_tether.solver import AMS_SAMPLE_STEP
 from tamp_tether.task.actions import CableHold, Regrasp, Release, SymbolicState
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.collision import Attached, Scene
@@ -131,7 +131,7 @@ def test_the_paper_workcell_crosses_the_table_by_a_handover_in_the_air(paper_han
 def test_a_graph_run_out_by_replans_says_what_the_assistant_could_not_do(monkeypatch):
     """When the master's replans around the assistant's failures leave its graph no
     way to a goal, the failure names both: the graph's and the assistant's last."""
-    import tamp_tether.solve as solve_mod
+    import tamp_tether.solver as solve_mod
     from tamp_tether.cable.ams import AssistantFailed
     from tamp_tether.errors import PlanningFailed
     from tamp_tether.scenario.loader import load_scenario
@@ -163,7 +163,7 @@ def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_th
     """Each failure of the assistant makes its edge dearer (nothing is blocked), and a
     master plan the assistant already failed on is not handed to it again (with the
     trouble costing nothing, the master's plan stays the same: one assistant run)."""
-    import tamp_tether.solve as solve_mod
+    import tamp_tether.solver as solve_mod
     from tamp_tether.cable.ams import AssistantFailed
     from tamp_tether.errors import PlanningFailed
     from tamp_tether.scenario.loader import load_scenario

@@ -10,7 +10,7 @@ import pytest
 from conftest import SCENARIOS
 from tamp_tether import job as job_module
 from tamp_tether.cli import main
-from tamp_tether.validate import Report, Violation
+from tamp_tether.validator import Report, Violation
 
 # the quickest four-arm plan of the shipped scenarios (suction cup, pulley)
 QUICK = SCENARIOS / "pulley" / "suction_stack.yaml"
@@ -70,7 +70,7 @@ def test_solve_profile_prints_the_stages_and_writes_a_loadable_dump(quick_plan, 
     assert "profile: planning phases world" in text and "tottime" in text
     plan = json.loads(out.read_text())
     stats = pstats.Stats(str(prof))
-    assert any(f[0].endswith("solve.py") and f[2] == "solve" for f in stats.stats)
+    assert any(f[0].endswith("solver.py") and f[2] == "solve" for f in stats.stats)
     assert not list(tmp_path.glob(".solve.prof*"))  # written whole, no temporary left
     plan.pop("run")  # the clock differs, nothing else
     assert plan == {k: v for k, v in quick_plan.items() if k != "run"}
@@ -89,7 +89,7 @@ def test_a_failed_jobs_stages_name_the_stage_that_failed(monkeypatch, tmp_path):
     from tamp_tether.errors import PlanningFailed
     from tamp_tether.scenario import load_scenario
 
-    def fails(scenario, options=None):
+    def fails(scenario, options=None, world=None):
         raise PlanningFailed("no way (stand-in planner)")
 
     monkeypatch.setattr(job_module, "solve", fails)

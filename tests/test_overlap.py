@@ -9,7 +9,7 @@ from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.lockstep import _Tie
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import along_joint_path
-from tamp_tether.solve import AMS_SAMPLE_STEP
+from tamp_tether.solver import AMS_SAMPLE_STEP
 from tamp_tether.task.trajectory import walk
 
 

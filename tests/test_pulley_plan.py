@@ -11,9 +11,9 @@ from conftest import SCENARIOS
 from tamp_tether.cable.ends import WINDING_SLACK
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import SolveOptions, solve
+from tamp_tether.solver import SolveOptions, solve
 from tamp_tether.timing.schedule import time_plan
-from tamp_tether.validate import validate_plan
+from tamp_tether.validator import validate_plan
 
 pytestmark = pytest.mark.slow
 

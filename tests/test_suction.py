@@ -13,12 +13,12 @@ from tamp_tether.cable.ends import TRIM_TOOL, WINDING_SLACK
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import AMS_SAMPLE_STEP, SolveOptions, solve
+from tamp_tether.solver import AMS_SAMPLE_STEP, SolveOptions, solve
 from tamp_tether.task.actions import Handover
 from tamp_tether.task.ground import CABLE_CARRY
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import time_plan
-from tamp_tether.validate import validate_plan
+from tamp_tether.validator import validate_plan
 from tamp_tether.world.collision import Scene
 
 pytestmark = pytest.mark.slow
@@ -218,7 +218,7 @@ def test_a_stuck_handover_costs_the_grasp_pair_not_the_pose(handover):
     hands' grasps, not on where the block is: the replan avoids that pair only."""
     from collections import Counter
 
-    from tamp_tether.solve import _add_trouble
+    from tamp_tether.solver import _add_trouble
 
     _, sol, _ = handover
     graph = SimpleNamespace(world=sol.world, poses={"h": SimpleNamespace(kind="air")},

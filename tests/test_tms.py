@@ -10,7 +10,7 @@ import pytest
 from conftest import TASKS, WORKCELL
 from tamp_tether.geometry import pose_error
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solve import SolveOptions, solve
+from tamp_tether.solver import SolveOptions, solve
 from tamp_tether.task.actions import Handover, Pick, Place, Regrasp, Release
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world import Scene

@@ -9,7 +9,7 @@ from conftest import TASKS
 from tamp_tether.cli import main
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.timing.schedule import time_plan
-from tamp_tether.validate import validate_plan
+from tamp_tether.validator import validate_plan
 
 #: the tests of the shared plans read task iii's (see conftest.py)
 pytestmark = pytest.mark.tasks("iii")

@@ -19,7 +19,7 @@ import numpy as np
 from tamp_tether import __version__
 from tamp_tether.export.atomic import write_atomically
 from tamp_tether.gadgets.registry import scenario_gadget
-from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
+from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import TimedPlan
 

@@ -9,10 +9,12 @@ against the file that wrote them, and must stay inside the folders of
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
 import types
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -103,14 +105,17 @@ def merged_mapping(path: str | Path) -> dict[str, Any]:
 
 
 def _load_raw(path: Path, origins: dict[str, str], chain: list[Path], roots: list[Path],
-              key: str = "", referrer: str = "") -> dict[str, Any]:
+              key: str = "", referrer: str = "", content: dict[str, Any] | None = None
+              ) -> dict[str, Any]:
+    """``content``: the top file's mapping, given in code (``path`` then only names it
+    and its folder resolves relative paths)."""
     path = path.resolve()
     if path in chain:
         names = " -> ".join(p.name for p in [*chain, path])
         raise ScenarioError(str(chain[-1]), "extends", "no cycle of extends", names)
     if len(chain) >= MAX_EXTENDS_DEPTH:
         raise ScenarioError(str(path), "extends", f"at most {MAX_EXTENDS_DEPTH} levels")
-    raw = _read_yaml(path, key, referrer)
+    raw = _read_yaml(path, key, referrer) if content is None else content
     _resolve_paths(raw, path.parent, roots, str(path))
     merged: dict[str, Any] = {}
     ext = raw.get("extends")
@@ -216,19 +221,34 @@ def _huge_int_key(obj: Any, key: str = "") -> str | None:
     return None
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Load, merge (``extends``) and validate a scenario file.
+#: The name a scenario given as a mapping goes by in messages and plan files.
+MAPPING_NAME = "<mapping>"
+
+
+def load_scenario(path: str | Path | Mapping[str, Any], base_dir: str | Path | None = None
+                  ) -> Scenario:
+    """Load, merge (``extends``) and validate a scenario file, or a scenario written
+    in code as a mapping of the file's content.
 
     Args:
         path: The scenario file, or the relative name of a shipped one
-            (``balancer/task_i.yaml``; see :func:`~tamp_tether.scenario.paths.find_scenario`).
+            (``balancer/task_i.yaml``; see :func:`~tamp_tether.scenario.paths.find_scenario`),
+            or a mapping (as the YAML file would read: ``extends``, ``task``, ...).
+        base_dir: For a mapping: the folder its relative paths (``extends``, robot
+            models, meshes) are relative to (None: the current folder). Messages name
+            the scenario ``<base_dir>/<mapping>``.
 
     Raises:
         ScenarioError: naming the file, the key path and what was expected.
     """
-    path = find_scenario(path)
+    content = None
+    if isinstance(path, Mapping):
+        content = copy.deepcopy(dict(path))
+        path = Path(base_dir if base_dir is not None else Path.cwd()).resolve() / MAPPING_NAME
+    else:
+        path = find_scenario(path)
     origins: dict[str, str] = {}
-    raw = _load_raw(path, origins, [], allowed_roots(path))
+    raw = _load_raw(path, origins, [], allowed_roots(path), content=content)
     top = str(path)
     origin = _origin_fn(origins, top)
     raw.pop("extends", None)

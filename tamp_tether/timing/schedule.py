@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
-from tamp_tether.solve import AMS_SAMPLE_STEP, Solution
+from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.parametrize import TimedMove, time_move
 

@@ -108,8 +108,13 @@ class Solution:
         return sum(a.kind == "cable_hold" for a in self.actions)
 
 
-def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
+def solve(scenario: Scenario, options: SolveOptions | None = None,
+          world: World | None = None) -> Solution:
     """Plan a scenario.
+
+    ``world``: the scenario's world, built once by the caller and reused by many
+    solves (None: built here). Planning reads it and keeps nothing in it that a
+    later solve would see, so a reused world gives the same plan as a new one.
 
     Raises:
         ScenarioError, GadgetError: bad input.
@@ -119,15 +124,18 @@ def solve(scenario: Scenario, options: SolveOptions | None = None) -> Solution:
             holds too) passed before a plan was found.
     """
     with deadline.time_cap(scenario.planner.time_limit):
-        return _solve(scenario, options or SolveOptions())
+        return _solve(scenario, options or SolveOptions(), world)
 
 
-def _solve(scenario: Scenario, opt: SolveOptions) -> Solution:
+def _solve(scenario: Scenario, opt: SolveOptions, world: World | None) -> Solution:
     method = get_method(opt.method or scenario.planner.method, scenario.source)
     seed = scenario.planner.seed if opt.seed is None else opt.seed
     timings: dict[str, float] = {}
     t = time.perf_counter()
-    world = build_world(scenario)
+    if world is None:
+        world = build_world(scenario)
+    elif world.scenario is not scenario:
+        raise ValueError("solve: the world was built from another scenario")
     gadget: Gadget = scenario_gadget(scenario)
     timings["world"] = time.perf_counter() - t
     if method.slider_arms and world.cable_end.arm in method.slider_arms:
