@@ -288,6 +288,24 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from tamp_tether.export.plan_reader import require_plan
+    from tamp_tether.validator import load_plan
+
+    _check_output_path("--bag", args.bag)
+    try:
+        from tamp_tether.export.rosbag import write_bag
+    except ImportError as exc:  # rosbags is an extra
+        raise BadArgument("--bag", "the rosbags library (pip install 'tamp-tether[ros]')",
+                          f"not installed ({exc.name})") from None
+    plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
+    scenario = _plan_scenario(plan, args.scenario, args.plan)
+    out = write_bag(scenario, plan, args.bag)
+    print(f"ROS 2 bag (MCAP) written to {out}: open it in Foxglove, or "
+          f"ros2 bag play -s mcap {out}")
+    return EXIT_OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -473,6 +491,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--png", help="a keyframe strip to write (one picture per action)")
     s.add_argument("--scenario", help="the scenario (default: the file the plan names)")
     s.set_defaults(func=_cmd_view)
+    s = sub.add_parser("export", help="write a plan file as a ROS 2 bag (MCAP): joint "
+                       "trajectories, joint states, tf, markers, robot description")
+    s.add_argument("plan", help="the plan file (JSON)")
+    s.add_argument("--bag", required=True, help="the .mcap file to write")
+    s.add_argument("--scenario", help="the scenario (default: the file the plan names)")
+    s.set_defaults(func=_cmd_export)
     s = sub.add_parser("validate", help="re-check a plan file with the world model only")
     s.add_argument("scenario", help="the scenario the plan was made for")
     s.add_argument("plan", help="the plan file (JSON)")

@@ -32,14 +32,17 @@ def real(tmp_path_factory):
 
 
 def _answers(capsys, plan_file, tmp_path, scenario=TASKS["iii"], view_scenario=None):
-    """{command: (exit code, stdout, stderr)} of ``validate`` and ``view`` on a file."""
+    """{command: (exit code, stdout, stderr)} of ``validate``, ``view`` and ``export``
+    on a file."""
     html = tmp_path / "replay.html"
     view = ["view", str(plan_file), "--html", str(html)]
+    export = ["export", str(plan_file), "--bag", str(tmp_path / "plan.mcap")]
     if view_scenario is not None:
         view += ["--scenario", str(view_scenario)]
+        export += ["--scenario", str(view_scenario)]
     out = {}
     for command, argv in (("validate", ["validate", str(scenario), str(plan_file)]),
-                          ("view", view)):
+                          ("view", view), ("export", export)):
         capsys.readouterr()
         code = main(argv)
         o, e = capsys.readouterr()
@@ -48,7 +51,7 @@ def _answers(capsys, plan_file, tmp_path, scenario=TASKS["iii"], view_scenario=N
 
 
 def _refused(capsys, plan_file, tmp_path, code, message, **kw):
-    """Both commands refuse ``plan_file`` with exit ``code`` and one line on stderr:
+    """The three commands refuse ``plan_file`` with exit ``code`` and one line on stderr:
     ``tamp-tether <command>: <file>: ...message...``; nothing else is written."""
     for command, (got, out, err) in _answers(capsys, plan_file, tmp_path, **kw).items():
         lines = err.strip().splitlines()
@@ -59,6 +62,8 @@ def _refused(capsys, plan_file, tmp_path, code, message, **kw):
         assert got == code, (command, lines[0])
         assert out == ""
         assert not (tmp_path / "replay.html").exists()
+        assert not (tmp_path / "plan.mcap").exists()
+        assert not list(tmp_path.glob(".plan.mcap.*"))  # no temporary folder left
 
 
 def test_the_corpus_lists_every_file_and_has_twenty_or_more():

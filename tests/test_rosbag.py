@@ -1,0 +1,141 @@
+"""`tamp-tether export PLAN --bag out.mcap`: the plan as a ROS 2 bag, read back with
+rosbags' own reader and checked against the plan."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from tamp_tether.cli import main
+from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.export.rosbag import JOINT_STATE_RATE, TOPICS, cable_colour
+from tamp_tether.timing.schedule import time_plan
+
+TYPES = get_typestore(Stores.ROS2_HUMBLE)
+
+
+@pytest.fixture(scope="module")
+def bag(solutions, tmp_path_factory):
+    """Task iii's four-arm plan file and its bag: (plan, {topic: [(t_ns, msg)]}, path)."""
+    sol = solutions["iii"]
+    root = tmp_path_factory.mktemp("bag")
+    plan = json.loads(json.dumps(plan_to_dict(sol, time_plan(sol))))
+    plan["status"] = "success"
+    plan["run"] = {"wall_time": 0.0}
+    (root / "iii.plan.json").write_text(json.dumps(plan))
+    out = root / "iii.mcap"
+    assert main(["export", str(root / "iii.plan.json"), "--bag", str(out)]) == 0
+    msgs: dict[str, list] = {}
+    with Reader(out) as r:
+        kinds = {c.topic: c.msgtype for c in r.connections}
+        for c, t, raw in r.messages():
+            msgs.setdefault(c.topic, []).append((t, TYPES.deserialize_cdr(raw, c.msgtype)))
+    assert kinds == TOPICS
+    return plan, msgs, out
+
+
+pytestmark = pytest.mark.tasks("iii")
+
+
+def test_topics_counts_and_stamps_follow_the_plan(bag):
+    plan, msgs, _ = bag
+    duration = plan["metrics"]["execution_duration"]
+    n_states = int(np.floor(duration * JOINT_STATE_RATE + 1e-9)) + 1
+    assert {t: len(m) for t, m in msgs.items()} == {
+        "/robot_description": 1, "/tf_static": 1, "/master/joint_trajectory": 1,
+        "/assistant/joint_trajectory": 1, "/joint_states": n_states,
+        "/tf": len(plan["samples"]), "/tamp_tether/markers": len(plan["samples"])}
+    for topic, ms in msgs.items():
+        stamps = [t for t, _ in ms]
+        assert stamps == sorted(stamps), topic
+        assert stamps[0] >= 0 and stamps[-1] <= (duration + 1e-3) * 1e9, topic
+    states = msgs["/joint_states"]
+    assert [t for t, _ in states] == [round(k / JOINT_STATE_RATE * 1e9)
+                                      for k in range(n_states)]
+    for t, m in states:  # the header says the time the bag records it at
+        assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
+
+
+def test_trajectories_and_joint_states_are_the_plans(bag):
+    plan, msgs, _ = bag
+    for robot in ("master", "assistant"):
+        (_, traj), = msgs[f"/{robot}/joint_trajectory"]
+        tr = plan["trajectories"][robot]
+        assert list(traj.joint_names) == tr["joint_names"]
+        assert len(traj.points) == len(tr["points"])
+        for got, want in zip(traj.points[::97], tr["points"][::97], strict=True):
+            t = got.time_from_start.sec + got.time_from_start.nanosec * 1e-9
+            assert t == pytest.approx(want["time_from_start"], abs=1e-9)
+            assert np.allclose(got.positions, want["positions"])
+            assert np.allclose(got.velocities, want["velocities"])
+    tr = plan["trajectories"]["assistant"]
+    times = np.array([p["time_from_start"] for p in tr["points"]])
+    col = tr["joint_names"].index("LARM_JOINT1")
+    q = np.array([p["positions"][col] for p in tr["points"]])
+    for t, m in msgs["/joint_states"][::25]:
+        names = list(m.name)
+        assert len(names) == len(set(names)) == sum(len(r["joint_names"])
+                                                    for r in plan["trajectories"].values())
+        assert m.position[names.index("assistant/LARM_JOINT1")] == pytest.approx(
+            np.interp(t * 1e-9, times, q), abs=1e-9)
+
+
+def test_robot_description_places_the_links_where_the_world_model_does(bag, world):
+    plan, msgs, _ = bag
+    (_, desc), = msgs["/robot_description"]
+    model = pin.buildModelFromXML(desc.data)
+    data = model.createData()
+    q_plan = np.asarray(plan["q_start"], float)
+    rng = np.random.default_rng(3)
+    q_plan = q_plan + rng.uniform(-0.3, 0.3, q_plan.shape)
+    q = pin.neutral(model)
+    for i, name in enumerate(plan["joint_names"]):
+        q[model.joints[model.getJointId(name)].idx_q] = q_plan[i]
+    pin.framesForwardKinematics(model, data, q)
+    for arm in ("master.rarm", "assistant.larm"):
+        joint = world.kin.arms[arm].joints[-1]  # "<robot>/<joint>"
+        child = next(f for f in model.frames if f.parentJoint == model.getJointId(joint)
+                     and f.type == pin.FrameType.BODY)
+        T_bag = data.oMf[model.getFrameId(child.name)].homogeneous
+        T_world = world.kin.frame_pose(q_plan, joint)
+        assert np.allclose(T_bag, T_world, atol=1e-6), arm
+    (_, static), = msgs["/tf_static"]
+    assert {tf.child_frame_id for tf in static.transforms} == {
+        f"{role}/{m.root_link}" for role, m in world.models.items()}
+
+
+def test_tool_frame_markers_and_cable_colour_follow_the_samples(bag):
+    plan, msgs, _ = bag
+    clearance = {s["master_sample"]: s["clearance"] for s in plan["assistant"]["samples"]
+                 if not s["transition"]}
+    for k in range(0, len(plan["samples"]), 53):
+        s = plan["samples"][k]
+        _, tf = msgs["/tf"][k]
+        (tr,) = tf.transforms
+        assert (tr.header.frame_id, tr.child_frame_id) == ("world", "tool")
+        p = tr.transform.translation
+        assert np.allclose([p.x, p.y, p.z], np.asarray(s["T_world_tool"])[:3, 3])
+        q = tr.transform.rotation
+        R = pin.Quaternion(q.w, q.x, q.y, q.z).toRotationMatrix()
+        assert np.allclose(R, np.asarray(s["T_world_tool"])[:3, :3], atol=1e-6)  # 6 decimals
+        _, arr = msgs["/tamp_tether/markers"][k]
+        cable = next(m for m in arr.markers if m.ns == "cable")
+        assert np.allclose([[v.x, v.y, v.z] for v in cable.points], s["cable"])
+        c = cable.color
+        assert (c.r, c.g, c.b) == pytest.approx(cable_colour(clearance.get(s["index"])))
+        assert {m.ns for m in arr.markers} >= {"tool", "cable", "slider"}
+
+
+def test_a_bag_needs_a_writable_place_and_leaves_nothing_behind(bag, tmp_path, capsys):
+    plan_file = Path(bag[2]).with_suffix(".plan.json")
+    capsys.readouterr()
+    assert main(["export", str(plan_file), "--bag", str(tmp_path / "no" / "x.mcap")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--bag" in err[0] and "Traceback" not in err[0]
+    assert list(tmp_path.iterdir()) == []
