@@ -90,9 +90,9 @@ def task_id(scenario: str) -> str:
     return stem[5:] if stem.startswith("task_") else stem
 
 
-def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None:
-    """Runs in the child process: the job `tamp-tether solve` runs (plan, time,
-    validate, write); sends a dict back."""
+def _record(scenario: str, method: str, seed: int, plan_path: str) -> dict:
+    """The job `tamp-tether solve` runs (plan, time, validate, write the plan file at
+    ``plan_path``), as the fields of its :class:`Run`; a crash is a result too."""
     out: dict = {}
     try:
         from tamp_tether.job import run_job
@@ -112,29 +112,98 @@ def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None
             if job.status == "invalid" and all("cable" in f"{v.what} {v.detail}"
                                                for v in report.violations):
                 out["status"] = "cable_collision"  # a claimed success, rejected for the cable
-        conn.send(out)
     except BaseException as exc:  # a crash of the run is a result, not the bench's end
-        conn.send({"status": "crash", "reason": f"{type(exc).__name__}: {exc}",
-                   "traceback": traceback.format_exc(), **out})
+        out = {"status": "crash", "reason": f"{type(exc).__name__}: {exc}",
+               "traceback": traceback.format_exc(), **out}
+    return out
+
+
+def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None:
+    """Runs in the child process: :func:`_record`, sent back through ``conn``."""
+    try:
+        conn.send(_record(scenario, method, seed, plan_path))
     finally:
         conn.close()
 
 
+def plan_name(r: Run) -> str:
+    """The run's plan file name in ``OUT/plans`` (and its record's in ``OUT/runs``)."""
+    return f"{r.task}_{r.method}_{r.seed}"
+
+
+def _save_record(out: Path, r: Run) -> None:
+    """``OUT/runs/<name>.json``: the finished run (what ``--resume`` reads back)."""
+    _write_text(out / "runs" / f"{plan_name(r)}.json", json.dumps(asdict(r), indent=1))
+
+
+def _load_record(out: Path, r: Run) -> bool:
+    """Fill ``r`` from its record in ``OUT/runs`` if one was written (and its plan file
+    is there); True if so."""
+    f = out / "runs" / f"{plan_name(r)}.json"
+    if not f.is_file():
+        return False
+    try:
+        rec = json.loads(f.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    if (rec.get("scenario"), rec.get("method"), rec.get("seed")) != (r.scenario, r.method,
+                                                                      r.seed):
+        return False
+    plan = rec.get("plan_file")
+    if rec.get("status") not in ("timeout", "crash") and not (plan and Path(plan).is_file()):
+        return False
+    for k, v in rec.items():
+        if hasattr(r, k):
+            setattr(r, k, v)
+    return True
+
+
 def run_all(scenarios: list[str], methods: list[str], runs: int, jobs: int, out: Path,
-            timeout: float, progress=None) -> list[Run]:
-    """Every (scenario, method, seed), ``jobs`` processes at a time."""
+            timeout: float, progress=None, scheduler: str | None = None,
+            resume: bool = False) -> list[Run]:
+    """Every (scenario, method, seed): ``jobs`` processes at a time on this machine, or
+    on the Dask cluster at ``scheduler`` (``tcp://HOST:PORT``; :mod:`tamp_tether.cluster`).
+    Each finished run's record is written to ``OUT/runs``; ``resume``: the runs whose
+    record (and plan file) is already there are taken from it, not run again."""
     (out / "plans").mkdir(parents=True, exist_ok=True)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
     todo = [Run(task_id(s), str(Path(s).resolve()), m, seed)
             for s in scenarios for m in methods for seed in range(runs)]
+    done = [0]
+
+    def finished(r: Run) -> None:
+        _save_record(out, r)
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], len(todo), r)
+
+    pending = []
+    for i, r in enumerate(todo):
+        if resume and _load_record(out, r):
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], len(todo), r)
+        else:
+            pending.append(i)
+    if scheduler is not None:
+        from tamp_tether.cluster import run_on_cluster
+
+        run_on_cluster([todo[i] for i in pending], out, timeout, scheduler, finished)
+    else:
+        _run_here(todo, pending, jobs, out, timeout, finished)
+    return todo
+
+
+def _run_here(todo: list[Run], pending: list[int], jobs: int, out: Path, timeout: float,
+              finished) -> None:
+    """The runs ``pending`` (indices into ``todo``), ``jobs`` processes at a time."""
     ctx = mp.get_context("spawn")
-    pending = list(range(len(todo)))
     running: dict[int, tuple] = {}
-    done = 0
     while pending or running:
         while pending and len(running) < jobs:
             i = pending.pop(0)
             r = todo[i]
-            plan = out / "plans" / f"{r.task}_{r.method}_{r.seed}.plan.json"
+            plan = out / "plans" / f"{plan_name(r)}.plan.json"
             rx, tx = ctx.Pipe(duplex=False)
             p = ctx.Process(target=_worker, args=(r.scenario, r.method, r.seed, str(plan), tx),
                             daemon=True)
@@ -165,10 +234,7 @@ def run_all(scenarios: list[str], methods: list[str], runs: int, jobs: int, out:
                 if hasattr(r, k):
                     setattr(r, k, v)
             del running[i]
-            done += 1
-            if progress is not None:
-                progress(done, len(todo), r)
-    return todo
+            finished(r)
 
 
 def table(results: list[Run], methods: list[str], goals: dict[str, str]) -> dict:

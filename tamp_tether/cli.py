@@ -345,7 +345,8 @@ def _run_bench(args: argparse.Namespace, scenarios: list[str]):
     goals = {bench.task_id(s): bench.goals_of(s) for s in scenarios}  # bad input: no run
     methods = _bench_methods(args)
     results = bench.run_all(scenarios, methods, args.runs, args.jobs, Path(args.out),
-                            args.timeout, bench.progress_printer())
+                            args.timeout, bench.progress_printer(), args.scheduler,
+                            args.resume)
     return results, bench.table(results, methods, goals), methods
 
 
@@ -480,6 +481,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--suite", default=None, metavar="FILE",
                    help="with --random: a suite file (base workcell, obstacles, tool "
                    "variants, anchors)")
+    b.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on this Dask cluster instead of this machine (--jobs is then "
+                   "the cluster's; docs/cluster.md)")
+    b.add_argument("--resume", action="store_true",
+                   help="take the runs whose record (OUT/runs) and plan file exist from "
+                   "there instead of running them again")
     b.set_defaults(func=_cmd_bench)
 
     gd = sub.add_parser("gadgets", help="list the installed gadget plugins")
