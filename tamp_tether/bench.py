@@ -182,7 +182,7 @@ def run_all(scenarios: list[str], methods: list[str], runs: int, jobs: int, out:
         if resume and _load_record(out, r):
             done[0] += 1
             if progress is not None:
-                progress(done[0], len(todo), r)
+                progress(done[0], len(todo), r, resumed=True)
         else:
             pending.append(i)
     if scheduler is not None:
@@ -355,19 +355,44 @@ def meta_info(timeout: float, runs: int) -> dict:
             "timeout": timeout, "runs": runs}
 
 
-def progress_printer(stream=sys.stderr):
-    """A progress bar on a terminal; one line per finished run otherwise."""
+def progress_printer(stream=sys.stderr, clock=time.monotonic):
+    """A progress bar on a terminal, one line per finished run otherwise; both with
+    the expected time left (the mean wall time of the runs finished so far, times
+    the runs left, shared among the parallel jobs as they went)."""
     tty = stream.isatty()
+    t0 = clock()
+    taken = [0]  # runs taken from their records (--resume): no time spent on them
 
-    def show(done: int, total: int, r: Run) -> None:
+    def left(done: int, total: int) -> str:
+        ran = done - taken[0]
+        if ran <= 0 or done >= total:
+            return ""
+        rest = (clock() - t0) / ran * (total - done)
+        return f", about {_duration(rest)} left"
+
+    def show(done: int, total: int, r: Run, resumed: bool = False) -> None:
         what = f"{r.task} {r.method} seed {r.seed}: {r.symbol} {r.status}"
+        if resumed:
+            taken[0] += 1
+            what += " (from its record)"
+        eta = left(done, total)
         if tty:
             n = 30 * done // total
-            stream.write(f"\r[{'#' * n}{'.' * (30 - n)}] {done}/{total} {what[:60]:60}")
+            stream.write(f"\r[{'#' * n}{'.' * (30 - n)}] {done}/{total}{eta} "
+                         f"{what[:50]:50}")
             if done == total:
                 stream.write("\n")
         else:
-            stream.write(f"bench {done}/{total}: {what} ({r.wall_time:.1f} s)\n")
+            stream.write(f"bench {done}/{total}: {what} ({r.wall_time:.1f} s{eta})\n")
         stream.flush()
 
     return show
+
+
+def _duration(s: float) -> str:
+    """``42 s``, ``7 min``, ``2 h 05 min``."""
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    return f"{int(s // 3600)} h {int(s % 3600 // 60):02d} min"

@@ -124,7 +124,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             t_load = time.perf_counter() - t0
             out_path = args.out or f"{scenario.name}.plan.json"
             job = run_job(scenario, out_path,
-                          SolveOptions(method=args.method, seed=args.seed), args.timeout)
+                          SolveOptions(method=args.method, seed=args.seed), args.timeout,
+                          stage=_stage_printer(sys.stderr))
     finally:
         if profiler is not None:
             profiler.disable()
@@ -132,6 +133,32 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     if profiler is not None:
         _write_profile(profiler, args.profile, t_load, job)
     return code
+
+
+#: What ``solve`` shows on a terminal while each stage of the job runs.
+STAGE_TEXT = {"solve": "planning",
+              "timing": "timing the motion", "validate": "re-checking the plan",
+              "write": "writing the plan file"}
+STAGE_WIDTH = 80
+
+
+def _stage_printer(stream):
+    """``solve``'s stages on one terminal line (cleared when the job ends); None (quiet)
+    when ``stream`` is not a terminal."""
+    if not stream.isatty():
+        return None
+    t0 = time.perf_counter()
+
+    def show(stage: str) -> None:
+        if stage == "write":  # the last stage, short: clear the line for the report
+            stream.write("\r" + " " * STAGE_WIDTH + "\r")
+        else:
+            took = time.perf_counter() - t0
+            line = f"tamp-tether solve: {STAGE_TEXT[stage]}… (after {took:.0f} s)"
+            stream.write("\r" + line[:STAGE_WIDTH].ljust(STAGE_WIDTH))
+        stream.flush()
+
+    return show
 
 
 def _report_job(args: argparse.Namespace, scenario, job) -> int:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -87,7 +88,8 @@ def run_info(timings: dict[str, float], wall_time: float) -> dict[str, Any]:
 
 
 def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptions | None = None,
-            time_limit: float | None = None, world: World | None = None) -> JobResult:
+            time_limit: float | None = None, world: World | None = None,
+            stage: Callable[[str], None] | None = None) -> JobResult:
     """Plan ``scenario`` and write its plan file (atomically, whatever the outcome).
 
     Args:
@@ -97,6 +99,7 @@ def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptio
         time_limit: The wall-clock safety cap [s] of the whole job (None: the
             scenario's ``planner.time_limit``).
         world: The scenario's world, built once and reused (None: built here).
+        stage: Told the name of each stage (``STAGES``) as it starts (a progress display).
 
     Raises:
         ScenarioError, GadgetError, ...: bad input (nothing is written).
@@ -114,6 +117,12 @@ def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptio
         nonlocal last
         now = time.perf_counter()
         phases[name], last = now - last, now
+        following = STAGES.index(name) + 1
+        if stage is not None and following < len(STAGES):
+            stage(STAGES[following])
+
+    if stage is not None:
+        stage(STAGES[0])
 
     try:
         with deadline.time_cap(limit):

@@ -95,3 +95,55 @@ def test_a_failed_jobs_stages_name_the_stage_that_failed(monkeypatch, tmp_path):
     monkeypatch.setattr(job_module, "solve", fails)
     job = job_module.run_job(load_scenario(QUICK), tmp_path / "p.json")
     assert job.status == "no_plan" and list(job.phases) == ["solve", "write"]
+
+
+def test_solve_shows_its_stages_on_a_terminal_only():
+    import io
+
+    from tamp_tether.cli import STAGE_TEXT, _stage_printer
+    from tamp_tether.job import STAGES
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    assert _stage_printer(io.StringIO()) is None  # not a terminal: quiet
+    out = Tty()
+    show = _stage_printer(out)
+    assert show is not None
+    for s in STAGES:
+        show(s)
+    text = out.getvalue()
+    assert all(STAGE_TEXT[s] in text for s in STAGES[:-1])
+    assert text.endswith("\r")  # the line is cleared for the report
+
+
+def test_a_job_tells_each_stage_as_it_starts(tmp_path):
+    from tamp_tether.job import STAGES
+    from tamp_tether.scenario import load_scenario
+
+    seen = []
+    job = job_module.run_job(load_scenario(QUICK), tmp_path / "p.json", stage=seen.append)
+    assert job.path is not None and seen == list(STAGES)
+
+
+def test_bench_progress_shows_the_time_left():
+    import io
+
+    from tamp_tether.bench import Run, progress_printer
+
+    now = [0.0]
+    out = io.StringIO()
+    show = progress_printer(out, clock=lambda: now[0])
+    r = Run("i", "x.yaml", "tms", 0, status="success", wall_time=10.0)
+    show(1, 4, r, resumed=True)  # taken from its record: no time
+    now[0] = 20.0
+    show(2, 4, r)  # one run in 20 s, two left: 40 s
+    now[0] = 30.0
+    show(3, 4, r)
+    show(4, 4, r)
+    lines = out.getvalue().splitlines()
+    assert "(from its record)" in lines[0] and "left" not in lines[0]
+    assert lines[1].endswith("(10.0 s, about 40 s left)")
+    assert lines[2].endswith("(10.0 s, about 15 s left)")
+    assert "left" not in lines[3]
