@@ -283,7 +283,7 @@ def _route_around(graph, task: TaskPlan, exc: AssistantFailed | HoldFailed,
     """Send the master's next search round the action where the assistant failed:
     a second failed grab of the cable at the same resting node (reached another way,
     it failed again there) blocks that node; any other failure makes its edge dearer."""
-    if isinstance(exc, HoldFailed) and exc.grab:
+    if exc.grab:
         node = _resting_node(task, exc.action)
         grab_failures[node] += 1
         if grab_failures[node] > 1:

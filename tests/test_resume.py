@@ -121,6 +121,55 @@ def test_stuck_after_the_changed_action_keeps_the_resumed_state(world, scenario)
     assert all(m.restarts == 0 for m in ams.memo.values())
 
 
+def test_a_dead_end_before_the_change_is_not_entered_again(world, scenario):
+    """Every grasp is stuck at sample 8 (action 1); the master's next plan differs from
+    sample 20 on (action 4), past what that dead end depends on (sample 8 + the
+    bridges' 8 samples): the same failure, nothing evaluated again. A plan that
+    differs from sample 12 on (within it) runs the grasps again."""
+    ams = _planner(world, scenario, _StuckFrom)
+    ams.checks.k = 8
+    with pytest.raises(AssistantFailed) as first:
+        ams.plan(_lifting(world, scenario, 30), world.home)
+    assert first.value.sample == 8
+    assert all(m.failed_at == 8 and m.fail_upto == 16 for m in ams.memo.values())
+    before = ams.evaluated
+    with pytest.raises(AssistantFailed) as again:
+        ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
+    assert ams.evaluated == before
+    assert (again.value.sample, str(again.value)) == (8, str(first.value))
+    with pytest.raises(AssistantFailed):
+        ams.plan(_lifting(world, scenario, 30, turn_from=12), world.home)
+    assert ams.evaluated > before
+
+
+def test_no_hold_from_the_slider_before_a_window_stops_alg1_there(world, scenario):
+    """The cable is held from sample 12 to 17 (actions 2-3), and the hold test refuses
+    every slider pose: Alg. 1 stops at sample 11 with each grasp, the failure names the
+    window's first action as a failed grab, and no sample after it is evaluated."""
+    ams = _planner(world, scenario)
+    rising = _lifting(world, scenario, 30, per_action=6)
+    # the tool stands still (where it was at sample 11) while the cable is held
+    samples = [rising[k] if k < 12 else
+               replace(rising[k], T_world_tool=rising[11 if k < 18 else k - 6].T_world_tool)
+               for k in range(30)]
+    held = [12 <= k < 18 for k in range(30)]
+    asked = []
+
+    def refuse(k, g, q, cable):
+        asked.append(k)
+        return False
+
+    with pytest.raises(AssistantFailed) as err:
+        ams.plan(samples, world.home, held, hold_ok=refuse)
+    assert (err.value.sample, err.value.action, err.value.grab) == (11, 2, True)
+    assert "no slider pose from which the free hand can hold the cable" in str(err.value)
+    assert set(asked) == {11}
+    assert ams.evaluated == 12 * len(ams.memo)
+    # the same plan with a hold test that accepts: through every sample
+    ok = _planner(world, scenario).plan(samples, world.home, held, hold_ok=lambda *a: True)
+    assert {s.sample for s in ok.steps} == set(range(30))
+
+
 def test_another_start_configuration_leaves_no_state_to_resume(world, scenario):
     a = _lifting(world, scenario, 10)
     q = world.home.copy()

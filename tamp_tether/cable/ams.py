@@ -52,9 +52,13 @@ class AssistantFailed(PlanningFailed):
     """No slider motion keeps the cable clear. Attributes: sample and action (indices
     into the master's plan) where the best slider grasp got stuck; why."""
 
-    def __init__(self, message: str, sample: int, action: int, why: str) -> None:
+    def __init__(self, message: str, sample: int, action: int, why: str,
+                 grab: bool = False) -> None:
         super().__init__(message)
         self.sample, self.action, self.why = sample, action, why
+        #: stuck where the free hand cannot grab the cable before the hold window that
+        #: starts at ``action`` (as :class:`tamp_tether.cable.hold.HoldFailed`'s ``grab``)
+        self.grab = grab
 
 
 #: Largest turn of the slider hand about the vertical between two steps of a slider
@@ -69,6 +73,11 @@ BRIDGE_BACK = (1, 2, 4, 8, 16, 32, 64)
 BRIDGE_AHEAD = 8
 #: Work budget of the bridges of one run of Alg. 1: candidates tried with IK.
 BRIDGE_BUDGET = 600
+
+#: Why Alg. 1 stops at the last sample before a tension hold window when no slider pose
+#: there passes the hold test (hold_ok): the free hand could not grab the cable, so the
+#: run would only find out in the tension hold stage, after the rest of the samples.
+NO_HOLD = "no slider pose from which the free hand can hold the cable: "
 
 #: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
 HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
@@ -159,10 +168,13 @@ class AMSPlanner:
                 worst = (*why_fail, g)
         at, why, g = worst
         action = samples[at].action if 0 <= at < len(samples) else -1
+        grab = why.startswith(NO_HOLD) and at + 1 < len(samples)
+        if grab:  # the window's first action, where the master lets go
+            action = samples[at + 1].action
         raise AssistantFailed(
             f"assistant: no slider grasp keeps the cable clear; the best ({g.arm if g else '?'}"
             f", grasp {g.index if g else '?'}) failed at sample {at} (action {action}): {why}",
-            at, action, why)
+            at, action, why, grab)
 
     def grasp_order(self, samples: Sequence[Sample]) -> list[SliderGrasp]:
         """The slider grasps, the arm whose shoulder is nearer the tool on average
@@ -188,8 +200,9 @@ class AMSPlanner:
         master's replan alone cannot get the slider out of a dead end it entered
         earlier). Returns (steps, None) or (None, (sample, why))."""
         memo = self.memo.get(g.index)
-        if memo is not None and memo.failed_at is not None and memo.digests == dig:
-            return None, (memo.failed_at, memo.why)  # the same inputs: the same dead end
+        if memo is not None and memo.failed_at is not None and self._same_dead_end(
+                memo, dig, samples):
+            return None, (memo.failed_at, memo.why)
         k0 = memo.resume_point(dig) if memo is not None else 0
         restarts = memo.restarts if memo is not None else 0
         marks = Marks(dig, restarts=restarts)
@@ -273,6 +286,8 @@ class AMSPlanner:
                         break
                     tally[c.why] += 1
                 if found is None and fallback is not None and not here.kept.ok:
+                    if entering:  # every candidate that passes is one the hold test refused
+                        return self._stuck(marks, k, NO_HOLD + self._summary(tally))
                     c, i, s_cur, trans = fallback
                     steps.extend(trans)
                     found, chosen = c, i
@@ -296,6 +311,10 @@ class AMSPlanner:
                               "no candidate and the previous pose is not reusable: ")
                     return self._stuck(marks, k, reason + (self._summary(tally) + "; reuse: "
                                                            if tally else "") + why)
+                if entering and not frozen[k] and not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
+                    tally["no tension hold from there"] += 1
+                    return self._stuck(marks, k, NO_HOLD + self._summary(tally) + "; reuse: "
+                                       "no tension hold from there")
                 found, s_cur = c, s_prev
             q_prev = found.q
             steps.append(self._step(here, found, s_cur, chosen))
@@ -425,8 +444,32 @@ class AMSPlanner:
         return out
 
     def _stuck(self, marks: Marks, k: int, why: str):
+        """Record the dead end at sample k and the last sample it depends on: the
+        samples Alg. 1 looked at there (look-ahead, the hold window after k) and
+        those its bridges followed (through k + :data:`BRIDGE_AHEAD`)."""
+        dep = marks.digests.depends
+        n = len(dep)
         marks.failed_at, marks.why = k, why
+        marks.fail_upto = max(dep[k], dep[min(k + 1, n - 1)], min(k + BRIDGE_AHEAD, n - 1))
         return None, (k, why)
+
+    @staticmethod
+    def _same_dead_end(memo: Marks, dig: Digests, samples: Sequence[Sample]) -> bool:
+        """The grasp's last run got stuck at a sample whose inputs this run shares: the
+        samples through ``memo.fail_upto`` are unchanged, so the run would enter the
+        dead end in the same state and see the same candidates there, and its bridges
+        the same samples (a run resumed there would have a new bridge budget: the
+        bridges of a run that had spent its own before the dead end are not tried
+        again either). Not when the dead end lies in the first changed action (that
+        case is run again afresh: :meth:`_attempt`)."""
+        if memo.digests == dig:
+            return True
+        changed = memo.digests.first_difference(dig)
+        if memo.fail_upto >= changed:
+            return False
+        assert memo.failed_at is not None
+        return changed >= len(samples) or (samples[memo.failed_at].action
+                                           != samples[changed].action)
 
     def _holds_ahead(self, s_pt, samples, k, g, q, touching) -> bool:
         """The slider kept at s_pt (assistant at q) still passes ``lookahead`` samples on."""

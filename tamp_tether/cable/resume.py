@@ -99,7 +99,8 @@ class Marks:
     """One run of Alg. 1 with one slider grasp: its inputs' digests, its steps and its
     loop state before each sample it reached (steps so far, assistant configuration,
     slider point, last candidate). ``failed_at``: the sample where it got stuck
-    (None: it went through); ``why``: the reason; ``restarts``: how many times the
+    (None: it went through); ``why``: the reason; ``fail_upto``: the last sample
+    that dead end depends on; ``restarts``: how many times the
     grasp's runs were started again afresh from a random first pose. ``upto``: per
     state chosen by a bridge (the slider moved back before a dead end), the last
     sample that choice depends on (what made the run stuck there), beyond the
@@ -111,6 +112,8 @@ class Marks:
         field(default_factory=list)
     failed_at: int | None = None
     why: str = ""
+    #: the last sample the dead end at ``failed_at`` depends on
+    fail_upto: int = -1
     restarts: int = 0
     upto: dict[int, int] = field(default_factory=dict)
 
