@@ -288,6 +288,8 @@ def _route_around(graph, task: TaskPlan, exc: AssistantFailed | HoldFailed,
         grab_failures[node] += 1
         if grab_failures[node] > 1:
             graph.blocked_nodes.add(node)
+            graph.block_reasons[node] = "the assistant's free hand failed twice to grab the " \
+                "cable there"
             return
     _add_trouble(graph, task.edges[exc.action])
 

@@ -229,3 +229,21 @@ def test_a_search_is_run_again_only_when_a_block_or_trouble_it_read_changed(monk
     fresh.trouble.update(graph.trouble)
     fresh.blocked_nodes |= graph.blocked_nodes
     assert fresh.search(start, goal, via) == second  # the memo changes nothing
+
+
+def test_a_start_whose_every_node_is_blocked_says_why_each_was_blocked():
+    from tamp_tether.task.regrasp import NoPath
+
+    sc, graph, via = _graph(TASKS["iii"])
+    start, goal = sc.task.start, sc.task.goals[0]
+    nodes = [(start, gi, arm) for gi in range(len(graph.grasps)) for arm in graph.arms
+             if graph.reach((start, gi, arm)) is not None]
+    assert nodes
+    for node in nodes:
+        graph.blocked_nodes.add(node)
+        graph.block_reasons[node] = "pick failed: a stand-in reason"
+    with pytest.raises(NoPath) as e:
+        graph.search(start, goal, via)
+    msg = str(e.value)
+    assert f"no master hand can grasp the tool at {start} and pick it up" in msg
+    assert f"blocked (pick failed: a stand-in reason): {len(nodes)}" in msg

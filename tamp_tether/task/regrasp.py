@@ -154,6 +154,8 @@ class RegraspGraph:
         self.stats = SearchStats()
         self.blocked: set[tuple[Node, Node]] = set()
         self.blocked_nodes: set[Node] = set()
+        #: why a node was blocked (for messages only; the search reads blocked_nodes)
+        self.block_reasons: dict[Node, str] = {}
         self.trouble: Counter = Counter()  # (prev node or None, node) -> failures there
         self.trouble_at: Counter = Counter()  # pose name -> failures entering it
         # search results, with what each search read of the blocks and troubles above
@@ -352,6 +354,13 @@ class RegraspGraph:
             cost += POSE_TROUBLE_COST * self._read("trouble_at", node[0])
         return cost
 
+    def _start_failure(self, node: Node) -> str:
+        """Why the search cannot start at ``node``: the node test's reason, or why a
+        later stage blocked it."""
+        if self.reach(node) is None:
+            return self.failure(node)
+        return f"blocked ({self.block_reasons.get(node, 'by a later stage')})"
+
     # --- what a search reads of the later stages' blocks and troubles --------------
     def _read(self, what: str, key) -> object:
         """``what`` (blocked, blocked_nodes: membership; trouble, trouble_at: count) at
@@ -415,9 +424,9 @@ class RegraspGraph:
         if held is not None:
             start_ok = [(held[1], held[2])]
         if not start_ok:
-            why = Counter(self.failure((start, gi, arm)) for gi in range(len(self.grasps))
+            why = Counter(self._start_failure((start, gi, arm)) for gi in range(len(self.grasps))
                           for arm in self.arms)
-            raise NoPath(f"no master hand can grasp the tool at {start}: "
+            raise NoPath(f"no master hand can grasp the tool at {start} and pick it up: "
                          + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
 
         to_goal = {name: self._transfer_estimate(name, goal) for name in self.poses}

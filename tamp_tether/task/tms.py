@@ -123,6 +123,7 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
                 log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
                 if prev is None:
                     graph.blocked_nodes.add(node)
+                    graph.block_reasons[node] = f"{exc.what} failed: {exc.why}"
                 else:
                     graph.blocked.add((prev, node))
                 repairs += 1
