@@ -316,10 +316,19 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from tamp_tether.export.plan_reader import require_plan
     from tamp_tether.validator import load_plan
 
-    _check_output_path("--bag", args.bag)
+    bag = Path(args.bag)
+    if bag.suffix == ".mcap":
+        _check_output_path("--bag", args.bag)
+    else:  # a rosbag2 folder: a new one, or an earlier bag's (replaced)
+        if bag.exists() and not (bag / "metadata.yaml").is_file():
+            raise BadArgument("--bag", "a .mcap file, or a folder that is new or holds an "
+                              "earlier bag (metadata.yaml)", args.bag)
+        _check_output_path("--bag", args.bag, folder=True)
     try:
         from tamp_tether.export.rosbag import write_bag
     except ImportError as exc:  # rosbags is an extra
@@ -328,8 +337,8 @@ def _cmd_export(args: argparse.Namespace) -> int:
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
     out = write_bag(scenario, plan, args.bag)
-    print(f"ROS 2 bag (MCAP) written to {out}: open it in Foxglove, or "
-          f"ros2 bag play -s mcap {out}")
+    play = f"ros2 bag play -s mcap {out}" if out.suffix == ".mcap" else f"ros2 bag play {out}"
+    print(f"ROS 2 bag (MCAP) written to {out}: open it in Foxglove, or {play}")
     return EXIT_OK
 
 
@@ -528,7 +537,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("export", help="write a plan file as a ROS 2 bag (MCAP): joint "
                        "trajectories, joint states, tf, markers, robot description")
     s.add_argument("plan", help="the plan file (JSON)")
-    s.add_argument("--bag", required=True, help="the .mcap file to write")
+    s.add_argument("--bag", required=True, help="the .mcap file to write (another name: a "
+                   "rosbag2 folder with metadata.yaml)")
     s.add_argument("--scenario", help="the scenario (default: the file the plan names)")
     s.set_defaults(func=_cmd_export)
     s = sub.add_parser("validate", help="re-check a plan file with the world model only")

@@ -139,3 +139,20 @@ def test_a_bag_needs_a_writable_place_and_leaves_nothing_behind(bag, tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--bag" in err[0] and "Traceback" not in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_gets_a_rosbag2_folder_with_the_same_messages(bag, tmp_path):
+    _plan, msgs, path = bag
+    plan_file = Path(path).with_suffix(".plan.json")
+    folder = tmp_path / "iii_bag"
+    for _ in range(2):  # a second export replaces the first
+        assert main(["export", str(plan_file), "--bag", str(folder)]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["bag.mcap", "metadata.yaml"]
+    with Reader(folder) as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+    assert counts == {t: len(m) for t, m in msgs.items()}
+    assert [p.name for p in tmp_path.iterdir()] == ["iii_bag"]  # no temporary folder
+    other = tmp_path / "notes"
+    other.mkdir()
+    assert main(["export", str(plan_file), "--bag", str(other)]) == 2  # not a bag: kept
+    assert other.is_dir() and not list(other.iterdir())

@@ -18,8 +18,10 @@ prefixed with its role, ``master/LARM_JOINT0``, as in the plan file):
   sample): the tool's shapes, the slider, and the cable polyline coloured by the
   assistant's cable clearance there (:data:`CLEARANCE_COLOURS`).
 
-The bag is one ``.mcap`` file, written to a temporary folder next to it and
-renamed into place.
+A path ending in ``.mcap`` gets the bag as that one MCAP file (what Foxglove opens;
+``ros2 bag play -s mcap FILE``); any other path gets a rosbag2 folder
+(``metadata.yaml`` and the MCAP file; ``ros2 bag play FOLDER`` on every ROS 2
+release). Either is written in a temporary folder next to it and renamed into place.
 """
 
 from __future__ import annotations
@@ -238,7 +240,8 @@ def _tool_markers(m: _Messages, scenario: Scenario, t: float, T_tool: np.ndarray
 def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
               world: World | None = None) -> Path:
     """Write the plan (a plan file's checked content with trajectories) as a ROS 2 bag
-    in one MCAP file at ``path``; returns the path.
+    at ``path`` (one MCAP file, or a rosbag2 folder when ``path`` does not end in
+    ``.mcap``); returns the path.
 
     Raises:
         ScenarioError: the plan has no timed trajectories.
@@ -261,9 +264,14 @@ def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
                 w.write(conns[topic], _ns(t), m.ser(msg, topic))
 
             _write_all(put, m, scenario, world, plan)
-        mcaps = sorted(bag.glob("*.mcap"))
-        assert len(mcaps) == 1, mcaps
-        mcaps[0].replace(out)
+        if out.suffix == ".mcap":
+            mcaps = sorted(bag.glob("*.mcap"))
+            assert len(mcaps) == 1, mcaps
+            mcaps[0].replace(out)
+        else:  # a rosbag2 folder: metadata.yaml and the MCAP file
+            if out.exists():
+                shutil.rmtree(out) if out.is_dir() else out.unlink()
+            bag.replace(out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
