@@ -74,8 +74,11 @@ def test_resume_runs_only_what_has_no_record(local, tmp_path, capsys):
                                                        for r in runs)
 
 
-def test_no_scheduler_at_the_address_is_one_line_exit_2(tmp_path, capsys):
+def test_no_scheduler_at_the_address_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     pytest.importorskip("distributed")
+    from tamp_tether import cluster
+
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 1.0)
     with socket.socket() as s:  # a port nothing listens on
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
