@@ -119,11 +119,12 @@ def solve(scenario: Scenario, options: SolveOptions | None = None,
     Raises:
         ScenarioError, GadgetError: bad input.
         PlanningFailed: no plan (says which goal, which action and why).
-        PlanningTimeout: the scenario's ``planner.time_limit`` (a wall-clock safety
-            cap; a cap set by the caller, :func:`tamp_tether.deadline.time_cap`,
-            holds too) passed before a plan was found.
+        PlanningTimeout: the wall-clock safety cap passed before a plan was found: the
+            caller's (:func:`tamp_tether.deadline.time_cap`, e.g. ``solve --timeout``)
+            when one is set, else the scenario's ``planner.time_limit``.
     """
-    with deadline.time_cap(scenario.planner.time_limit):
+    own = scenario.planner.time_limit if deadline.remaining() is None else None
+    with deadline.time_cap(own):
         return _solve(scenario, options or SolveOptions(), world)
 
 

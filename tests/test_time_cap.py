@@ -8,10 +8,11 @@ import time
 
 import pytest
 
-from conftest import TASKS
+from conftest import TASKS, WORKCELL
 from tamp_tether import deadline
 from tamp_tether.cli import main
 from tamp_tether.errors import PlanningFailed, PlanningTimeout
+from tamp_tether.scenario import load_scenario
 
 
 def test_the_sooner_of_two_caps_holds_and_ends_with_its_block():
@@ -48,3 +49,23 @@ def test_solve_refuses_a_timeout_that_is_not_a_positive_number(bad, tmp_path, ca
     out = tmp_path / "x.json"
     assert main(["solve", str(TASKS["iii"]), "--timeout", bad, "--out", str(out)]) == 2
     assert "--timeout" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_callers_cap_replaces_the_scenarios_time_limit(monkeypatch):
+    """``solve --timeout 2400`` on a scenario with ``time_limit: 600`` may run 2400 s:
+    solve() sets the scenario's cap only when its caller set none."""
+    from tamp_tether import solver
+
+    seen = []
+
+    def spy(scenario, options, world):
+        seen.append(deadline.remaining())
+        return "planned"
+
+    monkeypatch.setattr(solver, "_solve", spy)
+    sc = load_scenario(WORKCELL)
+    assert sc.planner.time_limit == 600
+    with deadline.time_cap(2400.0):
+        assert solver.solve(sc) == "planned"
+    assert solver.solve(sc) == "planned"  # no caller's cap: the scenario's
+    assert 2390 < seen[0] <= 2400 and 590 < seen[1] <= 600
