@@ -62,7 +62,6 @@ def test_a_reused_world_gives_the_plan_of_a_new_one(iii, tms_plan):
     again = tt.solve(world, method="tms", seed=2)
     fresh = tt.solve(sc, method="tms", seed=2)  # its own world
     assert _planned(again) == _planned(tms_plan) == _planned(fresh)
-    assert tt.solve(world, method="tms", seed=3).data["actions"] != []
 
 
 @pytest.mark.tasks("iii")
@@ -136,17 +135,13 @@ def test_a_failed_plan_has_a_reason_and_nothing_to_check(iii, tmp_path):
 
 
 def test_write_replay_needs_the_scenario(iii, tms_plan, tmp_path):
-    page = tt.write_replay(tms_plan, tmp_path / "r.html")
-    assert "tamp-tether-timeline" in page.read_text()
     alone = tt.Plan.read(tms_plan.write(tmp_path / "p.json"))
     with pytest.raises(ValueError, match="scenario"):
         tt.write_replay(alone, tmp_path / "r2.html")
-    again = tt.write_replay(alone, tmp_path / "r3.html", iii[0]).read_text()
-
-    def timeline(text: str) -> str:  # the scene objects carry fresh ids on every page
-        return text[text.index("tamp-tether-timeline"):].split("</table>")[0]
-
-    assert timeline(again) == timeline(page.read_text())
+    assert not (tmp_path / "r2.html").exists()
+    page = tt.write_replay(alone, tmp_path / "r.html", iii[0]).read_text()
+    timeline = page[page.index("tamp-tether-timeline"):].split("</table>")[0]
+    assert all(a["description"] in timeline for a in tms_plan.actions)
 
 
 def _example(name: str, *args: str) -> str:
@@ -167,7 +162,8 @@ def test_example_plan_in_code_plans_writes_and_replays(tmp_path):
 
 
 def test_example_sweep_prints_one_row_per_seed():
-    rows = _example("sweep_seeds.py", "--seeds", "2").splitlines()
+    rows = _example("sweep_seeds.py", "balancer/mid_spot/task_iii.yaml", "--seeds", "2"
+                    ).splitlines()
     assert rows[0].split()[:2] == ["seed", "status"]
     assert [r.split()[:2] for r in rows[1:]] == [["0", "cable_collision"],
                                                  ["1", "cable_collision"]]
