@@ -247,3 +247,37 @@ def test_a_start_whose_every_node_is_blocked_says_why_each_was_blocked():
     msg = str(e.value)
     assert f"no master hand can grasp the tool at {start} and pick it up" in msg
     assert f"blocked (pick failed: a stand-in reason): {len(nodes)}" in msg
+
+
+def test_a_leg_grounded_twice_gives_actions_of_their_own_and_every_sample_a_time(
+        tmp_path, monkeypatch):
+    """goal2 -> goal1 three times: from the second on the memo's grounded motions come back;
+    the plan still has distinct action and segment objects, and the timing gives every
+    sample its own time (with shared objects, the first leg's samples kept time 0)."""
+    import numpy as np
+
+    from tamp_tether.solver import SolveOptions, solve
+    from tamp_tether.task.ground import Grounder
+    from tamp_tether.timing.schedule import time_plan
+
+    f = tmp_path / "twice.yaml"
+    f.write_text(f"extends: {TASKS['iii']}\nname: twice\n"
+                 "task: {goals: [goal2, goal1, goal2, goal1, goal2, goal1]}\n")
+    grounded = []
+    real = Grounder.ground
+
+    def counted(self, *args, **kwargs):
+        grounded.append(1)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Grounder, "ground", counted)
+    sol = solve(load_scenario(f), SolveOptions(method="tms"))
+    assert len(grounded) < 6  # a leg came from the memo
+    assert len({id(a) for a in sol.actions}) == len(sol.actions)
+    segs = [s for a in sol.actions for s in a.segments]
+    assert len({id(s) for s in segs}) == len(segs)
+    timed = time_plan(sol)
+    t = np.asarray(timed.sample_times)
+    assert np.all(np.diff(t) >= 0) and np.all(t[1:] > 0)
+    for (a0, a1), (b0, _) in itertools.pairwise(timed.action_times):
+        assert a0 <= a1 <= b0 + 1e-9

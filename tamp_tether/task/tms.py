@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -132,7 +132,7 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
             finally:
                 t_ground += time.perf_counter() - t0
             starts.append(len(actions))
-            actions.extend(new)
+            actions.extend(_own(new))
             edges.extend(new_edges)
             q = q_end
             held = steps[-1].node if opt.hold_at_goals else None
@@ -146,6 +146,14 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
                     sc.tool_pose(sc.task.start), tuple(graph.grasps),
                     {"tms_search": t_search, "tms_motion": t_ground},
                     graph.stats.evaluated, repairs)
+
+
+def _own(actions) -> list[Action]:
+    """The actions as objects of their own, their segments too (the paths stay shared,
+    read-only): the later stages tell actions and segments apart by identity (the
+    timing, the plan file's events, the tied free-hand moves), and a task that goes
+    the same leg twice from the same configuration gets the memo's objects twice."""
+    return [replace(a, segments=tuple(replace(s) for s in a.segments)) for a in actions]
 
 
 def _ground(grounder: Grounder, steps: list, q: NDArray[np.float64], opt: TMSOptions):
