@@ -156,3 +156,20 @@ def test_a_folder_gets_a_rosbag2_folder_with_the_same_messages(bag, tmp_path):
     other.mkdir()
     assert main(["export", str(plan_file), "--bag", str(other)]) == 2  # not a bag: kept
     assert other.is_dir() and not list(other.iterdir())
+
+
+def test_the_robot_description_keeps_top_level_materials_once(scenario):
+    import xml.etree.ElementTree as ET
+
+    from tamp_tether.export.rosbag import combined_urdf
+    from tamp_tether.world import build_world
+
+    world = build_world(scenario)  # its own: the URDF trees get a material here
+    for model in world.models.values():
+        mat = ET.Element("material", {"name": "grey"})
+        ET.SubElement(mat, "color", {"rgba": "0.5 0.5 0.5 1"})
+        model.urdf.insert(0, mat)
+    text = combined_urdf(scenario, world)
+    assert text.count('<material name="grey"') == 1
+    model = pin.buildModelFromXML(text)
+    assert model.nq == len(world.kin.joint_names)

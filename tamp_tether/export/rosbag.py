@@ -66,12 +66,19 @@ def _ns(t: float) -> int:
 
 def combined_urdf(scenario: Scenario, world: World) -> str:
     """Both robots in one URDF: every link and joint name prefixed ``<role>/``, each
-    robot's root link fixed to a ``world`` link at its base pose."""
+    robot's root link fixed to a ``world`` link at its base pose; the top-level
+    materials kept once by name (other top-level elements, e.g. transmissions, are
+    left out)."""
     robot = ET.Element("robot", {"name": scenario.name})
     ET.SubElement(robot, "link", {"name": "world"})
+    materials: set[str] = set()  # named once, at the top level (the links refer to them)
     for role, model in world.models.items():
         src = copy.deepcopy(model.urdf)
         names = {el.get("name") for el in src if el.tag in ("link", "joint")}
+        for el in src:
+            if el.tag == "material" and el.get("name") not in materials:
+                materials.add(el.get("name") or "")
+                robot.append(el)
 
         def pre(name: str | None, role: str = role, names: set = names) -> str | None:
             return f"{role}/{name}" if name in names else name
