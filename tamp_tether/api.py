@@ -152,9 +152,13 @@ class Plan:
         """The plan in the file ``path``, checked against the plan file's schema.
 
         Raises:
-            PlanFileError: not a readable, well-formed plan file (names the first bad key).
+            PlanFileError: not a readable, well-formed plan file (names the first bad key),
+                or one made for another scenario than ``scenario``.
         """
-        return cls(read_plan(path), scenario)
+        data = read_plan(path)
+        if scenario is not None:
+            _belongs(data, scenario)
+        return cls(data, scenario)
 
 
 def solve(world: World | Scenario, method: str | None = None, seed: int | None = None,
@@ -196,15 +200,37 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any]) -> Report:
     the plan file's schema first).
 
     Raises:
-        PlanFileError: a plan that breaks the plan file's schema.
+        PlanFileError: a plan that breaks the plan file's schema, or one made for
+            another scenario (or another content of this one).
         NoPlanInFile: a plan without a motion (``no_plan``, ``timeout``).
     """
     scenario = world.scenario if isinstance(world, World) else world
     if isinstance(plan, Plan):
         data = plan.data
     else:
-        data = parse_plan(json.dumps(dict(plan), allow_nan=False))
+        try:  # NaN passes here: the reader's own check names its key
+            text = json.dumps(dict(plan))
+        except (TypeError, ValueError) as exc:
+            raise PlanFileError("plan", "(top level)", "a plan file's content (JSON values)",
+                                str(exc)) from None
+        data = parse_plan(text)
+    _belongs(data, scenario)
     return validate_plan(scenario, require_plan(data), "plan")
+
+
+def _belongs(data: dict[str, Any], scenario: Scenario) -> None:
+    """Refuse a plan made for another scenario, or another content of this one (as
+    the CLI does).
+
+    Raises:
+        PlanFileError: naming ``scenario.content_hash``.
+    """
+    recorded = (data.get("scenario") or {}).get("content_hash")
+    if recorded != scenario.content_hash:
+        raise PlanFileError("plan", "scenario.content_hash",
+                            f"{scenario.content_hash[:16]}… (the content of {scenario.source})",
+                            f"{str(recorded)[:16]}… (a plan for "
+                            f"{(data.get('scenario') or {}).get('name')!r})")
 
 
 def write_replay(plan: Plan, path: str | Path, scenario: Scenario | None = None,
@@ -215,6 +241,7 @@ def write_replay(plan: Plan, path: str | Path, scenario: Scenario | None = None,
 
     Raises:
         ValueError: no scenario is known for the plan.
+        PlanFileError: a plan made for another scenario.
         NoPlanInFile: a plan without a motion (``no_plan``, ``timeout``).
     """
     from tamp_tether.viewer.replay import write_replay as _write_replay
@@ -222,4 +249,5 @@ def write_replay(plan: Plan, path: str | Path, scenario: Scenario | None = None,
     sc = scenario or plan.scenario
     if sc is None:
         raise ValueError("write_replay: the plan was read without its scenario; pass one")
+    _belongs(plan.data, sc)
     return _write_replay(sc, require_plan(plan.data), path, fps)

@@ -137,8 +137,9 @@ def _save_record(out: Path, r: Run) -> None:
 
 
 def _load_record(out: Path, r: Run) -> bool:
-    """Fill ``r`` from its record in ``OUT/runs`` if one was written (and its plan file
-    is there); True if so."""
+    """Fill ``r`` from its record in ``OUT/runs`` if one was written and its plan file
+    is there; True if so. A run that crashed or timed out is run again (a lost
+    worker, a busier machine, another ``--timeout``)."""
     f = out / "runs" / f"{plan_name(r)}.json"
     if not f.is_file():
         return False
@@ -149,8 +150,10 @@ def _load_record(out: Path, r: Run) -> bool:
     if (rec.get("scenario"), rec.get("method"), rec.get("seed")) != (r.scenario, r.method,
                                                                       r.seed):
         return False
+    if rec.get("status") in ("timeout", "crash"):  # the machine's trouble, maybe: again
+        return False
     plan = rec.get("plan_file")
-    if rec.get("status") not in ("timeout", "crash") and not (plan and Path(plan).is_file()):
+    if not (plan and Path(plan).is_file()):
         return False
     for k, v in rec.items():
         if hasattr(r, k):

@@ -87,9 +87,10 @@ def run_on_cluster(todo: list[Run], out: Path, timeout: float, scheduler: str,
         raise ClusterError(f"--scheduler: expected a Dask scheduler at {scheduler}, got no "
                            f"answer ({type(exc).__name__}: {exc})") from None
     try:
+        # no fixed key: a key is shared by every bench on the scheduler (and two tasks
+        # of one name, balancer/task_i and mid_spot/task_i, would be one task)
         futures = {client.submit(run_isolated, r.scenario, r.method, r.seed, timeout,
-                                 key=f"tamp-tether-{plan_name(r)}", pure=False): r
-                   for r in todo}
+                                 pure=False): r for r in todo}
         for fut in as_completed(futures):
             r = futures[fut]
             try:

@@ -88,6 +88,15 @@ def test_plan_write_then_read_is_the_same_plan(iii, tms_plan, tmp_path):
     assert not list(tmp_path.glob("*.tmp*"))
 
 
+def test_a_plan_read_for_another_scenario_is_refused(tms_plan, tmp_path):
+    path = tms_plan.write(tmp_path / "p.json")
+    with pytest.raises(PlanFileError, match=r"scenario\.content_hash"):
+        tt.Plan.read(path, tt.load_scenario(TASKS["ii"]))
+    with pytest.raises(PlanFileError, match=r"scenario\.content_hash"):
+        tt.write_replay(tt.Plan.read(path), tmp_path / "r.html", tt.load_scenario(TASKS["ii"]))
+    assert not (tmp_path / "r.html").exists()
+
+
 def test_reading_a_broken_plan_file_names_the_key(tms_plan, tmp_path):
     data = json.loads(tms_plan.to_json())
     data["seed"] = "zero"
@@ -121,6 +130,11 @@ def test_validate_takes_a_plan_or_its_content(iii, tms_plan):
     bad = {**json.loads(tms_plan.to_json()), "q_start": "home"}
     with pytest.raises(PlanFileError):
         tt.validate(world, bad)
+    with pytest.raises(PlanFileError, match="q_start"):
+        tt.validate(world, {**json.loads(tms_plan.to_json()), "q_start": [float("nan")] * 30})
+    other = tt.load_scenario(TASKS["ii"])  # the same workcell, other goals
+    with pytest.raises(PlanFileError, match=r"scenario\.content_hash"):
+        tt.validate(other, tms_plan)
 
 
 def test_a_failed_plan_has_a_reason_and_nothing_to_check(iii, tmp_path):

@@ -87,3 +87,15 @@ def test_no_scheduler_at_the_address_is_one_line_exit_2(tmp_path, capsys, monkey
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--scheduler: expected a Dask scheduler at" in err[0]
     assert "Traceback" not in err[0]
+
+
+def test_resume_runs_a_crashed_or_timed_out_run_again(tmp_path):
+    from tamp_tether.bench import Run, _load_record, _save_record
+
+    plan = tmp_path / "plans" / "iii_tms_0.plan.json"
+    plan.parent.mkdir()
+    plan.write_text("{}")
+    for status, taken in (("crash", False), ("timeout", False), ("cable_collision", True)):
+        r = Run("iii", TASK, "tms", 0, status=status, plan_file=str(plan))
+        _save_record(tmp_path, r)
+        assert _load_record(tmp_path, Run("iii", TASK, "tms", 0)) is taken, status

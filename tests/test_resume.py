@@ -123,15 +123,16 @@ def test_stuck_after_the_changed_action_keeps_the_resumed_state(world, scenario)
 
 def test_a_dead_end_before_the_change_is_not_entered_again(world, scenario):
     """Every grasp is stuck at sample 8 (action 1); the master's next plan differs from
-    sample 20 on (action 4), past what that dead end depends on (sample 8 + the
-    bridges' 8 samples): the same failure, nothing evaluated again. A plan that
+    sample 20 on (action 4), past what that dead end depends on (sample 8, the
+    bridges' 8 samples and the one after them): the same failure, nothing evaluated
+    again. A plan that
     differs from sample 12 on (within it) runs the grasps again."""
     ams = _planner(world, scenario, _StuckFrom)
     ams.checks.k = 8
     with pytest.raises(AssistantFailed) as first:
         ams.plan(_lifting(world, scenario, 30), world.home)
     assert first.value.sample == 8
-    assert all(m.failed_at == 8 and m.fail_upto == 16 for m in ams.memo.values())
+    assert all(m.failed_at == 8 and m.fail_upto == 17 for m in ams.memo.values())
     before = ams.evaluated
     with pytest.raises(AssistantFailed) as again:
         ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)

@@ -46,7 +46,11 @@ pytestmark = pytest.mark.tasks("iii")
 def test_topics_counts_and_stamps_follow_the_plan(bag):
     plan, msgs, _ = bag
     duration = plan["metrics"]["execution_duration"]
-    n_states = int(np.floor(duration * JOINT_STATE_RATE + 1e-9)) + 1
+    end = plan["trajectories"]["master"]["points"][-1]["time_from_start"]
+    grid = [k / JOINT_STATE_RATE for k in range(int(np.floor(end * JOINT_STATE_RATE + 1e-9)) + 1)]
+    if end - grid[-1] > 1e-6:
+        grid.append(end)  # and the plan's last state
+    n_states = len(grid)
     assert {t: len(m) for t, m in msgs.items()} == {
         "/robot_description": 1, "/tf_static": 1, "/master/joint_trajectory": 1,
         "/assistant/joint_trajectory": 1, "/joint_states": n_states,
@@ -56,8 +60,7 @@ def test_topics_counts_and_stamps_follow_the_plan(bag):
         assert stamps == sorted(stamps), topic
         assert stamps[0] >= 0 and stamps[-1] <= (duration + 1e-3) * 1e9, topic
     states = msgs["/joint_states"]
-    assert [t for t, _ in states] == [round(k / JOINT_STATE_RATE * 1e9)
-                                      for k in range(n_states)]
+    assert [t for t, _ in states] == [round(t * 1e9) for t in grid]
     for t, m in states:  # the header says the time the bag records it at
         assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
 

@@ -141,7 +141,8 @@ class AMSPlanner:
                 use a plan asks for one with another grasp).
             hold_ok: Asked at the last sample before each hold window (the slider
                 stays put through it) whether the free hand can grab the cable from
-                there; candidates it refuses are taken only when nothing else works.
+                there; when no candidate and not the kept pose passes it, the run stops
+                there (:data:`NO_HOLD`).
 
         Raises:
             PlanningFailed: no slider grasp works; names the sample index and the
@@ -242,7 +243,7 @@ class AMSPlanner:
             n_steps, q_prev, s_prev, i_last = resume.states[k0]
             steps.extend(resume.steps[:n_steps])
             marks.states.extend(resume.states[:k0])
-            marks.upto.update({m: u for m, u in resume.upto.items() if m < k0})
+            marks.upto.update({m: u for m, u in resume.upto.items() if m <= k0})
         budget = [BRIDGE_BUDGET]
         resume_at = k0  # a bridge carries the run past the sample it was stuck at
         for k in range(k0, len(samples)):
@@ -450,7 +451,9 @@ class AMSPlanner:
         dep = marks.digests.depends
         n = len(dep)
         marks.failed_at, marks.why = k, why
-        marks.fail_upto = max(dep[k], dep[min(k + 1, n - 1)], min(k + BRIDGE_AHEAD, n - 1))
+        marks.fail_upto = max(dep[k], dep[min(k + 1, n - 1)],
+                              min(k + BRIDGE_AHEAD + 1, n - 1),  # a bridge reads frozen[e + 1]
+                              max((u for m, u in marks.upto.items() if m <= k), default=-1))
         return None, (k, why)
 
     @staticmethod

@@ -12,7 +12,8 @@ prefixed with its role, ``master/LARM_JOINT0``, as in the plan file):
 - ``/master/joint_trajectory``, ``/assistant/joint_trajectory``
   (``trajectory_msgs/msg/JointTrajectory``, once each): the plan's trajectories,
   with the robot's own joint names (what its controller takes);
-- ``/joint_states`` (``sensor_msgs/msg/JointState``, 50 Hz): both robots;
+- ``/joint_states`` (``sensor_msgs/msg/JointState``, 50 Hz, and the plan's last
+  state): both robots;
 - ``/tf`` (``tf2_msgs/msg/TFMessage``): ``world`` -> ``tool`` at every master sample;
 - ``/tamp_tether/markers`` (``visualization_msgs/msg/MarkerArray``, every master
   sample): the tool's shapes, the slider, and the cable polyline coloured by the
@@ -257,8 +258,11 @@ def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
 
     if not plan.get("trajectories"):
         raise ScenarioError("plan", "trajectories", "timed trajectories", "none")
-    world = world or build_world(scenario)
     out = Path(path)
+    if out.suffix != ".mcap" and out.exists() and not (out / "metadata.yaml").is_file():
+        raise ScenarioError(str(out), "--bag", "a .mcap file, or a folder that is new or "
+                            "holds an earlier bag (metadata.yaml)", "another file or folder")
+    world = world or build_world(scenario)
     m = _Messages()
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -275,9 +279,9 @@ def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
             mcaps = sorted(bag.glob("*.mcap"))
             assert len(mcaps) == 1, mcaps
             mcaps[0].replace(out)
-        else:  # a rosbag2 folder: metadata.yaml and the MCAP file
+        else:  # a rosbag2 folder: the earlier one moved aside first, then the new one in
             if out.exists():
-                shutil.rmtree(out) if out.is_dir() else out.unlink()
+                out.replace(tmp / "earlier")
             bag.replace(out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -307,9 +311,11 @@ def _write_all(put, m: _Messages, scenario: Scenario, world: World, plan: dict) 
     assert times is not None
     q, qd = np.hstack(qs), np.hstack(qds)
     grid = np.arange(0.0, float(times[-1]) + 1e-9, 1.0 / JOINT_STATE_RATE)
-    for t in grid:
-        qt = np.array([np.interp(t, times, q[:, j]) for j in range(q.shape[1])])
-        qdt = np.array([np.interp(t, times, qd[:, j]) for j in range(qd.shape[1])])
+    if float(times[-1]) - grid[-1] > 1e-6:  # the plan's last state too
+        grid = np.append(grid, float(times[-1]))
+    q_grid = np.column_stack([np.interp(grid, times, q[:, j]) for j in range(q.shape[1])])
+    qd_grid = np.column_stack([np.interp(grid, times, qd[:, j]) for j in range(qd.shape[1])])
+    for t, qt, qdt in zip(grid, q_grid, qd_grid, strict=True):
         put("/joint_states", float(t), m.joint_state(float(t), names, qt, qdt))
     # per master sample: the tool's frame and the markers
     M = m.t["visualization_msgs/msg/Marker"]
