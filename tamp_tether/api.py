@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.errors import PlanFileError
+from tamp_tether.errors import PlanFileError, ScenarioError
 from tamp_tether.export.plan_reader import parse_plan, read_plan, require_plan
 from tamp_tether.export.planfile import write_json
 from tamp_tether.export.planread import joint_table
@@ -134,7 +134,7 @@ class Plan:
         names = list(self.data.get("joint_names") or [])
         try:
             t, q, _, _ = joint_table(self.data, names)
-        except Exception as exc:  # ScenarioError: no trajectories, unknown joints
+        except ScenarioError as exc:  # no trajectories, unknown joints
             raise PlanFileError("plan", "trajectories", "timed trajectories",
                                 str(exc)) from None
         return t, names, q

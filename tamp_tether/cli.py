@@ -319,21 +319,19 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from tamp_tether.export.plan_reader import require_plan
+    from tamp_tether.export.rosbag import BAG_PATH, bag_path_ok, write_bag
     from tamp_tether.validator import load_plan
 
-    bag = Path(args.bag)
-    if bag.suffix == ".mcap":
-        _check_output_path("--bag", args.bag)
-    else:  # a rosbag2 folder: a new one, or an earlier bag's (replaced)
-        if bag.exists() and not (bag / "metadata.yaml").is_file():
-            raise BadArgument("--bag", "a .mcap file, or a folder that is new or holds an "
-                              "earlier bag (metadata.yaml)", args.bag)
-        _check_output_path("--bag", args.bag, folder=True)
     try:
-        from tamp_tether.export.rosbag import write_bag
+        import rosbags  # noqa: F401  (write_bag imports it when it writes)
     except ImportError as exc:  # rosbags is an extra
         raise BadArgument("--bag", "the rosbags library (pip install 'tamp-tether[ros]')",
                           f"not installed ({exc.name})") from None
+    bag = Path(args.bag)
+    if not bag_path_ok(bag):
+        raise BadArgument("--bag", BAG_PATH, args.bag)
+    # a .mcap file, or a rosbag2 folder (a new one, or an earlier bag's: replaced)
+    _check_output_path("--bag", args.bag, folder=bag.suffix != ".mcap")
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
     out = write_bag(scenario, plan, args.bag)

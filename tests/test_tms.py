@@ -177,23 +177,30 @@ def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it
     assert [s.node for s in graph.search(start, goal, via)] == first
 
 
+def _count_groundings(monkeypatch) -> list:
+    """A list that gets an entry for every call of ``Grounder.ground`` from now on."""
+    from tamp_tether.task.ground import Grounder
+
+    calls: list = []
+    real = Grounder.ground
+
+    def counted(self, *args, **kwargs):
+        calls.append(1)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Grounder, "ground", counted)
+    return calls
+
+
 def test_a_replan_on_the_same_graph_reuses_the_grounded_motions(monkeypatch):
     """The master's motions of a node path are grounded once per solve: planning again
     on the same graph grounds nothing and gives the same actions."""
     import numpy as np
 
     from tamp_tether.task import tms
-    from tamp_tether.task.ground import Grounder
 
     _, graph, _ = _graph(TASKS["iii"])
-    calls = []
-    real = Grounder.ground
-
-    def ground(self, *args, **kwargs):
-        calls.append(1)
-        return real(self, *args, **kwargs)
-
-    monkeypatch.setattr(Grounder, "ground", ground)
+    calls = _count_groundings(monkeypatch)
     first = tms.plan_task(graph)
     n = len(calls)
     again = tms.plan_task(graph)
@@ -257,20 +264,12 @@ def test_a_leg_grounded_twice_gives_actions_of_their_own_and_every_sample_a_time
     import numpy as np
 
     from tamp_tether.solver import SolveOptions, solve
-    from tamp_tether.task.ground import Grounder
     from tamp_tether.timing.schedule import time_plan
 
     f = tmp_path / "twice.yaml"
     f.write_text(f"extends: {TASKS['iii']}\nname: twice\n"
                  "task: {goals: [goal2, goal1, goal2, goal1, goal2, goal1]}\n")
-    grounded = []
-    real = Grounder.ground
-
-    def counted(self, *args, **kwargs):
-        grounded.append(1)
-        return real(self, *args, **kwargs)
-
-    monkeypatch.setattr(Grounder, "ground", counted)
+    grounded = _count_groundings(monkeypatch)
     sol = solve(load_scenario(f), SolveOptions(method="tms"))
     assert len(grounded) < 6  # a leg came from the memo
     assert len({id(a) for a in sol.actions}) == len(sol.actions)

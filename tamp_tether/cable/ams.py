@@ -313,9 +313,9 @@ class AMSPlanner:
                     return self._stuck(marks, k, reason + (self._summary(tally) + "; reuse: "
                                                            if tally else "") + why)
                 if entering and not frozen[k] and not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
-                    tally["no tension hold from there"] += 1
-                    return self._stuck(marks, k, NO_HOLD + self._summary(tally) + "; reuse: "
-                                       "no tension hold from there")
+                    return self._stuck(marks, k, NO_HOLD + (self._summary(tally) + "; reuse: "
+                                                            if tally else "")
+                                       + "no tension hold from there")
                 found, s_cur = c, s_prev
             q_prev = found.q
             steps.append(self._step(here, found, s_cur, chosen))

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from tamp_tether.errors import ScenarioError
 from tamp_tether.scenario.schema import Scenario
@@ -99,40 +100,9 @@ def combined_urdf(scenario: Scenario, world: World) -> str:
         ET.SubElement(fixed, "parent", {"link": "world"})
         ET.SubElement(fixed, "child", {"link": f"{role}/{model.root_link}"})
         ET.SubElement(fixed, "origin", {"xyz": " ".join(f"{v:.9g}" for v in T[:3, 3]),
-                                        "rpy": " ".join(f"{v:.9g}" for v in _rpy(T[:3, :3]))})
+                                        "rpy": " ".join(f"{v:.9g}"
+                                                        for v in pin.rpy.matrixToRpy(T[:3, :3]))})
     return ET.tostring(robot, encoding="unicode")
-
-
-def _rpy(R: np.ndarray) -> tuple[float, float, float]:
-    """URDF roll, pitch, yaw of a rotation (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(R[2, 0]))))
-    if abs(math.cos(pitch)) > 1e-9:
-        return (math.atan2(float(R[2, 1]), float(R[2, 2])), pitch,
-                math.atan2(float(R[1, 0]), float(R[0, 0])))
-    return (math.atan2(-float(R[1, 2]), float(R[1, 1])), pitch, 0.0)
-
-
-def _quat(R: np.ndarray) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix."""
-    m = np.asarray(R, float)
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = math.sqrt(tr + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, \
-            (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, \
-            (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, \
-            (m[1, 2] + m[2, 1]) / s
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, \
-            (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    return float(x), float(y), float(z), float(w)
 
 
 def cable_colour(clearance: float | None) -> tuple[float, float, float]:
@@ -166,7 +136,7 @@ class _Messages:
         return self.t["std_msgs/msg/Header"](stamp=self.time(t), frame_id=frame)
 
     def pose(self, T: np.ndarray):
-        x, y, z, w = _quat(T[:3, :3])
+        x, y, z, w = pin.Quaternion(T[:3, :3]).coeffs()
         p = T[:3, 3]
         return self.t["geometry_msgs/msg/Pose"](
             position=self.t["geometry_msgs/msg/Point"](x=float(p[0]), y=float(p[1]),
@@ -174,7 +144,7 @@ class _Messages:
             orientation=self.t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w))
 
     def transform(self, t: float, parent: str, child: str, T: np.ndarray):
-        x, y, z, w = _quat(T[:3, :3])
+        x, y, z, w = pin.Quaternion(T[:3, :3]).coeffs()
         p = T[:3, 3]
         tf = self.t["geometry_msgs/msg/Transform"](
             translation=self.t["geometry_msgs/msg/Vector3"](x=float(p[0]), y=float(p[1]),
@@ -245,6 +215,16 @@ def _tool_markers(m: _Messages, scenario: Scenario, t: float, T_tool: np.ndarray
     return out
 
 
+#: What a bag's path must be (:func:`bag_path_ok`).
+BAG_PATH = "a .mcap file, or a folder that is new or holds an earlier bag (metadata.yaml)"
+
+
+def bag_path_ok(out: Path) -> bool:
+    """``out`` may be written as a bag: a ``.mcap`` file, or a folder that does not exist
+    yet or holds an earlier bag (which is replaced)."""
+    return out.suffix == ".mcap" or not out.exists() or (out / "metadata.yaml").is_file()
+
+
 def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
               world: World | None = None) -> Path:
     """Write the plan (a plan file's checked content with trajectories) as a ROS 2 bag
@@ -259,9 +239,8 @@ def write_bag(scenario: Scenario, plan: dict[str, Any], path: str | Path,
     if not plan.get("trajectories"):
         raise ScenarioError("plan", "trajectories", "timed trajectories", "none")
     out = Path(path)
-    if out.suffix != ".mcap" and out.exists() and not (out / "metadata.yaml").is_file():
-        raise ScenarioError(str(out), "--bag", "a .mcap file, or a folder that is new or "
-                            "holds an earlier bag (metadata.yaml)", "another file or folder")
+    if not bag_path_ok(out):
+        raise ScenarioError(str(out), "--bag", BAG_PATH, "another file or folder")
     world = world or build_world(scenario)
     m = _Messages()
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
