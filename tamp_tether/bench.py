@@ -90,6 +90,34 @@ def task_id(scenario: str) -> str:
     return stem[5:] if stem.startswith("task_") else stem
 
 
+def task_ids(scenarios: list[str]) -> dict[str, str]:
+    """Each scenario file's task name in the table and in the output files' names:
+    :func:`task_id`, qualified by as many of its folders as it takes to tell apart
+    files of one name in different folders (``balancer/i``, ``mid_spot/i``); keys are
+    the resolved paths."""
+    paths = list(dict.fromkeys(str(Path(s).resolve()) for s in scenarios))
+    depth = dict.fromkeys(paths, 0)
+
+    def label(p: str) -> str:
+        parts = Path(p).parent.parts[len(Path(p).parent.parts) - depth[p]:] if depth[p] else ()
+        return "/".join((*parts, task_id(p)))
+
+    while True:
+        seen: dict[str, list[str]] = {}
+        for p in paths:
+            seen.setdefault(label(p), []).append(p)
+        clash = [p for ps in seen.values() if len(ps) > 1 for p in ps]
+        if not clash:
+            return {p: label(p) for p in paths}
+        for p in clash:
+            depth[p] += 1
+
+
+def _file_stem(task: str) -> str:
+    """A task name as part of a file name (``mid_spot/i`` -> ``mid_spot-i``)."""
+    return task.replace("/", "-")
+
+
 def _record(scenario: str, method: str, seed: int, plan_path: str) -> dict:
     """The job `tamp-tether solve` runs (plan, time, validate, write the plan file at
     ``plan_path``), as the fields of its :class:`Run`; a crash is a result too."""
@@ -128,7 +156,7 @@ def _worker(scenario: str, method: str, seed: int, plan_path: str, conn) -> None
 
 def plan_name(r: Run) -> str:
     """The run's plan file name in ``OUT/plans`` (and its record's in ``OUT/runs``)."""
-    return f"{r.task}_{r.method}_{r.seed}"
+    return f"{_file_stem(r.task)}_{r.method}_{r.seed}"
 
 
 def _save_record(out: Path, r: Run) -> None:
@@ -170,8 +198,9 @@ def run_all(scenarios: list[str], methods: list[str], runs: int, jobs: int, out:
     record (and plan file) is already there are taken from it, not run again."""
     (out / "plans").mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(parents=True, exist_ok=True)
-    todo = [Run(task_id(s), str(Path(s).resolve()), m, seed)
-            for s in scenarios for m in methods for seed in range(runs)]
+    ids = task_ids(scenarios)
+    todo = [Run(ids[p], p, m, seed) for p in (str(Path(s).resolve()) for s in scenarios)
+            for m in methods for seed in range(runs)]
     done = [0]
 
     def finished(r: Run) -> None:
@@ -302,7 +331,7 @@ def write_outputs(out: Path, results: list[Run], rows: dict, methods: list[str],
     _write_text(out / "bench.csv", buf.getvalue())
     (out / "ompl").mkdir(exist_ok=True)
     for task in rows:
-        _write_text(out / "ompl" / f"{task}.log",
+        _write_text(out / "ompl" / f"{_file_stem(task)}.log",
                     ompl_log(task, [r for r in results if r.task == task], methods, meta))
 
 

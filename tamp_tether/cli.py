@@ -376,7 +376,8 @@ def _run_bench(args: argparse.Namespace, scenarios: list[str]):
 
     from tamp_tether import bench
 
-    goals = {bench.task_id(s): bench.goals_of(s) for s in scenarios}  # bad input: no run
+    ids = bench.task_ids(scenarios)
+    goals = {ids[str(Path(s).resolve())]: bench.goals_of(s) for s in scenarios}  # bad input: no run
     methods = _bench_methods(args)
     results = bench.run_all(scenarios, methods, args.runs, args.jobs, Path(args.out),
                             args.timeout, bench.progress_printer(), args.scheduler,

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import TASKS
-from tamp_tether.bench import Run, ompl_log, table
+from conftest import PAPER_TASKS, TASKS
+from tamp_tether.bench import Run, ompl_log, table, task_ids
 from tamp_tether.cli import main
 from tamp_tether.methods import METHODS
 
@@ -105,3 +105,28 @@ def test_a_run_past_its_time_out_is_killed_and_recorded(tmp_path):
     (run,) = doc["runs"]
     assert run["status"] == "timeout" and run["symbol"] == "×"
     assert doc["table"]["iii"]["tms"]["statuses"] == {"timeout": 1}
+
+
+def test_task_names_tell_apart_files_of_one_name_in_different_folders():
+    ids = task_ids(["/a/balancer/task_i.yaml", "/a/mid_spot/task_i.yaml",
+                    "/b/x/mid_spot/task_i.yaml", "/a/balancer/task_ii.yaml"])
+    assert ids == {"/a/balancer/task_i.yaml": "balancer/i",
+                   "/a/mid_spot/task_i.yaml": "a/mid_spot/i",
+                   "/b/x/mid_spot/task_i.yaml": "x/mid_spot/i",
+                   "/a/balancer/task_ii.yaml": "ii"}
+
+
+def test_a_bench_of_two_tasks_of_one_name_keeps_both(tmp_path):
+    """balancer/task_iii and mid_spot/task_iii: two rows, two run records, two logs."""
+    paper, mid = PAPER_TASKS["iii"], TASKS["iii"]
+    code = main(["bench", str(paper), str(mid), "--methods", "tms", "--runs", "1",
+                 "--timeout", "0.2", "--out", str(tmp_path)])
+    assert code == 0
+    doc = json.loads((tmp_path / "bench.json").read_text())
+    assert sorted(doc["table"]) == ["balancer/iii", "mid_spot/iii"]
+    assert sorted({r["scenario"] for r in doc["runs"]}) == sorted(
+        [str(paper.resolve()), str(mid.resolve())])
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [
+        "balancer-iii_tms_0.json", "mid_spot-iii_tms_0.json"]
+    assert sorted(p.name for p in (tmp_path / "ompl").iterdir()) == [
+        "balancer-iii.log", "mid_spot-iii.log"]
