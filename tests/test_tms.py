@@ -280,3 +280,38 @@ def test_a_leg_grounded_twice_gives_actions_of_their_own_and_every_sample_a_time
     assert np.all(np.diff(t) >= 0) and np.all(t[1:] > 0)
     for (a0, a1), (b0, _) in itertools.pairwise(timed.action_times):
         assert a0 <= a1 <= b0 + 1e-9
+
+
+def test_a_line_that_fails_by_its_own_kinematics_blocks_its_node(monkeypatch):
+    """A straight line between two of a node's own configurations (here the lower onto
+    the first goal) depends on that node alone: when it fails by its kinematics (a
+    joint jump), the node is blocked and never tried again from another edge, and the
+    plan reaches the goal with another grasp."""
+    import numpy as np
+
+    from tamp_tether.motion.cartesian import CartesianFailed
+    from tamp_tether.task import ground, tms
+
+    sc, graph, _ = _graph(TASKS["iii"])
+    goal = sc.task.goals[0]
+    first = tms.plan_task(graph)
+    bad = next(e[1] for e, a in zip(first.edges, first.actions, strict=True)
+               if isinstance(a, Place) and a.at == goal)
+    _, graph, _ = _graph(TASKS["iii"])
+    real = ground.cartesian_line
+    tries = []
+
+    def jumping(world, q_start, arm, T_end, scene, *args, **kwargs):
+        r = graph.reach(bad)
+        idx = world.kin.arms[arm].q_index
+        if arm == bad[2] and np.allclose(q_start[idx], r.q_lift[idx]):
+            tries.append(1)
+            raise CartesianFailed("joint jump", 8)
+        return real(world, q_start, arm, T_end, scene, *args, **kwargs)
+
+    monkeypatch.setattr(ground, "cartesian_line", jumping)
+    plan = tms.plan_task(graph)
+    assert bad in graph.blocked_nodes and "joint jump" in graph.block_reasons[bad]
+    assert len(tries) == 1
+    assert bad not in {e[1] for e in plan.edges}
+    assert any(isinstance(a, Place) and a.at == goal for a in plan.actions)

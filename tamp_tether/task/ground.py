@@ -47,11 +47,13 @@ from tamp_tether.world.world import World
 
 
 class GroundingFailed(PlanningFailed):
-    """Attributes: edge (from node, to node) whose motion failed; what; why."""
+    """Attributes: edge (from node, to node) whose motion failed; what; why; node: the
+    node at fault when the failure is one of the node alone (None: of the edge)."""
 
-    def __init__(self, edge: tuple[Node | None, Node], what: str, why: str) -> None:
+    def __init__(self, edge: tuple[Node | None, Node], what: str, why: str,
+                 node: Node | None = None) -> None:
         super().__init__(f"{what}: {why}")
-        self.edge, self.what, self.why = edge, what, why
+        self.edge, self.what, self.why, self.node = edge, what, why, node
 
 
 @dataclass
@@ -184,16 +186,30 @@ class Grounder:
         return Segment(kind, arm, path, holding)
 
     def _line(self, cur: _Cursor, arm: str, q_target: NDArray[np.float64], scene: Scene,
-              kind: str, holding: frozenset[str], edge, what: str) -> Segment:
+              kind: str, holding: frozenset[str], edge, what: str, at: Node) -> Segment:
+        """A straight TCP line between two of node ``at``'s configurations (pre-grasp,
+        grasp, lift). The arm's joints along it depend on ``at`` alone, so a line that
+        fails by its own kinematics (a joint jump, no IK), not by a collision with
+        whatever else is where, fails whichever way the node is reached: the failure
+        names the node (when the arm is at one of the node's own configurations: a
+        Cartesian carry may end on another IK branch)."""
         T_end = self.w.kin.tcp_pose(q_target, arm)
         try:
             path = cartesian_line(self.w, cur.q, arm, T_end, scene)
         except CartesianFailed as exc:
-            raise GroundingFailed(edge, what, str(exc)) from None
+            own = not exc.why.startswith("collision") and self._at_node(cur.q, arm, at)
+            raise GroundingFailed(edge, what, str(exc), at if own else None) from None
         idx = self.w.kin.arms[arm].q_index
         cur.q = cur.q.copy()
         cur.q[idx] = path[-1]
         return Segment(kind, arm, path, holding)
+
+    def _at_node(self, q: NDArray[np.float64], arm: str, node: Node) -> bool:
+        r = self.g.reach(node)
+        idx = self.w.kin.arms[arm].q_index
+        return r is not None and any(
+            c is not None and np.allclose(q[idx], c[idx], rtol=0.0, atol=1e-9)
+            for c in (r.q_pre, r.q_grasp, r.q_lift))
 
     def _carry(self, cur: _Cursor, node: Node, target: NDArray[np.float64], edge) -> Segment:
         """Carry the tool to ``target``. With carry limits, first as one Cartesian move
@@ -236,7 +252,7 @@ class Grounder:
             self._free(cur, arm, r.q_pre, self._resting(node), "free", frozenset(), edge,
                        f"{where}: move to pre-grasp"),
             self._line(cur, arm, r.q_grasp, self._resting(node, frozenset({arm})), "approach",
-                       frozenset(), edge, f"{where}: approach"),
+                       frozenset(), edge, f"{where}: approach", node),
         ]
 
     def _held_line(self, cur: _Cursor, node: Node, q_target: NDArray[np.float64], kind: str,
@@ -245,7 +261,7 @@ class Grounder:
         arm = node[2]
         scene = Scene(tool=Attached(arm, inv(self.g.grasps[node[1]].T_tool_tcp)),
                       tool_resting=True)
-        return self._line(cur, arm, q_target, scene, kind, frozenset({arm}), edge, what)
+        return self._line(cur, arm, q_target, scene, kind, frozenset({arm}), edge, what, node)
 
     def lift(self, cur: _Cursor, node: Node, edge) -> Segment:
         r = self.g.reach(node)
@@ -262,7 +278,7 @@ class Grounder:
         r = self.g.reach(node)
         assert r is not None
         return self._line(cur, node[2], r.q_pre, self._resting(node), "depart", frozenset(),
-                          edge, f"{what}: depart")
+                          edge, f"{what}: depart", node)
 
     def ground(self, steps: list[Step], q0: NDArray[np.float64], release_at_goal: bool = True
                ) -> tuple[list[Action], list[tuple[Node | None, Node]], NDArray[np.float64]]:
@@ -325,12 +341,12 @@ class Grounder:
                                f"{what}: {node[2]} to pre-grasp"),
                     self._line(cur, node[2], r.q_grasp, Scene(
                         tool=held.tool, tool_holders=frozenset({node[2]})), "approach",
-                        frozenset({giver}), edge, f"{what}: {node[2]} approach"),
+                        frozenset({giver}), edge, f"{what}: {node[2]} approach", node),
                 ]
                 taken = self._carried(node)
                 segs.append(self._line(cur, giver, rp.q_pre, Scene(
                     tool=taken.tool, tool_holders=frozenset({giver})), "depart",
-                    frozenset({node[2]}), edge, f"{what}: {giver} depart"))
+                    frozenset({node[2]}), edge, f"{what}: {giver} depart", prev))
                 segs.append(self._free(cur, giver, home, taken, "free", frozenset({node[2]}),
                                        edge, f"{what}: {giver} home"))
                 actions.append(Handover(giver, node[2], node[1], node[0], segments=tuple(segs)))

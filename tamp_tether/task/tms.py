@@ -121,9 +121,10 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
             except GroundingFailed as exc:
                 prev, node = exc.edge
                 log.info("%s: %s failed (%s); repairing", where, exc.what, exc.why)
-                if prev is None:
-                    graph.blocked_nodes.add(node)
-                    graph.block_reasons[node] = f"{exc.what} failed: {exc.why}"
+                if prev is None or exc.node is not None:
+                    at = node if exc.node is None else exc.node
+                    graph.blocked_nodes.add(at)
+                    graph.block_reasons[at] = f"{exc.what} failed: {exc.why}"
                 else:
                     graph.blocked.add((prev, node))
                 repairs += 1
