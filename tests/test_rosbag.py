@@ -1,5 +1,5 @@
 """`tamp-tether export PLAN --bag out.mcap`: the plan as a ROS 2 bag, read back with
-rosbags' own reader and checked against the plan."""
+rosbags' own reader and by Foxglove's (mcap), and checked against the plan."""
 
 from __future__ import annotations
 
@@ -176,3 +176,40 @@ def test_the_robot_description_keeps_top_level_materials_once(scenario):
     assert text.count('<material name="grey"') == 1
     model = pin.buildModelFromXML(text)
     assert model.nq == len(world.kin.joint_names)
+
+
+def test_an_independent_mcap_reader_decodes_every_message_from_the_files_own_schemas(bag):
+    """Foxglove's own MCAP library (not rosbags, which wrote the file) reads the bag:
+    an indexed file with a summary, every channel a ROS 2 message type whose schema
+    (ros2msg text) is in the file, and every message decodes from that schema alone
+    (as Foxglove decodes it, with no ROS installation) to what rosbags reads."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    _, msgs, out = bag
+    with open(out, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        assert summary.statistics.message_count == sum(len(m) for m in msgs.values())
+        channels = {c.topic: c for c in summary.channels.values()}
+        assert set(channels) == set(TOPICS)
+        for topic, ch in channels.items():
+            schema = summary.schemas[ch.schema_id]
+            assert ch.message_encoding == "cdr" and schema.encoding == "ros2msg"
+            assert schema.name == TOPICS[topic] and schema.data, topic
+        decoded: dict[str, list] = {}
+        for _, channel, message, ros in reader.iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append((message.log_time, ros))
+    assert {t: len(m) for t, m in decoded.items()} == {t: len(m) for t, m in msgs.items()}
+    for topic in ("/master/joint_trajectory", "/assistant/joint_trajectory"):
+        (_, a), = decoded[topic]
+        (_, b), = msgs[topic]
+        assert list(a.joint_names) == list(b.joint_names)
+        assert len(a.points) == len(b.points)
+        np.testing.assert_allclose(a.points[-1].positions, b.points[-1].positions)
+    for (ta, a), (tb, b) in zip(decoded["/joint_states"], msgs["/joint_states"], strict=True):
+        assert ta == tb and list(a.name) == list(b.name)
+        np.testing.assert_allclose(a.position, b.position)
+    (_, desc), = decoded["/robot_description"]
+    assert desc.data == msgs["/robot_description"][0][1].data
