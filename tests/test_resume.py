@@ -96,12 +96,15 @@ def test_stuck_in_the_changed_action_runs_again_from_a_random_first_pose(world, 
         ams.plan(_lifting(world, scenario, 30, turn_from=20), world.home)
     assert err.value.sample == 21
     # the grasp that ran: resumed at 17 (stuck at 21), then afresh from 0 (stuck at 21);
-    # the others had not run: from 0
-    others = len(ams.memo) - 1
-    assert others >= 1
-    assert ams.evaluated - before == (21 - 17 + 1) + 22 + others * 22
+    # the others had not run: from 0. A grasp whose slider has to move near the end
+    # sees the forced dead end up to LOOKAHEAD samples early (a new candidate must be
+    # good for the samples it looks ahead at).
+    others = [m for g, m in ams.memo.items() if g != used]
+    assert others
+    assert ams.memo[used].failed_at == 21
+    assert all(21 - LOOKAHEAD <= m.failed_at <= 21 for m in others)
+    assert ams.evaluated - before == (21 - 17 + 1) + 22 + sum(m.failed_at + 1 for m in others)
     assert ams.memo[used].restarts == 1
-    assert all(m.failed_at == 21 for m in ams.memo.values())
     assert all(m.restarts == 0 for g, m in ams.memo.items() if g != used)
     # the same inputs again: the same dead end, nothing evaluated
     before = ams.evaluated
