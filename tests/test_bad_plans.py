@@ -209,6 +209,14 @@ VARIANTS = [
     ("sample_pose_of_three_rows", _pop(("samples", 10, "T_world_tool")),
      "samples[10].T_world_tool: expected a pose: a 4 x 4 array of numbers, got an array of 3 "
      "items"),
+    ("sample_slider_of_two_numbers", _set(("samples", 3, "slider"), [0.5, 0.0]),
+     "samples[3].slider: expected a point: an array of 3 numbers [m], got an array of 2 "
+     "items"),
+    ("sample_transition_a_string", _set(("samples", 2, "transition"), "yes"),
+     'samples[2].transition: expected true or false, got the string "yes"'),
+    ("sample_with_an_unknown_key", _set(("samples", 5, "colour"), "red"),
+     "samples[5].colour: expected only the keys index, action, time, T_world_tool, holders, "
+     "transition, slider, cable, got an unknown key"),
     ("no_sample", _set(("samples",), []),
      "samples: expected an array of samples, got an array of 0 items"),
     ("grasp_pose_with_nan", _set(("grasps", 7, "T_tool_tcp", 2, 2), NAN),
@@ -358,6 +366,15 @@ def test_an_invalid_plan_is_rechecked_and_drawn_with_a_note(real, tmp_path, caps
 def test_the_real_plan_is_read_as_written(real):
     path, plan, _ = real
     assert read_plan(path) == plan
+
+
+def test_a_plan_written_before_samples_had_transition_and_slider_keys_still_reads(real):
+    _, plan, _ = real
+    old = copy.deepcopy(plan)
+    for s in old["samples"]:
+        s.pop("transition")
+        s.pop("slider", None)
+    assert parse_plan(json.dumps(old)) == old
 
 
 # --- any input: a plan or a PlanFileError ------------------------------------------

@@ -11,6 +11,7 @@ from conftest import TASKS
 from tamp_tether.cli import main
 from tamp_tether.export.plan_schema import PLAN_SCHEMA
 from tamp_tether.export.planfile import FORMAT, write_plan
+from tamp_tether.export.planread import joint_table
 from tamp_tether.timing.schedule import time_plan
 
 #: the tests of the shared plans read task iii's (see conftest.py)
@@ -98,3 +99,33 @@ def test_the_written_plan_file_passes_the_plan_reader(plan_iii, tmp_path):
     sol, plan = plan_iii
     path = write_plan(sol, tmp_path / "iii.json", time_plan(sol))
     assert read_plan(path) == plan
+
+
+def test_every_sample_is_the_cable_at_its_time(plan_iii):
+    """Each sample's slider point is where the plan's trajectory puts the slider at the
+    sample's time (FK of the slider arm, 1 mm); where the slider moves while the master
+    waits, the master's arrival and every step of the move are samples of their own,
+    with the tool standing still meanwhile."""
+    sol, plan = plan_iii
+    w = sol.world
+    t_all, Q, _, _ = joint_table(plan, w.kin.joint_names)
+    arm = plan["assistant"]["slider_arm"]
+    b = sol.scenario.cable.slider.offset
+    for s in plan["samples"]:
+        q = np.array([np.interp(s["time"], t_all, Q[:, j]) for j in range(Q.shape[1])])
+        at = w.kin.tcp_pose(q, arm)[:3, 3] - np.array([0.0, 0.0, b / 2])
+        assert np.linalg.norm(at - s["slider"]) < 1e-3, (s["index"], s["time"])
+        assert np.allclose(s["cable"][1], s["slider"], atol=1e-6)
+    moves = [list(g) for _, g in itertools.groupby(plan["samples"], key=lambda s: s["index"])]
+    moves = [g for g in moves if len(g) > 1]
+    assert moves, "task iii's plan has slider moves while the master waits"
+    far = 0.0
+    for g in moves:
+        *trans, own = g
+        assert all(s["transition"] for s in trans) and not own["transition"]
+        assert [s["time"] for s in g] == sorted(s["time"] for s in g)
+        assert all(s["T_world_tool"] == own["T_world_tool"] for s in trans)
+        far = max(far, float(np.linalg.norm(np.subtract(trans[0]["slider"], own["slider"]))))
+    # the slider really travels while the master waits (at the arrival it is not
+    # where the sample's own cable says)
+    assert far > 0.01

@@ -33,6 +33,7 @@ import logging
 import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -356,7 +357,8 @@ class AMSPlanner:
             if tr is None:
                 return Check(False, "slider move between samples"), []
             trans = tr
-            if trans:
+            if trans:  # the state the transition starts from, as the master arrives
+                trans[0] = replace(trans[0], cable_before=arrive.cable)
                 c = ck.check(s_pt, here.sample, g, ck.q_from(trans[-1], here.sample, g),
                              touching=here.touching, yaw=yaw)
         last = trans[-1].cable if trans else cable_prev

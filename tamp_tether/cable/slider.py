@@ -52,6 +52,9 @@ class AssistantSample:
         candidate: Candidate index (:attr:`AMSPlanner.candidates`, then its hold extras;
             -1 when reused).
         clearance: Cable clearance at this step [m].
+        cable_before: On the first transition step of a sample: the cable when the
+            master has arrived there and the slider has not moved yet (checked as the
+            kept pose: where the slider was, with the tool at this sample); else None.
     """
 
     sample: int
@@ -61,6 +64,7 @@ class AssistantSample:
     cable: NDArray[np.float64]
     candidate: int
     clearance: float
+    cable_before: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)

@@ -120,7 +120,8 @@ ColumnFault = tuple[int, _Path, str, str]
 def check_column(schema: dict[str, Any], values: list) -> ColumnFault | None:
     """The first of ``values`` (in order; inside it, the first place in the file's
     order) that breaks ``schema``, or None. ``schema`` uses only COLUMN_KEYWORDS
-    and states its type; an object's properties are all required."""
+    and states its type; an object's keys are its properties, its ``required`` ones
+    in every record."""
     own: ColumnFault | None = None
     kind = schema["type"]
     allowed = _PY_TYPES[kind]
@@ -226,23 +227,35 @@ def _check_numbers_2d(item: dict[str, Any], rows: list[list], lens: list[int]
 
 
 def _check_objects(schema: dict[str, Any], values: list[dict]) -> ColumnFault | None:
+    """Records: the schema's required keys in each, no other keys than its properties;
+    each key's column (the records that have it) checked against its property."""
     props: dict[str, dict] = schema["properties"]
     keys = set(props)
+    required = set(schema.get("required", props))
     own: ColumnFault | None = None
     if not all(map(operator.eq, map(dict.keys, values), itertools.repeat(keys))):
-        i = next(i for i, v in enumerate(values) if v.keys() != keys)
-        missing = [k for k in props if k not in values[i]]
-        if missing:
-            own = (i, (missing[0],), describe(props[missing[0]]), "nothing (the key is missing)")
-        else:
-            extra = next(k for k in values[i] if k not in keys)
-            own = (i, (extra,), f"only the keys {', '.join(props)}", "an unknown key")
-        values = values[:i]
+        i = next((i for i, v in enumerate(values)
+                  if not required <= v.keys() <= keys), None)
+        if i is not None:
+            missing = [k for k in props if k in required and k not in values[i]]
+            if missing:
+                own = (i, (missing[0],), describe(props[missing[0]]),
+                       "nothing (the key is missing)")
+            else:
+                extra = next(k for k in values[i] if k not in keys)
+                own = (i, (extra,), f"only the keys {', '.join(props)}", "an unknown key")
+            values = values[:i]
     best: tuple[tuple[int, int], ColumnFault] | None = None
     for name, sub in props.items():
-        c = check_column(sub, list(map(operator.itemgetter(name), values)))
+        if name in required:
+            at, column = None, list(map(operator.itemgetter(name), values))
+        else:  # an optional key: the records that have it
+            at = [j for j, v in enumerate(values) if name in v]
+            column = [values[j][name] for j in at]
+        c = check_column(sub, column)
         if c is not None:
             j, rel, expected, got = c
+            j = j if at is None else at[j]
             rank = (j, list(values[j]).index(name))
             if best is None or rank < best[0]:
                 best = (rank, (j, (name, *rel), expected, got))
@@ -258,8 +271,8 @@ def assert_column_schema(schema: dict[str, Any], where: str) -> None:
     if "items" in schema:
         assert_column_schema(schema["items"], where + "[]")
     if "properties" in schema:
-        if set(schema.get("required", ())) != set(schema["properties"]) or schema.get(
+        if not set(schema.get("required", ())) <= set(schema["properties"]) or schema.get(
                 "additionalProperties", True) is not False:
-            raise TypeError(f"plan schema at {where}: a record's keys must all be required")
+            raise TypeError(f"plan schema at {where}: a record's keys must be its properties")
         for k, sub in schema["properties"].items():
             assert_column_schema(sub, f"{where}.{k}")

@@ -109,8 +109,12 @@ SAMPLE = _obj({
     "time": _TIME,
     "T_world_tool": _MAT4,
     "holders": _STRS,
+    # optional: older plan files of this format have neither
+    "transition": {"type": "boolean"},
+    "slider": _VEC3,
     "cable": _array(_VEC3, "a polyline: an array of at least 2 points", 2),
-}, description="a sample")
+}, required=["index", "action", "time", "T_world_tool", "holders", "cable"],
+    description="a sample")
 
 ASSISTANT_STEP = _obj({
     "master_sample": _INDEX, "transition": {"type": "boolean"},

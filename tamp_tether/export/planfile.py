@@ -9,6 +9,7 @@ sees half a plan.
 
 from __future__ import annotations
 
+import functools
 import json
 from importlib import metadata
 from pathlib import Path
@@ -69,29 +70,54 @@ def trajectories(timed: TimedPlan, kin) -> dict[str, Any]:
 
 
 def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
-    """Per master sample: time, tool pose, who holds it, the cable polyline."""
+    """Per master sample: time, tool pose, who holds it, the slider, the cable polyline;
+    where the slider moves while the master waits there (a transition), first the
+    master's arrival (the slider where it was) and each step of the slider's move,
+    each at its own time, then the sample itself once the slider is there."""
     w = sol.world
     gadget = scenario_gadget(sol.scenario)
-    own = {}
-    if sol.assistant is not None:
-        own = {st.sample: st.cable for st in sol.assistant.steps if not st.transition}
+    by_sample = sol.assistant.by_sample() if sol.assistant is not None else {}
+    step_index = ({id(st): j for j, st in enumerate(sol.assistant.steps)}
+                  if sol.assistant is not None else {})
+
+    def at(times: str, k: int) -> float | None:  # a time of ``timed`` (TimedPlan.<times>)
+        return None if timed is None else _r(getattr(timed, times)[k])
+
     out = []
     for s in walk(w, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
                   sol.task.grasps, max_step=AMS_SAMPLE_STEP):
-        cable = own.get(s.index)
-        if cable is None:  # master alone: the straight cable to the source
+        entry = functools.partial(_sample_entry, s, np.round(s.T_world_tool, 6).tolist())
+        steps = by_sample.get(s.index)
+        if not steps:  # master alone: the straight cable to the source
             hands = {a: w.kin.tcp_pose(s.q, a) for a in w.arms_of("assistant")}
             cable = np.array([w.attach_frame(s.q, s.T_world_tool)[:3, 3],
                               gadget.source(hands)])
-        out.append({
-            "index": s.index,
-            "action": s.action,
-            "time": None if timed is None else _r(timed.sample_times[s.index]),
-            "T_world_tool": np.round(s.T_world_tool, 6).tolist(),
-            "holders": sorted(s.holders),
-            "cable": np.round(cable, 6).tolist(),
-        })
+            out.append(entry(at("sample_times", s.index), False, None, cable))
+            continue
+        trans = [st for st in steps if st.transition]
+        states = []  # (time, slider point, cable, transition)
+        if trans and trans[0].cable_before is not None:
+            first = step_index[id(trans[0])]  # the slider where it was: the step before
+            kept = sol.assistant.steps[first - 1].slider if first else trans[0].slider
+            states.append((at("arrival_times", s.index),
+                           kept, trans[0].cable_before, True))
+        for st in trans:
+            states.append((at("step_times", step_index[id(st)]),
+                           st.slider, st.cable, True))
+        own = steps[-1]
+        states.append((at("sample_times", s.index), own.slider,
+                       own.cable, False))
+        out.extend(entry(t, moving, slider, cable) for t, slider, cable, moving in states)
     return out
+
+
+def _sample_entry(s, pose: list, t: float | None, moving: bool, slider, cable
+                  ) -> dict[str, Any]:
+    """One record of the plan's ``samples`` (``slider`` None: no slider, no key)."""
+    return {"index": s.index, "action": s.action, "time": t, "T_world_tool": pose,
+            "holders": sorted(s.holders), "transition": moving,
+            **({} if slider is None else {"slider": np.round(slider, 6).tolist()}),
+            "cable": np.round(cable, 6).tolist()}
 
 
 def _events(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:

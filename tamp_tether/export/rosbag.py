@@ -320,9 +320,10 @@ def _write_all(put, m: _Messages, scenario: Scenario, world: World, plan: dict) 
         pts = np.asarray(s["cable"], float)
         markers.append(m.marker(t, "cable", 0, M.LINE_STRIP, np.eye(4), (2 * radius, 0, 0),
                                 rgb, points=pts, colours=[rgb] * len(pts)))
-        if s["index"] in slider_at:
+        slider = s.get("slider", slider_at.get(s["index"]))  # (older plans: no "slider")
+        if slider is not None:
             T = np.eye(4)
-            T[:3, 3] = np.asarray(slider_at[s["index"]], float) + np.array([0.0, 0.0, b / 2])
+            T[:3, 3] = np.asarray(slider, float) + np.array([0.0, 0.0, b / 2])
             markers.append(m.marker(t, "slider", 0, M.CUBE, T, size, (0.9, 0.8, 0.1)))
         put("/tamp_tether/markers", t, m.t["visualization_msgs/msg/MarkerArray"](
             markers=markers))

@@ -46,8 +46,11 @@ class TimedPlan:
     t: (N,) times [s]; q, qd, qdd: (N, nq) positions, velocities, accelerations.
     action_times: (start, end) [s] of every action of ``Solution.actions``.
     segment_times: (start, end) [s] of every segment, per action.
-    sample_times: When the master reaches each of its samples (``walk`` with the
-        AMS step, the samples Alg. 1 planned for) [s].
+    sample_times: When each of the master's samples (``walk`` with the AMS step, the
+        samples Alg. 1 planned for) holds: the master there and the slider at that
+        sample's own pose, so that the sample's cable is the cable at that time [s].
+        Where the slider moves while the master waits (a transition), that is when
+        the slider arrives, after the master.
     duration: Execution time of the four-arm plan [s].
     master_only: Execution time of the master's segments timed alone [s].
     moves: Number of rest-to-rest moves.
@@ -55,6 +58,10 @@ class TimedPlan:
         the robots wait while it runs.
     waits: Where the four-arm plan takes longer than the master alone, by cause [s]
         (:data:`WAIT_CAUSES`); they add up to ``duration - master_only``.
+    arrival_times: When the master reaches each sample [s] (before ``sample_times``
+        where a transition follows, else equal).
+    step_times: When the slider reaches each step of ``Solution.assistant.steps``
+        (its transitions and the samples' own poses) [s].
     """
 
     joint_names: tuple[str, ...]
@@ -70,6 +77,8 @@ class TimedPlan:
     moves: int
     command_times: tuple[tuple[float, float], ...] = ()
     waits: dict[str, float] | None = None
+    arrival_times: NDArray[np.float64] | None = None
+    step_times: NDArray[np.float64] | None = None
 
 
 #: The causes of the master's waits, as ``TimedPlan.waits`` and the plan's metrics name
@@ -168,6 +177,8 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
         by_action[s.action].append(s)
     master_index = {id(a): i for i, a in enumerate(task.actions)}
     sample_times = np.zeros(len(samples))
+    arrival_times = np.zeros(len(samples))
+    reached_step: dict[int, float] = {}  # id(assistant step) -> when the slider is there
     times = []
     seg_times = []
     late: list[tuple[int, int, int]] = []  # (action, segment, sample): ends known later
@@ -181,7 +192,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                 ts = clock.t_now
                 where, on = tied.get(id(seg), ("", ()))
                 if where == "lead":  # moved with the master's samples before this
-                    st.append((float(sample_times[on[0]]), float(sample_times[on[-1]])))
+                    st.append((float(arrival_times[on[0]]), float(arrival_times[on[-1]])))
                     continue
                 if where == "trail":  # will move with the master's next samples
                     late.append((ai, len(st), on[-1]))
@@ -198,11 +209,11 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                 st.append((ts, clock.t_now))
         else:
             st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
-                                sample_times, free_at, waits)
+                                (sample_times, arrival_times, reached_step), free_at, waits)
         times.append((t0, clock.t_now))
         seg_times.append(st)
     for ai, k, last in late:  # a let-go's move home, done with the master's next samples
-        t_end = float(sample_times[last])
+        t_end = float(arrival_times[last])
         seg_times[ai][k] = (seg_times[ai][k][0], t_end)
         times[ai] = (times[ai][0], max(times[ai][1], t_end))
     for ai, a in enumerate(sol.actions):
@@ -211,11 +222,18 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
             times[ai] = (seg_times[ai][0][0], times[ai][1])
     seg_times = [tuple(st) for st in seg_times]
     spent = {c: clock.spent.get(c, 0.0) for c in WAIT_CAUSES}
+    step_times = None
+    if plan is not None:
+        step_times = np.array([reached_step.get(id(st), np.nan) for st in plan.steps])
+        own = ~np.array([st.transition for st in plan.steps], bool)
+        at = np.array([st.sample for st in plan.steps])
+        step_times[own] = sample_times[at[own]]
     spent["master_slowed_by_the_assistant"] = clock.spent.get("master", 0.0) - master_only
     return TimedPlan(tuple(kin.joint_names), np.concatenate(clock.ts), np.vstack(clock.qs),
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
-                     clock.t_now, master_only, clock.moves, waits.times(), spent)
+                     clock.t_now, master_only, clock.moves, waits.times(), spent,
+                     arrival_times, step_times)
 
 
 def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
@@ -280,11 +298,12 @@ class _Waits:
         return tuple(self.done[k] for k in range(len(self.commands)))
 
 
-def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
-                   sample_times: NDArray[np.float64], free_at,
-                   waits: _Waits) -> list[tuple[float, float]]:
+def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin, when,
+                   free_at, waits: _Waits) -> list[tuple[float, float]]:
     """The master's samples of one action, segment by segment, with the slider;
-    fills in when each sample is reached; returns each segment's (start, end)."""
+    fills in ``when`` = (sample times, arrival times, slider step times by id: see
+    :class:`TimedPlan`); returns each segment's (start, end)."""
+    sample_times, arrival_times, reached_step = when
     by_segment: dict[int, list] = defaultdict(list)
     for s in samples:
         by_segment[s.segment].append(s)
@@ -306,17 +325,21 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
                 # the master arrives with the slider where it was, stops, the slider moves
                 configs.append(c)
                 pending.append(s.index)
-                _flush(clock, configs, pending, sample_times)
+                _flush(clock, configs, pending, (sample_times, arrival_times))
                 slider = [clock.q.copy()]
+                moving: list = []  # the steps in ``slider`` (after its first entry)
                 for st in [*trans, steps[-1]]:
                     cs = slider[-1].copy()
                     cs[slider_idx] = st.q_arm
                     slider.append(cs)
+                    moving.append(st)
                     if st in waits:  # the gadget's motor runs at this step
-                        clock.move(slider, "slider_transitions")
+                        _slide(clock, slider, moving, reached_step)
                         waits.after(clock, st)
                         slider = [clock.q.copy()]
-                clock.move(slider, "slider_transitions")
+                _slide(clock, slider, moving, reached_step)
+                # the sample holds (its cable is the cable) once the slider is there
+                sample_times[s.index] = reached_step[id(steps[-1])]
                 configs = [clock.q.copy()]
                 continue
             if slider_idx is not None and steps:
@@ -324,18 +347,29 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin,
             configs.append(c)
             pending.append(s.index)
             if steps and steps[-1] in waits:  # the gadget's motor runs: stop here
-                _flush(clock, configs, pending, sample_times)
+                _flush(clock, configs, pending, (sample_times, arrival_times))
                 waits.after(clock, steps[-1])
                 configs = [clock.q.copy()]
-        _flush(clock, configs, pending, sample_times)
+        _flush(clock, configs, pending, (sample_times, arrival_times))
         seg_times.append((t_seg, clock.t_now))
     return seg_times
 
 
-def _flush(clock: _Clock, configs, pending: list[int], sample_times) -> None:
-    """Time the move through ``configs``; note when its samples are reached."""
+def _flush(clock: _Clock, configs, pending: list[int], times) -> None:
+    """Time the move through ``configs``; note when its samples are reached (in each
+    array of ``times``)."""
     reached = clock.move(configs, "master")
     for j, k in enumerate(pending):
-        sample_times[k] = reached[j + 1]
+        for arr in times:
+            arr[k] = reached[j + 1]
     pending.clear()
+
+
+def _slide(clock: _Clock, configs, steps: list, reached_step: dict[int, float]) -> None:
+    """Time the slider's move (the master waiting) through ``configs``; note when it
+    reaches each of ``steps`` (by id)."""
+    reached = clock.move(configs, "slider_transitions")
+    for j, st in enumerate(steps):
+        reached_step[id(st)] = float(reached[j + 1])
+    steps.clear()
 
