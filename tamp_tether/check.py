@@ -5,7 +5,11 @@ method may use, every grasp the method may use is tried (with the assistant: the
 grasps that leave the cable room, and the carry limits as the node test, as in
 the planner's regrasp graph; ``tamp_tether.methods``): IK at the grasp, at the
 pre-grasp (backed off along the approach axis) and at the lift, each
-collision-free with the tool resting there. The tool at
+collision-free with the tool resting there; and then, as the planner grounds a
+pick, the straight approach from the pre-grasp to the grasp and the lift, for the
+passing grasps in turn until one works (a hand whose passing grasps all fail
+their lines, by a joint jump, no IK on the way or a collision, cannot grasp the
+tool there). The tool at
 each pose is also checked: it must rest on the table or on an obstacle (a block to
 stack on: lowest point at its top, its footprint inside that top's edges) and
 collide with nothing while the robots are at home. The gadget and its parameters
@@ -23,6 +27,7 @@ from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.geometry import Mat4, hull_2d
 from tamp_tether.methods import get_method, master_problem
 from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.ground import Grounder
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.regrasp import NodeReach
 from tamp_tether.task.tms import build_graph
@@ -47,19 +52,24 @@ class CheckOptions:
 class HandReport:
     """Attributes:
     arm: e.g. ``master.rarm``.
-    feasible: Feasible grasps with their IK solutions.
+    feasible: Grasps that pass the node test, with their IK solutions.
     tried: Grasps tried.
     failures: Why the others failed (reason -> count), e.g. ``no IK at grasp``.
+    line_failures: Why the feasible grasps tried before one whose approach and lift
+        lines work failed them (reason -> count); all of them when none works.
+    lines_ok: Some feasible grasp's approach and lift lines work.
     """
 
     arm: str
     feasible: tuple[tuple[Grasp, NodeReach], ...]
     tried: int
     failures: dict[str, int]
+    line_failures: dict[str, int] = field(default_factory=dict)
+    lines_ok: bool = True
 
     @property
     def reachable(self) -> bool:
-        return bool(self.feasible)
+        return bool(self.feasible) and self.lines_ok
 
 
 @dataclass(frozen=True)
@@ -171,6 +181,7 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
     arms = problem.arms or world.arms_of("master")
     grasps = problem.grasps
     graph = build_graph(world, grasps, task_poses(sc), [], rng, problem.options, arms)
+    grounder = Grounder(graph, problem.options.motion, problem.options.carry)
     roles: dict[str, str] = {sc.task.start: "start"}
     for i, g in enumerate(sc.task.goals):
         roles[g] = (roles[g] + ", " if g in roles else "") + f"goal {i + 1}"
@@ -188,7 +199,15 @@ def check_scenario(world: World, options: CheckOptions | None = None) -> CheckRe
                     feasible.append((g, r))
                 else:
                     why[graph.failure((name, g.index, arm))] += 1
-            hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why)))
+            lines, ok = Counter(), False
+            for g, _ in feasible:  # as a pick grounds them, until one works
+                why_line = grounder.own_lines((name, g.index, arm), world.home)
+                if not why_line:
+                    ok = True
+                    break
+                lines[why_line] += 1
+            hands.append(HandReport(arm, tuple(feasible), len(grasps), dict(why),
+                                    dict(lines), ok))
         reports.append(PoseReport(name, role, T, rest, contacts, tuple(hands)))
     return CheckReport(sc.source, tuple(reports), problem.exit_problem, method.name)
 
@@ -203,6 +222,12 @@ def format_report(report: CheckReport) -> str:
             side = h.arm.split(".")[1]
             if h.reachable:
                 lines.append(f"  {side}: graspable ({len(h.feasible)}/{h.tried} grasps)")
+            elif h.feasible:
+                top = ", ".join(f"{r}: {n}" for r, n in sorted(h.line_failures.items(),
+                                                              key=lambda kv: -kv[1]))
+                lines.append(f"  {side}: NOT graspable ({len(h.feasible)}/{h.tried} grasps "
+                             f"pass the node test, and every one fails its straight lines: "
+                             f"{top})")
             else:
                 top = ", ".join(f"{r}: {n}" for r, n in sorted(h.failures.items(),
                                                               key=lambda kv: -kv[1]))

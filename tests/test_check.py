@@ -8,7 +8,10 @@ import pytest
 
 from conftest import SCENARIOS, TASKS, WORKCELL
 from tamp_tether.check import check_scenario
+from tamp_tether.errors import PlanningFailed
 from tamp_tether.scenario import load_scenario
+from tamp_tether.solver import solve
+from tamp_tether.world import build_world
 
 EXPECTED = {  # pose -> master arms that can grasp the tool there
     "start": {"master.rarm"},
@@ -64,8 +67,8 @@ def test_each_task_lists_start_and_its_goals(task):
     assert len(names) == 4 and all(n in EXPECTED for n in names)
 
 
-def _check(path):
-    return subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(path)],
+def _check(path, *args):
+    return subprocess.run([sys.executable, "-m", "tamp_tether.cli", "check", str(path), *args],
                           capture_output=True, text=True, timeout=300)
 
 
@@ -170,3 +173,26 @@ def test_check_rejects_the_gadgets_solve_rejects(world, gadget, key):
     assert key in str(check_err.value) and sc.source in str(check_err.value)
     if key == "gadget.type":
         assert "installed: balancer, pulley" in str(check_err.value)
+
+
+def test_check_and_solve_agree_on_a_pose_whose_only_grasp_cannot_approach(tmp_path):
+    """At this start the four-arm method's grasps leave one that passes the node test
+    (IK and no collision at pre-grasp, grasp and lift), and its straight approach
+    meets a joint jump: check says the pose cannot be grasped, with that reason, and
+    solve fails at the start for it."""
+    p = _task_with(tmp_path, "jump", "task:\n  poses:\n"
+                   "    start: {xyz: [0.504, -0.1519, 0.935], rpy: [0, 0, 0.1517]}\n"
+                   "    goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, 90 deg]}\n"
+                   "  start: start\n  goals: [goal1]\n")
+    report = check_scenario(build_world(load_scenario(p)))
+    start = next(r for r in report.poses if r.name == "start")
+    rarm = next(h for h in start.hands if h.arm == "master.rarm")
+    assert rarm.feasible and not rarm.lines_ok and not start.ok
+    (why,) = rarm.line_failures
+    assert why.startswith("approach failed: joint jump")
+    out = _check(p)
+    assert out.returncode == 1 and "every one fails its straight lines" in out.stdout
+    with pytest.raises(PlanningFailed, match=r"at start.*approach failed: joint jump"):
+        solve(load_scenario(p))
+    # the master alone has other grasps there, and check says so
+    assert _check(p, "--method", "tms").returncode == 0

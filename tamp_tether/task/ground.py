@@ -280,6 +280,27 @@ class Grounder:
         return self._line(cur, node[2], r.q_pre, self._resting(node), "depart", frozenset(),
                           edge, f"{what}: depart", node)
 
+    def own_lines(self, node: Node, q: NDArray[np.float64]) -> str:
+        """Why the straight lines of the resting node ``node`` itself fail ("" if they do
+        not): the approach from its pre-grasp to its grasp and, when it has one, the
+        lift, as a pick and lift grounds them, with the other joints at ``q``. What
+        ``check`` tests beyond the graph's node test (IK and collisions at the three
+        configurations): the planner tries these lines only when it grounds an edge."""
+        r = self.g.reach(node)
+        assert r is not None
+        arm = node[2]
+        cur = _Cursor(np.array(q, dtype=float, copy=True))
+        cur.q[self.w.kin.arms[arm].q_index] = r.q_pre[self.w.kin.arms[arm].q_index]
+        edge = (None, node)
+        try:
+            self._line(cur, arm, r.q_grasp, self._resting(node, frozenset({arm})), "approach",
+                       frozenset(), edge, "approach", node)
+            if r.q_lift is not None:
+                self._held_line(cur, node, r.q_lift, "lift", edge, "lift")
+        except GroundingFailed as exc:
+            return f"{exc.what} failed: {exc.why}"
+        return ""
+
     def ground(self, steps: list[Step], q0: NDArray[np.float64], release_at_goal: bool = True
                ) -> tuple[list[Action], list[tuple[Node | None, Node]], NDArray[np.float64]]:
         """Actions with segments for one goal's node path, starting at ``q0``; also the
