@@ -191,13 +191,15 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
     return Plan(job.data, scenario, job.report)
 
 
-def validate(world: World | Scenario, plan: Plan | Mapping[str, Any]) -> Report:
+def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
+             clearance: bool = False) -> Report:
     """The independent re-check of a plan against a scenario: joint limits, grasps,
-    collisions of robots, tool and cable at every 20 ms, the cable's constraints and
+    collisions of robots, tool and cable at every 10 ms, the cable's constraints and
     the gadget's state. The re-check builds its own collision world from the scenario.
 
     ``plan``: a :class:`Plan`, or a plan file's content as a mapping (checked against
-    the plan file's schema first).
+    the plan file's schema first). ``clearance``: also measure the smallest distance
+    per class of pairs (``Report.clearances``; about doubles the time).
 
     Raises:
         PlanFileError: a plan that breaks the plan file's schema, or one made for
@@ -215,7 +217,7 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any]) -> Report:
                                 str(exc)) from None
         data = parse_plan(text)
     _belongs(data, scenario)
-    return validate_plan(scenario, require_plan(data), "plan")
+    return validate_plan(scenario, require_plan(data), "plan", clearance)
 
 
 def _belongs(data: dict[str, Any], scenario: Scenario) -> None:

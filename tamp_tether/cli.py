@@ -254,15 +254,20 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
-    report = validate_plan(scenario, plan, args.plan)
+    report = validate_plan(scenario, plan, args.plan, args.clearance)
     if report.ok:
         print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "
               "no violation")
-        return EXIT_OK
-    print(f"INVALID: {len(report.violations)} violations in {report.samples} samples")
-    for line in report.summary(limit=args.max_lines):
-        print("  " + line)
-    return EXIT_INFEASIBLE
+    else:
+        print(f"INVALID: {len(report.violations)} violations in {report.samples} samples")
+        for line in report.summary(limit=args.max_lines):
+            print("  " + line)
+    if report.clearances is not None:
+        print(f"clearance (smallest distance per class of checked pairs, at the same "
+              f"samples; measured below {report.clearance_within * 1000:.0f} mm):")
+        for cls, c in report.clearances.items():
+            print(f"  {cls}: {c.describe(report.clearance_within)}")
+    return EXIT_OK if report.ok else EXIT_INFEASIBLE
 
 
 def _plan_scenario(plan: dict, scenario_arg: str | None, plan_file: str):
@@ -545,6 +550,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("plan", help="the plan file (JSON)")
     s.add_argument("--max-lines", type=_count, default=50,
                    help="violation runs to print (default 50)")
+    s.add_argument("--clearance", action="store_true",
+                   help="also print the smallest distance per class of pairs (robot-robot, "
+                   "a robot's own links, robot-environment, tool or slider, cable), with "
+                   "the pair and the time (about doubles the time)")
     s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
                        "(--plan: of the plan file)")

@@ -24,6 +24,12 @@ the cable runs (tool attach point → slider → gadget source). It reports:
   gadget with state (a pulley's cable paid out) its ``check_state``: the state
   replayed from the plan's motor commands (wind / unwind, linear while they run)
   against the cable at every step (e.g. paid out ≈ geometric length).
+
+With ``clearance`` it also measures, at the same steps, the smallest distance per
+class of checked pairs (robot–robot, a robot's own links, robot–environment, the
+tool or slider, the cable; :data:`tamp_tether.world.collision.CLEARANCE_CLASSES`)
+with the pair and the time, exactly for the pairs closer than
+:data:`CLEARANCE_WITHIN` (the others are only known to be further).
 """
 
 from __future__ import annotations
@@ -50,7 +56,7 @@ from tamp_tether.geometry import (
     trim_segment,
 )
 from tamp_tether.scenario.schema import Scenario
-from tamp_tether.world.collision import Attached, Scene
+from tamp_tether.world.collision import CLEARANCE_CLASSES, Attached, Scene
 from tamp_tether.world.world import World, build_world
 
 #: Largest re-sampling step [s].
@@ -62,6 +68,9 @@ GRASP_POS, GRASP_ROT = 2e-3, 1e-2
 DIST_SLACK = 0.01
 #: The hand holding the cable must be this close to the slider -> source segment [m].
 HOLD_DIST = 0.01
+#: Pairs closer than this are measured for the clearance report [m] (the robots'
+#: clearance margin the safety issue asks for).
+CLEARANCE_WITHIN = 0.01
 #: The gadget's state is checked against the cable allowing this much change of the
 #: cable's length since the planner's last step (≤ 2 cm of slider, 0.02 rad of master) [m].
 STATE_SLACK = WINDING_SLACK
@@ -80,10 +89,33 @@ class Violation:
 
 
 @dataclass(frozen=True)
+class ClassClearance:
+    """The smallest distance [m] of one class of pairs over the plan, its pair and the
+    time [s] (distance None: no pair of the class came closer than ``within``)."""
+
+    distance: float | None
+    body_a: str = ""
+    body_b: str = ""
+    t: float = 0.0
+
+    def describe(self, within: float) -> str:
+        if self.distance is None:
+            return f"≥ {within * 1000:.0f} mm"
+        return (f"{self.distance * 1000:.2f} mm, {self.body_a} – {self.body_b} at "
+                f"t = {self.t:.3f} s")
+
+
+@dataclass(frozen=True)
 class Report:
+    """Attributes: violations in time order; samples re-checked; the plan's duration
+    [s]; with ``validate_plan(..., clearance=True)`` the smallest distance per class
+    (:data:`CLEARANCE_CLASSES`, each measured below ``clearance_within`` [m])."""
+
     violations: tuple[Violation, ...]
     samples: int
     duration: float
+    clearances: dict[str, ClassClearance] | None = None
+    clearance_within: float = CLEARANCE_WITHIN
 
     @property
     def ok(self) -> bool:
@@ -138,8 +170,10 @@ class _Timeline:
         return np.concatenate(out)
 
 
-def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
-    """Every violation of the plan, in time order."""
+def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
+                  clearance: bool = False) -> Report:
+    """Every violation of the plan, in time order (with ``clearance``, also the smallest
+    distance per class of pairs, see the module's docstring)."""
     world = build_world(scenario)
     kin = world.kin
     gadget = scenario_gadget(scenario)
@@ -174,6 +208,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
     si = 0
     was_held = False
     on_table = True  # the tool lies on the table (from the start until a lift)
+    closest: dict[str, ClassClearance] = {}
     for t in tl.times():
         deadline.check(f"the validator at t = {t:.3f} s")
         while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
@@ -238,13 +273,21 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan") -> Report:
         if world.collision.in_collision(q, scene):
             for c in world.collision.contacts(q, scene):
                 out.append(Violation(t, "collision", str(c)))
+        if clearance:
+            for cls, c in world.collision.close_pairs(q, scene, CLEARANCE_WITHIN):
+                best = closest.get(cls)
+                if best is None or c.distance < best.distance:  # (the first, at a tie)
+                    closest[cls] = ClassClearance(c.distance, c.body_a, c.body_b, float(t))
         if holding_cable:
             d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
                                        cable_pts[-1])
             if d > HOLD_DIST:
                 out.append(Violation(t, "cable hold: the hand is off the cable", f"{d:.3f} m"))
     out.sort(key=lambda v: v.t)
-    return Report(tuple(out), len(tl.times()), float(tl.t[-1]))
+    clearances = None
+    if clearance:
+        clearances = {c: closest.get(c, ClassClearance(None)) for c in CLEARANCE_CLASSES}
+    return Report(tuple(out), len(tl.times()), float(tl.t[-1]), clearances)
 
 
 def _limits(tl: _Timeline, kin) -> list[Violation]:

@@ -153,3 +153,64 @@ def test_validate_refuses_a_plan_made_for_another_scenario(good, tmp_path, capsy
     assert len(err) == 1 and "scenario.content_hash: expected" in err[0]
     assert ("a plan made for scenario 'task_iii_mid_spot', not 'task_ii_mid_spot'"
             in err[0])
+
+
+def test_the_clearance_report_is_each_class_smallest_distance(good):
+    """validate_plan(clearance=True): per class of pairs, the smallest distance over the
+    re-check's samples, with its pair; for the robots' classes it equals an
+    exhaustive distance computation over every pair at every sample (below the
+    report's 10 mm; above, the class says so)."""
+    import numpy as np
+    import pinocchio as pin
+
+    from tamp_tether.validator import CLEARANCE_WITHIN, _Timeline
+    from tamp_tether.world import build_world
+    from tamp_tether.world.collision import CLEARANCE_CLASSES, Scene
+
+    sol, plan = good
+    report = validate_plan(sol.scenario, plan, clearance=True)
+    assert report.ok and list(report.clearances) == list(CLEARANCE_CLASSES)
+    world = build_world(sol.scenario)
+    cw = world.collision
+    tl = _Timeline(plan, world, "plan")
+    mode = cw._mode(Scene())
+    pairs = cw._active_pairs(mode)
+    gd = pin.GeometryData(cw.geom_model)
+    best: dict[str, tuple[float, str, str]] = {}
+    for t in tl.times():
+        pin.computeDistances(cw.model, cw._data, cw.geom_model, gd, tl.at(t))
+        for k in pairs:
+            ia, ib = cw._pair_bodies[k]
+            cls = cw._class_of(ia, ib)
+            d = gd.distanceResults[k].min_distance
+            if cls.startswith("robot") and d < best.get(cls, (np.inf,))[0]:
+                best[cls] = (d, cw._bodies[ia].name, cw._bodies[ib].name)
+    measured = 0
+    for cls in ("robot_robot", "robot_self", "robot_environment"):
+        got = report.clearances[cls]
+        d, a, b = best[cls]
+        if d < CLEARANCE_WITHIN:
+            measured += 1
+            assert got.distance == pytest.approx(d, abs=1e-6), (cls, got, a, b)
+            # the pair named is that close at the time named
+            pin.computeDistances(cw.model, cw._data, cw.geom_model, gd, tl.at(got.t))
+            named = min(gd.distanceResults[k].min_distance for k in pairs
+                        if (cw._bodies[cw._pair_bodies[k][0]].name,
+                            cw._bodies[cw._pair_bodies[k][1]].name) == (got.body_a, got.body_b))
+            assert named == pytest.approx(got.distance, abs=1e-6)
+        else:
+            assert got.distance is None
+    assert measured >= 1  # the test sees a measured class
+
+
+def test_validate_cli_prints_the_clearance_per_class(good, tmp_path, capsys):
+    _, plan = good
+    ok = tmp_path / "ok.json"
+    ok.write_text(json.dumps(plan))
+    capsys.readouterr()
+    assert main(["validate", str(TASKS["iii"]), str(ok), "--clearance"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("valid: ") and out[1].startswith("clearance (")
+    assert [line.split(":")[0].strip() for line in out[2:]] == [
+        "robot_robot", "robot_self", "robot_environment", "tool_slider", "cable"]
+    assert any(" mm, " in line and " at t = " in line for line in out[2:])

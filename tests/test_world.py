@@ -276,3 +276,47 @@ def test_near_flags_the_pairs_a_moving_arm_brings_closer_than_the_margin(world):
     assert c.near(world.home, Scene(), home.distance + 1e-4, mover)
     assert not c.near(world.home, Scene(), home.distance - 1e-4, mover)
     assert not c.near(world.home, Scene(), home.distance + 1e-4, other)
+
+
+def test_close_pairs_are_every_pair_closer_than_the_bound_with_its_distance(world, scenario):
+    """close_pairs (broad phase with a security margin, then world boxes) names every
+    checked pair closer than ``within`` with its exact distance: the same set as the
+    distances of all pairs computed one by one, over configurations near home and
+    random ones (with the tool held and a cable segment), whatever was asked before."""
+    import pinocchio as pin
+
+    cw = world.collision
+    kin = world.kin
+    rng = np.random.default_rng(3)
+    T_tool = pose([0.45, -0.2, 1.15])
+    scene = Scene(tool=Attached("master.rarm", np.eye(4)),
+                  cable=((np.array([0.45, -0.2, 1.2]), np.array([0.6, 0.0, 1.6])),))
+    lo, hi = np.asarray(kin.lower), np.asarray(kin.upper)
+    configs = [np.clip(world.home + rng.normal(0.0, 0.3, len(world.home)), lo, hi)
+               for _ in range(40)] + [rng.uniform(lo, hi) for _ in range(20)]
+    found = 0
+    for within in (0.01, 0.03):
+        for sc in (Scene(), Scene(tool=T_tool, tool_resting=False), scene):
+            mode = cw._mode(sc)
+            gd = pin.GeometryData(cw.geom_model)
+            for q in configs:
+                got = {}
+                for _, c in cw.close_pairs(q, sc, within):
+                    key = (c.body_a, c.body_b)
+                    got[key] = min(got.get(key, np.inf), c.distance)
+                cw._place(q, sc, gd)
+                want = {}
+                for k in cw._active_pairs(mode):
+                    d = pin.computeDistance(cw.geom_model, gd, k).min_distance
+                    ia, ib = cw._pair_bodies[k]
+                    key = (cw._bodies[ia].name, cw._bodies[ib].name)
+                    if d < within:
+                        want[key] = min(want.get(key, np.inf), d)
+                assert got.keys() == want.keys()
+                # (GJK and, for a penetration depth, EPA start from the pair's last
+                # query: equal to coal's tolerance, 1 um, and to 10 um inside)
+                bad = {k: (got[k], want[k]) for k in got
+                       if abs(got[k] - want[k]) >= (1e-6 if want[k] > 0 else 1e-5)}
+                assert not bad, bad
+                found += len(got)
+    assert found > 100

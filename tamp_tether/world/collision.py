@@ -108,6 +108,12 @@ class Clearance:
     body_b: str
 
 
+#: The classes of checked pairs :meth:`CollisionWorld.close_pairs` names: two robots;
+#: one robot's own links; a robot and the table or an obstacle; the tool or the slider
+#: and anything but the cable; the cable and anything.
+CLEARANCE_CLASSES = ("robot_robot", "robot_self", "robot_environment", "tool_slider", "cable")
+
+
 @dataclass
 class _Body:
     name: str
@@ -180,6 +186,11 @@ class CollisionWorld:
             gm.addCollisionPair(pin.CollisionPair(a, b))
         self._pair_bodies = [(self._geom_body[a], self._geom_body[b]) for a, b in self._pairs]
         self._datas: dict[tuple, pin.GeometryData] = {}
+        # per pair: its two geometries; per pair mode: its active pairs as an array
+        self._geom_a = np.array([a for a, _ in self._pairs], dtype=np.int64)
+        self._geom_b = np.array([b for _, b in self._pairs], dtype=np.int64)
+        self._active_array: dict[tuple, NDArray[np.int64]] = {}
+        self._local_boxes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self._placed: dict[int, object] = {}  # geometry index -> key of its current placement
         self._last_scene: Scene | None = None  # the scene placed last (fast path)
         self._last_bp = None
@@ -431,6 +442,87 @@ class CollisionWorld:
             bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
             self._broadphase[mode] = bp
         return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+
+    def close_pairs(self, q: NDArray[np.float64], scene: Scene, within: float
+                    ) -> list[tuple[str, Clearance]]:
+        """Every checked pair of the scene closer than ``within`` [m] (in contact
+        included: distance <= 0), as (class, its clearance); classes as
+        :data:`CLEARANCE_CLASSES`.
+
+        First the scene's pairs with coal's security margin at ``within``, in a pair
+        mode of their own whose broad phase is inflated to match, stopping at the
+        first close pair: as fast as :meth:`in_collision` when there is none. Else
+        the pairs whose world bounding boxes come closer than ``within`` (a lower
+        bound on their distance, all pairs at once) are measured exactly."""
+        self._broad(scene)  # places the scene's movable bodies
+        base = self._mode(scene)
+        mode = (*base, ("within", within))
+        bp = self._broadphase.get(mode)
+        if bp is None:
+            gd_m = pin.GeometryData(self.geom_model)
+            gd_m.deactivateAllCollisionPairs()
+            for k in self._active_pairs(base):
+                gd_m.activateCollisionPair(k)
+                gd_m.collisionRequests[k].security_margin = within
+                gd_m.collisionRequests[k].enable_contact = True  # see _data_for
+            bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd_m)
+            self._broadphase[mode] = bp
+            self._datas[mode] = gd_m
+        out: list[tuple[str, Clearance]] = []
+        if not pin.computeCollisions(self.model, self._data, bp, q, True):
+            return out
+        gd = self._datas[mode]  # placed by that call
+        pairs = self._active_pair_array(base)
+        lo, hi = self._world_boxes(gd)
+        ia, ib = self._geom_a[pairs], self._geom_b[pairs]
+        gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
+        for k in pairs[np.einsum("ij,ij->i", gap, gap) < within * within].tolist():
+            d = float(pin.computeDistance(self.geom_model, gd, k).min_distance)
+            if d < within:
+                ba, bb = self._pair_bodies[k]
+                out.append((self._class_of(ba, bb),
+                            Clearance(d, self._bodies[ba].name, self._bodies[bb].name)))
+        return out
+
+    def _active_pair_array(self, mode: tuple) -> NDArray[np.int64]:
+        arr = self._active_array.get(mode)
+        if arr is None:
+            arr = np.array(self._active_pairs(mode), dtype=np.int64)
+            self._active_array[mode] = arr
+        return arr
+
+    def _world_boxes(self, gd: pin.GeometryData
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per geometry, placed in ``gd``: the lower and upper corners [m] of a world
+        axis-aligned box holding it (its local bounding box turned; the cable's
+        capsules, which change, read anew)."""
+        objs = self.geom_model.geometryObjects
+        if self._local_boxes is None:
+            boxes = [o.geometry.aabb_local for o in objs]
+            lo = np.array([np.asarray(bx.min_) for bx in boxes])
+            hi = np.array([np.asarray(bx.max_) for bx in boxes])
+            self._local_boxes = ((lo + hi) / 2, (hi - lo) / 2)
+        c_local, half = self._local_boxes
+        half = half.copy()
+        for gi in (*self._cable_geoms, self._probe_geom):
+            cap = objs[gi].geometry
+            half[gi] = (cap.radius, cap.radius, cap.halfLength + cap.radius)
+        M = list(gd.oMg)
+        R = np.array([m.rotation for m in M])
+        centre = np.einsum("nij,nj->ni", R, c_local) + np.array([m.translation for m in M])
+        reach = np.einsum("nij,nj->ni", np.abs(R), half)
+        return centre - reach, centre + reach
+
+    def _class_of(self, ia: int, ib: int) -> str:
+        a, b = self._bodies[ia], self._bodies[ib]
+        kinds = {a.kind, b.kind}
+        if "cable" in kinds or "probe" in kinds:
+            return "cable"
+        if kinds & {"tool", "slider"}:
+            return "tool_slider"
+        if kinds == {"robot"}:
+            return "robot_self" if a.robot == b.robot else "robot_robot"
+        return "robot_environment"
 
     def _broad(self, scene: Scene) -> pin.BroadPhaseManager_SSaPCollisionManager:
         """The broad-phase manager of the scene's pair mode, movable bodies placed."""
