@@ -315,3 +315,28 @@ def test_a_line_that_fails_by_its_own_kinematics_blocks_its_node(monkeypatch):
     assert len(tries) == 1
     assert bad not in {e[1] for e in plan.edges}
     assert any(isinstance(a, Place) and a.at == goal for a in plan.actions)
+
+
+def test_the_graph_s_work_budget_ends_a_search_with_a_reason_not_a_wall_clock():
+    """With a budget of node evaluations smaller than task iii needs, its plan fails
+    saying so, where (the goal, the search), and after exactly that many
+    evaluations; the same budget gives the same failure again."""
+    from dataclasses import replace
+
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.task import tms
+
+    _, graph, _ = _graph(TASKS["iii"], method="tms")
+    needed = tms.plan_task(graph).nodes_evaluated
+    budget = needed // 2
+    messages = []
+    for _ in range(2):
+        _, graph, _ = _graph(TASKS["iii"], method="tms")
+        graph.opt = replace(graph.opt, max_evaluations=budget)
+        with pytest.raises(PlanningFailed) as err:
+            tms.plan_task(graph)
+        assert graph.stats.evaluated == budget
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+    assert f"work budget is spent ({budget} nodes evaluated), in the search from" in messages[0]
+    assert messages[0].startswith("goal ")

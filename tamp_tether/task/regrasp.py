@@ -74,7 +74,12 @@ class GraphOptions:
     air_ik_restarts: Random IK restarts per node in the air (a handover pose's
         orientations are far from home's, and the other hand must fit beside it).
     ik_stall_iterations: Give up an IK attempt still far off after this many steps.
-    max_expansions: Give up after this many node expansions.
+    max_expansions: Give up a search after this many node expansions.
+    max_evaluations: The graph's work budget: give up when this many nodes have been
+        evaluated (IK and collision tests) over its whole life, every search and
+        every replan of one solve. A deterministic end for a search that would
+        otherwise run into the wall-clock cap (the most any shipped task or any
+        task of the random suite that planned needed: 29 208, tms alone).
     max_transfer_turn: Largest rotation [rad] of the tool between the two ends of one
         transfer (None: any). With a cable, a large turn twists it and sweeps the
         arm through it; the tool is then turned in steps, by regrasps.
@@ -86,6 +91,7 @@ class GraphOptions:
     air_ik_restarts: int = 5
     ik_stall_iterations: int = 12
     max_expansions: int = 4000
+    max_evaluations: int = 100_000
     max_transfer_turn: float | None = None
 
 
@@ -120,6 +126,10 @@ class NoPath(PlanningFailed):
     def __init__(self, why: str) -> None:
         super().__init__(why)
         self.why = why
+
+
+class BudgetSpent(NoPath):
+    """The graph's work budget (``GraphOptions.max_evaluations``) is spent."""
 
 
 class RegraspGraph:
@@ -189,6 +199,9 @@ class RegraspGraph:
         """IK + collision for a node (memoised); None when infeasible."""
         r = self._reach.get(node)
         if r is None:
+            if self.stats.evaluated >= self.opt.max_evaluations:
+                raise BudgetSpent(f"the regrasp graph's work budget is spent "
+                                  f"({self.opt.max_evaluations} nodes evaluated)")
             r = self._evaluate(node)
             self._reach[node] = r
             self.stats.evaluated += 1
@@ -394,6 +407,8 @@ class RegraspGraph:
         try:
             steps = self._search(start, goal, via, held)
             self._searches[key] = (list(steps), self._reads)
+        except BudgetSpent as exc:
+            raise BudgetSpent(f"{exc.why}, in the search from {start} to {goal}") from None
         finally:
             self._reads = None
         return steps
