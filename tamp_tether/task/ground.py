@@ -289,8 +289,9 @@ class Grounder:
         r = self.g.reach(node)
         assert r is not None
         arm = node[2]
+        idx = self.w.kin.arms[arm].q_index
         cur = _Cursor(np.array(q, dtype=float, copy=True))
-        cur.q[self.w.kin.arms[arm].q_index] = r.q_pre[self.w.kin.arms[arm].q_index]
+        cur.q[idx] = r.q_pre[idx]
         edge = (None, node)
         try:
             self._line(cur, arm, r.q_grasp, self._resting(node, frozenset({arm})), "approach",

@@ -420,13 +420,26 @@ class CollisionWorld:
         base = self._mode(scene)
         carried = tuple(isinstance(p, Attached) and p.arm == arm
                         for p in (scene.tool, scene.slider))
-        mode = (*base, ("near", margin, arm, carried))
+        kinds = {"tool"} if carried[0] else set()
+        kinds |= {"slider"} if carried[1] else set()
+
+        def pair_margin(k: int, own: float) -> float:
+            ia, ib = self._pair_bodies[k]
+            moves = [self._arm_of[i] == arm or self._bodies[i].kind in kinds for i in (ia, ib)]
+            return max(margin, own) if any(moves) else own
+
+        bp, _ = self._margin_broadphase(base, ("near", margin, arm, carried), pair_margin)
+        return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+
+    def _margin_broadphase(self, base: tuple, key: tuple, pair_margin
+                           ) -> tuple[pin.BroadPhaseManager_SSaPCollisionManager,
+                                      pin.GeometryData]:
+        """The broad phase (and its data) of pair mode ``base`` with each active pair k's
+        coal security margin at ``pair_margin(k, its margin in base)``: a pair mode of
+        its own, (*base, key), whose broad phase inflates the boxes to match."""
+        mode = (*base, key)
         bp = self._broadphase.get(mode)
         if bp is None:
-            kinds = {"tool"} if carried[0] else set()
-            kinds |= {"slider"} if carried[1] else set()
-            moves = [self._arm_of[i] == arm or b.kind in kinds
-                     for i, b in enumerate(self._bodies)]
             gd = pin.GeometryData(self.geom_model)
             ref = self._data_for(base)
             gd.deactivateAllCollisionPairs()
@@ -434,14 +447,13 @@ class CollisionWorld:
                 req = gd.collisionRequests[k]
                 req.enable_contact = True  # see _data_for
                 req.security_margin = ref.collisionRequests[k].security_margin
-                ia, ib = self._pair_bodies[k]
                 if active:
                     gd.activateCollisionPair(k)
-                    if moves[ia] or moves[ib]:
-                        req.security_margin = max(margin, req.security_margin)
+                    req.security_margin = pair_margin(k, req.security_margin)
             bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
             self._broadphase[mode] = bp
-        return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
+            self._datas[mode] = gd
+        return bp, self._datas[mode]
 
     def close_pairs(self, q: NDArray[np.float64], scene: Scene, within: float
                     ) -> list[tuple[str, Clearance]]:
@@ -456,22 +468,11 @@ class CollisionWorld:
         bound on their distance, all pairs at once) are measured exactly."""
         self._broad(scene)  # places the scene's movable bodies
         base = self._mode(scene)
-        mode = (*base, ("within", within))
-        bp = self._broadphase.get(mode)
-        if bp is None:
-            gd_m = pin.GeometryData(self.geom_model)
-            gd_m.deactivateAllCollisionPairs()
-            for k in self._active_pairs(base):
-                gd_m.activateCollisionPair(k)
-                gd_m.collisionRequests[k].security_margin = within
-                gd_m.collisionRequests[k].enable_contact = True  # see _data_for
-            bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd_m)
-            self._broadphase[mode] = bp
-            self._datas[mode] = gd_m
+        bp, gd = self._margin_broadphase(base, ("within", within), lambda k, own: within)
         out: list[tuple[str, Clearance]] = []
         if not pin.computeCollisions(self.model, self._data, bp, q, True):
             return out
-        gd = self._datas[mode]  # placed by that call
+        # gd is placed by that call
         pairs = self._active_pair_array(base)
         lo, hi = self._world_boxes(gd)
         ia, ib = self._geom_a[pairs], self._geom_b[pairs]
