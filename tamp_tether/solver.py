@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from tamp_tether import deadline
-from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
+from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.blend import blend_transitions
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import (
@@ -77,6 +77,8 @@ class Solution:
         gadget_state: The gadget's state at the start (e.g. cable paid out [m]).
         commands: The gadget's motor commands at slider steps (``over_extension``).
         cable: The cable verdict (judged straight cable for TMS; AMS clearance otherwise).
+        assistant_samples: Master samples Alg. 1 went through over the solve (its work:
+            every slider grasp and every replan; 0 without a slider).
     """
 
     scenario: Scenario
@@ -94,6 +96,7 @@ class Solution:
     slider_holds_cable: bool = False
     gadget_state: Any = None
     commands: tuple[StepCommand, ...] = ()
+    assistant_samples: int = 0
 
     @property
     def n_handovers(self) -> int:
@@ -200,7 +203,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         if again is not None:  # the same master plan: the assistant fails the same way
             log.info("replan %d: the master's plan is one the assistant already failed on",
                      feedback)
-            _route_around(graph, task, again, grab_failures)
+            _route_around(graph, task, again, grab_failures, repeated=True)
             continue
         samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                             max_step=AMS_SAMPLE_STEP))
@@ -211,6 +214,10 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         try:
             test = hold_test.use(samples, windows) if windows else None
             plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings)
+        except AssistantBudgetSpent as exc:
+            raise AssistantBudgetSpent(f"{exc}, after {feedback} replans of the master around "
+                                       f"the assistant's failures; the last: {last}"
+                                       if last is not None else str(exc)) from None
         except (AssistantFailed, HoldFailed) as exc:
             last = failed[task.edges] = exc
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
@@ -233,7 +240,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         return Solution(scenario, method, seed, status, task, verdict, timings, world, actions,
                         plan, tuple(holds), feedback,
                         slider_holds_cable=tension and not by_free_hand,
-                        gadget_state=state0, commands=commands)
+                        gadget_state=state0, commands=commands,
+                        assistant_samples=ams.evaluated)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
 
@@ -280,10 +288,14 @@ def _resting_node(task: TaskPlan, first: int):
 
 
 def _route_around(graph, task: TaskPlan, exc: AssistantFailed | HoldFailed,
-                  grab_failures: Counter) -> None:
+                  grab_failures: Counter, repeated: bool = False) -> None:
     """Send the master's next search round the action where the assistant failed:
     a second failed grab of the cable at the same resting node (reached another way,
-    it failed again there) blocks that node; any other failure makes its edge dearer."""
+    it failed again there) blocks that node; any other failure makes its edge dearer.
+    ``repeated``: the search returned a plan the assistant already failed on (the
+    trouble so far did not outweigh the other ways): the edge's trouble doubles, so
+    the search leaves it within a few replans rather than one failure's cost at a
+    time."""
     if exc.grab:
         node = _resting_node(task, exc.action)
         grab_failures[node] += 1
@@ -292,16 +304,16 @@ def _route_around(graph, task: TaskPlan, exc: AssistantFailed | HoldFailed,
             graph.block_reasons[node] = "the assistant's free hand failed twice to grab the " \
                 "cable there"
             return
-    _add_trouble(graph, task.edges[exc.action])
+    _add_trouble(graph, task.edges[exc.action], repeated)
 
 
-def _add_trouble(graph, edge) -> None:
+def _add_trouble(graph, edge, repeated: bool = False) -> None:
     """Make the graph edge where the assistant failed dearer for the master's next
     search, and with the cable on the tool its handover pose too: whether the slider
     can follow there depends on where the tool is, not only on the grasps. Costs, not
     blocks: a way that failed after one path may work after another, and the master is
     never left without a plan by the assistant alone (the replans are counted)."""
     node = edge[1]
-    graph.trouble[edge] += 1
+    graph.trouble[edge] += max(graph.trouble[edge], 1) if repeated else 1
     if graph.poses[node[0]].kind == "air" and graph.world.cable_end.on_tool:
-        graph.trouble_at[node[0]] += 1
+        graph.trouble_at[node[0]] += max(graph.trouble_at[node[0]], 1) if repeated else 1

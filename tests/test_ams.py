@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from tamp_tether.cable.ams import AMSPlanner, AssistantFailed
+from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.candidates import nexti, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
+from tamp_tether.cable.slider import AMSOptions
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -107,6 +108,26 @@ def test_failure_names_the_sample_and_the_constraint(world, scenario):
     with pytest.raises(AssistantFailed) as err:
         ams.plan(_resting_samples(world, scenario, 3), world.home)
     assert err.value.sample == 1 and "bend at the slider" in str(err.value)
+
+
+def test_alg1_s_work_budget_ends_it_exactly_where_it_is_spent(world, scenario):
+    """Six resting samples take six of Alg. 1's samples: a budget of six plans them, a
+    budget of four stops at the fifth sample, saying so (the same way twice)."""
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    samples = _resting_samples(world, scenario, 6)
+    ams = _planner(world, gadget, options=AMSOptions(max_samples=6))
+    ams.plan(samples, world.home)
+    assert ams.evaluated == 6
+    messages = []
+    for _ in range(2):
+        ams = _planner(world, gadget, options=AMSOptions(max_samples=4))
+        with pytest.raises(AssistantBudgetSpent) as err:
+            ams.plan(samples, world.home)
+        assert ams.evaluated == 4
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+    assert "work budget is spent (4 master samples gone through)" in messages[0]
+    assert "at master sample 4 (action 0)" in messages[0]
 
 
 def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):

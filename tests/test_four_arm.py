@@ -162,7 +162,8 @@ def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_th
         monkeypatch, free):
     """Each failure of the assistant makes its edge dearer (nothing is blocked), and a
     master plan the assistant already failed on is not handed to it again (with the
-    trouble costing nothing, the master's plan stays the same: one assistant run)."""
+    trouble costing nothing, the master's plan stays the same: one assistant run, and
+    each time the plan comes back its edge's trouble doubles)."""
     import tamp_tether.solver as solve_mod
     from tamp_tether.cable.ams import AssistantFailed
     from tamp_tether.errors import PlanningFailed
@@ -193,5 +194,8 @@ def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_th
     graph = graphs[-1]
     assert len(graphs) == 5 and len(set(plans)) == len(plans)
     assert len(plans) == 1 if free else len(plans) > 1
-    assert sum(graph.trouble.values()) == 5
+    if free:  # failed once, then back four times: 1 -> 2 -> 4 -> 8 -> 16
+        assert sum(graph.trouble.values()) == 16
+    else:
+        assert sum(graph.trouble.values()) >= 5
     assert not graph.blocked_nodes

@@ -30,6 +30,9 @@ def test_four_arm_plan_file_matches_its_schema(plan_iii):
     jsonschema.validate(plan, PLAN_SCHEMA)
     assert plan["format"] == FORMAT and plan["status"] == "success"
     assert plan["package_versions"]["placo"] and plan["package_versions"]["tamp-tether"]
+    # Alg. 1 went through every master sample at least once
+    n_master = len({s["master_sample"] for s in plan["assistant"]["samples"]})
+    assert plan["metrics"]["assistant_samples_evaluated"] >= n_master > 0
     # a broken file does not pass
     bad = json.loads(json.dumps(plan))
     bad["trajectories"]["master"]["points"][0]["positions"] = "zero"

@@ -62,6 +62,11 @@ class AssistantFailed(PlanningFailed):
         self.grab = grab
 
 
+class AssistantBudgetSpent(PlanningFailed):
+    """Alg. 1's work budget (:attr:`AMSOptions.max_samples`) is spent: the solve ends
+    (the master's replans do not go on)."""
+
+
 #: Largest turn of the slider hand about the vertical between two steps of a slider
 #: move [rad] (a candidate with a roll farther than this from the hand is moved to).
 YAW_STEP = 0.12
@@ -252,6 +257,11 @@ class AMSPlanner:
                 continue
             sample = samples[k]
             marks.states.append((len(steps), q_prev, s_prev, i_last))
+            if self.evaluated >= self.opt.max_samples:
+                raise AssistantBudgetSpent(
+                    f"assistant: Alg. 1's work budget is spent ({self.opt.max_samples} master "
+                    f"samples gone through), with slider grasp {g.index} at master sample "
+                    f"{sample.index} (action {sample.action})")
             self.evaluated += 1
             deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
             here = _Here(ck, k, sample, g, q_prev, s_prev, touching[k])

@@ -100,6 +100,10 @@ class AMSOptions:
     max_joint_step: Largest joint change of the slider arm between steps [rad].
     sweep_step: Resolution [rad] of the check of the slider arm's move between steps.
     min_height: Lowest slider bottom above the table top [m].
+    max_samples: Alg. 1's work budget: the master samples it may go through over one
+        solve (every slider grasp, every replan of the master; a resumed run counts
+        from where it resumes). A deterministic end for a solve that would otherwise
+        run into the wall-clock cap.
     """
 
     step: float = 0.02
@@ -108,6 +112,7 @@ class AMSOptions:
     margin: float = 0.015
     lookahead: int = 25
     min_height: float = 0.05
+    max_samples: int = 40_000
 
 
 def slider_grasps(world: World, arms: Sequence[str]) -> list[SliderGrasp]:

@@ -188,6 +188,7 @@ _METRICS = {
         "holds": _COUNT,
         "master_replans_for_the_assistant": _COUNT,
         "nodes_evaluated": _COUNT,
+        "assistant_samples_evaluated": _COUNT,
         "motion_repairs": _COUNT,
     },
     "required": ["execution_duration", "master_only_duration", "min_cable_clearance",

@@ -231,6 +231,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "master_replans_for_the_assistant": sol.feedback,
             "regrasps": sol.n_regrasps,
             "nodes_evaluated": sol.task.nodes_evaluated,
+            "assistant_samples_evaluated": sol.assistant_samples,
             "motion_repairs": sol.task.repairs,
         },
     }
