@@ -75,6 +75,49 @@ def test_no_candidate_falls_back_to_reusing_the_previous_pose(world, scenario):
     assert plan.reused >= 3  # (sample 1 may reuse too: new candidates need a margin)
 
 
+class _KeptCollides(CableChecks):
+    """From sample 2 on no new candidate passes and the kept pose collides; records the
+    configuration the collision is named at."""
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self.named = []
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        if sample.index >= 2:
+            return Check(False, "forced" if q_arm is None else "collision")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+    def why_collision(self, q, sample, g, pts, touching):
+        self.named.append((q.copy(), sample.index, g))
+        return super().why_collision(q, sample, g, pts, touching)
+
+
+def test_a_kept_pose_s_collision_is_named_with_the_master_where_it_is(world, scenario):
+    """The pair a kept slider pose hits is looked for with the master at the sample
+    where it hits (not at the sample before, where the pose was fine) and the slider
+    arm where it was kept."""
+    gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
+    ams = _planner(world, gadget, _KeptCollides)
+    samples = _resting_samples(world, scenario, 4)
+    j0 = world.kin.arms["master.rarm"].q_index[0]
+    for k, s in enumerate(samples):  # the master's right shoulder turns sample by sample
+        q = s.q.copy()
+        q[j0] += 0.05 * k
+        samples[k] = Sample(s.index, s.action, s.segment, q, s.T_world_tool, s.holders, s.kind)
+    with pytest.raises(AssistantFailed) as err:
+        ams.plan(samples, world.home)
+    assert err.value.sample == 2 and "reuse: " in str(err.value)
+    q, at, g = ams.checks.named[-1]
+    assert at == 2
+    slider = world.kin.arms[g.arm].q_index
+    master = world.kin.arms["master.rarm"].q_index
+    np.testing.assert_array_equal(q[master], samples[2].q[master])
+    kept = ams.memo[g.index].steps[-1]
+    assert kept.sample == 1
+    np.testing.assert_array_equal(q[slider], kept.q_arm)
+
+
 class _FirstGraspStuck(CableChecks):
     """The first slider grasp tried can neither find nor reuse a pose at sample 2."""
 

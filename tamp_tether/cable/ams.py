@@ -317,8 +317,11 @@ class AMSPlanner:
                         continue
                     why = c.why
                     if why == "collision":
-                        why = ck.why_collision(q_prev, sample, g, ck.cable_shape(
-                            here.t, s_prev, ck.source(q_prev)).points, touching[k])
+                        # the pose kept: the master at this sample, the slider arm as before
+                        q_kept = sample.q.copy()
+                        q_kept[idx] = q_prev[idx]
+                        why = ck.why_collision(q_kept, sample, g, ck.cable_shape(
+                            here.t, s_prev, ck.source(q_kept)).points, touching[k])
                     reason = ("cable held, the slider cannot move: " if frozen[k] else
                               "no candidate and the previous pose is not reusable: ")
                     return self._stuck(marks, k, reason + (self._summary(tally) + "; reuse: "
