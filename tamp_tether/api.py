@@ -192,14 +192,16 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
 
 
 def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
-             clearance: bool = False) -> Report:
+             clearance: bool = False, certify: bool = False) -> Report:
     """The independent re-check of a plan against a scenario: joint limits, grasps,
     collisions of robots, tool and cable at every 10 ms, the cable's constraints and
     the gadget's state. The re-check builds its own collision world from the scenario.
 
     ``plan``: a :class:`Plan`, or a plan file's content as a mapping (checked against
     the plan file's schema first). ``clearance``: also measure the smallest distance
-    per class of pairs (``Report.clearances``; about doubles the time).
+    per class of pairs (``Report.clearances``; about doubles the time). ``certify``:
+    bound the smallest distance per class over every instant between the samples
+    (``Report.certified``, :mod:`tamp_tether.certify`; about 5-10 times the time).
 
     Raises:
         PlanFileError: a plan that breaks the plan file's schema, or one made for
@@ -217,7 +219,7 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
                                 str(exc)) from None
         data = parse_plan(text)
     _belongs(data, scenario)
-    return validate_plan(scenario, require_plan(data), "plan", clearance)
+    return validate_plan(scenario, require_plan(data), "plan", clearance, certify)
 
 
 def _belongs(data: dict[str, Any], scenario: Scenario) -> None:

@@ -254,7 +254,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
-    report = validate_plan(scenario, plan, args.plan, args.clearance)
+    report = validate_plan(scenario, plan, args.plan, args.clearance, args.certify)
     if report.ok:
         print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "
               "no violation")
@@ -267,7 +267,26 @@ def _cmd_validate(args: argparse.Namespace) -> int:
               f"samples; measured below {report.clearance_within * 1000:.0f} mm):")
         for cls, c in report.clearances.items():
             print(f"  {cls}: {c.describe(report.clearance_within)}")
+    if report.certified is not None:
+        _print_certified(report.certified)
     return EXIT_OK if report.ok else EXIT_INFEASIBLE
+
+
+def _print_certified(cert) -> None:
+    """validate --certify's lines: per class the distance kept at every instant."""
+    print(f"certified clearance (kept at every instant between the samples; "
+          f"{cert.intervals} intervals, {cert.splits} split):")
+    for cls, lb in cert.minimum.items():
+        if lb is None:
+            print(f"  {cls}: no pair")
+            continue
+        a, b, t0, t1 = cert.where[cls]
+        print(f"  {cls}: ≥ {lb * 1000:.2f} mm, {a} – {b} in t = {t0:.3f}–{t1:.3f} s")
+    if cert.uncertified:
+        print(f"NOT CERTIFIED: {len(cert.uncertified)} runs of intervals where a contact "
+              "between the samples cannot be ruled out:")
+        for t0, t1, cls, a, b in cert.uncertified[:20]:
+            print(f"  t = {t0:.4f}–{t1:.4f} s  {cls}: {a} – {b}")
 
 
 def _plan_scenario(plan: dict, scenario_arg: str | None, plan_file: str):
@@ -554,6 +573,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also print the smallest distance per class of pairs (robot-robot, "
                    "a robot's own links, robot-environment, tool or slider, cable), with "
                    "the pair and the time (about doubles the time)")
+    s.add_argument("--certify", action="store_true",
+                   help="also bound the smallest distance per class over every instant "
+                   "between the samples, from how far each body can move (about 5-10 "
+                   "times the time)")
     s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
                        "(--plan: of the plan file)")

@@ -29,7 +29,9 @@ With ``clearance`` it also measures, at the same steps, the smallest distance pe
 class of checked pairs (robot–robot, a robot's own links, robot–environment, the
 tool or slider, the cable; :data:`tamp_tether.world.collision.CLEARANCE_CLASSES`)
 with the pair and the time, exactly for the pairs closer than
-:data:`CLEARANCE_WITHIN` (the others are only known to be further).
+:data:`CLEARANCE_WITHIN` (the others are only known to be further). With ``certify`` it bounds the
+smallest distance per class over every instant between the steps too
+(:mod:`tamp_tether.certify`).
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ from numpy.typing import NDArray
 
 from tamp_tether import deadline
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
+from tamp_tether.certify import Certified, Certifier, Movers, Probe
 from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
 from tamp_tether.gadgets.api import GadgetCommand
@@ -109,13 +112,16 @@ class ClassClearance:
 class Report:
     """Attributes: violations in time order; samples re-checked; the plan's duration
     [s]; with ``validate_plan(..., clearance=True)`` the smallest distance per class
-    (:data:`CLEARANCE_CLASSES`, each measured below ``clearance_within`` [m])."""
+    (:data:`CLEARANCE_CLASSES`, each measured below ``clearance_within`` [m]); with
+    ``certify=True`` the smallest distance per class certified between the samples
+    (:mod:`tamp_tether.certify`)."""
 
     violations: tuple[Violation, ...]
     samples: int
     duration: float
     clearances: dict[str, ClassClearance] | None = None
     clearance_within: float = CLEARANCE_WITHIN
+    certified: Certified | None = None
 
     @property
     def ok(self) -> bool:
@@ -171,9 +177,11 @@ class _Timeline:
 
 
 def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
-                  clearance: bool = False) -> Report:
+                  clearance: bool = False, certify: bool = False) -> Report:
     """Every violation of the plan, in time order (with ``clearance``, also the smallest
-    distance per class of pairs, see the module's docstring)."""
+    distance per class of pairs at the samples, see the module's docstring; with
+    ``certify``, the smallest distance per class certified between the samples,
+    :mod:`tamp_tether.certify`)."""
     world = build_world(scenario)
     kin = world.kin
     gadget = scenario_gadget(scenario)
@@ -209,6 +217,52 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     was_held = False
     on_table = True  # the tool lies on the table (from the start until a lift)
     closest: dict[str, ClassClearance] = {}
+
+    def see(q, T_tool, touch_tool, near_table, touching):
+        """The cable (and what breaks its constraints) and the scene at q."""
+        shape, why = _cable(world, gadget, q, T_tool, slider_arm, b)
+        pts = shape.points
+        if slider_arm:
+            cable = (trim_segment(pts[0], pts[1], TRIM_TOOL, TRIM_SLIDER),
+                     trim_segment(pts[2], pts[-1], TRIM_SLIDER, TRIM_SOURCE))
+        else:
+            cable = (trim_segment(pts[0], pts[-1], TRIM_TOOL, TRIM_SOURCE),)
+        scene = Scene(tool=T_tool, tool_holders=touch_tool, tool_resting=near_table,
+                      slider=Attached(slider_arm, T_tcp_box) if slider_arm else None,
+                      cable=cable, cable_touching=touching)
+        return shape, why, scene
+
+    def scene_at(q, ctx: tuple):
+        """The scene and the cable at q in the context ``ctx`` (for the certifier)."""
+        held, T_rest, near, touch_tool, touching = ctx
+        if held:
+            arm, g = held[0]
+            T_tool = kin.tcp_pose(q, arm) @ inv(grasps[g])
+        else:
+            T_tool = np.array(T_rest).reshape(4, 4)
+        shape, _, scene = see(q, T_tool, touch_tool, near, touching)
+        return scene, shape.points
+
+    tool_radius: dict[int, float] = {}
+
+    def movers(a: Probe, b_: Probe) -> Movers:
+        """Who carries the tool, the slider and the source over a -> b."""
+        held = []
+        for arm, g in dict([*a.context[0], *b_.context[0]]).items():
+            if g not in tool_radius:
+                tool_radius[g] = world.collision.tool_radius(inv(grasps[g]))
+            held.append((arm, tool_radius[g]))
+        return Movers(tuple(sorted(held)), slider_arm, gadget.holding_arm())
+
+    cert = None
+    if certify:
+        slider_r = 0.0
+        if T_tcp_box is not None:
+            slider_r = float(np.linalg.norm(T_tcp_box[:3, 3])
+                             + np.linalg.norm(scenario.cable.slider.size) / 2)
+        cert = Certifier(world, CLEARANCE_WITHIN, slider_r,
+                         max(TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE), scene_at)
+    last: Probe | None = None
     for t in tl.times():
         deadline.check(f"the validator at t = {t:.3f} s")
         while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
@@ -226,6 +280,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             arm = sorted(holders)[0]
             if arm not in grasp_of:
                 out.append(Violation(t, "tool held without a grasp", arm))
+                last = None
                 continue
             T_tool = kin.tcp_pose(q, arm) @ inv(grasps[grasp_of[arm]])
             for other in holders - {arm}:
@@ -253,7 +308,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         touching = frozenset()
         if holding_cable or _inside(grabbing, t):
             touching = frozenset({free_arm})
-        shape, why = _cable(world, gadget, q, T_tool, slider_arm, b)
+        shape, why, scene = see(q, T_tool, touch_tool, near_table, touching)
         cable_pts = shape.points
         if stateful:
             why_state = gadget.check_state(motor.state_at(t), shape, STATE_SLACK)
@@ -261,23 +316,23 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
                 why.append(f"gadget: {why_state}")
         for w in why:
             out.append(Violation(t, w))
-        cable = ()
-        if slider_arm:
-            cable = (trim_segment(cable_pts[0], cable_pts[1], TRIM_TOOL, TRIM_SLIDER),
-                     trim_segment(cable_pts[2], cable_pts[-1], TRIM_SLIDER, TRIM_SOURCE))
-        else:
-            cable = (trim_segment(cable_pts[0], cable_pts[-1], TRIM_TOOL, TRIM_SOURCE),)
-        scene = Scene(tool=T_tool, tool_holders=touch_tool, tool_resting=near_table,
-                      slider=Attached(slider_arm, T_tcp_box) if slider_arm else None,
-                      cable=cable, cable_touching=touching)
         if world.collision.in_collision(q, scene):
             for c in world.collision.contacts(q, scene):
                 out.append(Violation(t, "collision", str(c)))
         if clearance:
-            for cls, c in world.collision.close_pairs(q, scene, CLEARANCE_WITHIN):
+            close = world.collision.close_pairs(q, scene, CLEARANCE_WITHIN)
+            for cls, c in close:
                 best = closest.get(cls)
                 if best is None or c.distance < best.distance:  # (the first, at a tie)
                     closest[cls] = ClassClearance(c.distance, c.body_a, c.body_b, float(t))
+        if cert is not None:
+            ctx = (tuple((a, grasp_of[a]) for a in sorted(holders)),
+                   None if holders else tuple(T_tool.ravel().tolist()), near_table,
+                   touch_tool, touching)
+            here = cert.probe(float(t), q, ctx, scene, cable_pts)
+            if last is not None:
+                cert.interval(last, here, movers(last, here))
+            last = here
         if holding_cable:
             d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
                                        cable_pts[-1])
@@ -287,7 +342,8 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     clearances = None
     if clearance:
         clearances = {c: closest.get(c, ClassClearance(None)) for c in CLEARANCE_CLASSES}
-    return Report(tuple(out), len(tl.times()), float(tl.t[-1]), clearances)
+    return Report(tuple(out), len(tl.times()), float(tl.t[-1]), clearances,
+                  certified=None if cert is None else cert.out)
 
 
 def _limits(tl: _Timeline, kin) -> list[Violation]:

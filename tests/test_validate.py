@@ -1,6 +1,7 @@
 """The validator re-checks plans with the world model only and catches planted faults."""
 
 import copy
+import itertools
 import json
 
 import pytest
@@ -214,3 +215,84 @@ def test_validate_cli_prints_the_clearance_per_class(good, tmp_path, capsys):
     assert [line.split(":")[0].strip() for line in out[2:]] == [
         "robot_robot", "robot_self", "robot_environment", "tool_slider", "cable"]
     assert any(" mm, " in line and " at t = " in line for line in out[2:])
+
+
+def _densified(plan, windows, n=10):
+    """The plan with ``n - 1`` points inserted, on the straight joint line, between any
+    two trajectory points that overlap one of the time ``windows`` (the same motion,
+    re-checked ten times as often there)."""
+    import numpy as np
+
+    out = copy.deepcopy(plan)
+    for tr in out["trajectories"].values():
+        pts = tr["points"]
+        new = [pts[0]]
+        for p0, p1 in itertools.pairwise(pts):
+            t0, t1 = p0["time_from_start"], p1["time_from_start"]
+            if any(t0 <= b and t1 >= a for a, b in windows) and t1 > t0:
+                for k in range(1, n):
+                    f = k / n
+                    new.append({key: (t0 + f * (t1 - t0)) if key == "time_from_start" else
+                                list((1 - f) * np.asarray(p0[key]) + f * np.asarray(p1[key]))
+                                for key in p0})
+            new.append(p1)
+        tr["points"] = new
+    return out
+
+
+@pytest.fixture(scope="module")
+def certified(good):
+    sol, plan = good
+    return validate_plan(sol.scenario, plan, clearance=True, certify=True)
+
+
+def test_the_certified_clearance_is_kept_between_the_samples(good, certified):
+    """validate_plan(certify=True) on a real plan: every class certified above zero and
+    at most its sampled smallest distance, nothing left uncertified; and where the
+    plan comes closest (the sampled and the certified minima), the same motion
+    re-checked ten times as densely never comes closer than the certified figure."""
+    sol, plan = good
+    report = certified
+    cert = report.certified
+    assert report.ok and not cert.uncertified and cert.intervals == report.samples - 1
+    for cls, sampled in report.clearances.items():
+        lb = cert.minimum[cls]
+        assert lb is not None and lb > 0.0, cls
+        if sampled.distance is not None:
+            assert lb <= sampled.distance + 1e-9, cls
+    windows = [(c.t - 0.02, c.t + 0.02) for c in report.clearances.values()
+               if c.distance is not None]
+    windows += [(t0 - 0.02, t1 + 0.02) for _, _, t0, t1 in cert.where.values()]
+    dense = validate_plan(sol.scenario, _densified(plan, windows), clearance=True)
+    assert dense.samples > report.samples
+    for cls, c in dense.clearances.items():  # (None: no pair of the class under 10 mm)
+        if c.distance is not None:
+            assert c.distance >= cert.minimum[cls] - 1e-9, cls
+
+
+def test_validate_cli_prints_the_certified_clearance(good, certified, tmp_path, capsys,
+                                                      monkeypatch):
+    """validate --certify asks the validator to certify and prints a line per class (the
+    report is the fixture's: the same plan, computed once)."""
+    import dataclasses
+
+    import tamp_tether.validator as validator_mod
+
+    asked = []
+
+    def validate(scenario, plan, file, clearance=False, certify=False):
+        asked.append((clearance, certify))
+        return dataclasses.replace(certified, clearances=None)
+
+    monkeypatch.setattr(validator_mod, "validate_plan", validate)
+    _, plan = good
+    ok = tmp_path / "ok.json"
+    ok.write_text(json.dumps(plan))
+    capsys.readouterr()
+    assert main(["validate", str(TASKS["iii"]), str(ok), "--certify"]) == 0
+    assert asked == [(False, True)]
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("valid: ") and out[1].startswith("certified clearance (")
+    assert [line.split(":")[0].strip() for line in out[2:]] == [
+        "robot_robot", "robot_self", "robot_environment", "tool_slider", "cable"]
+    assert all(" mm, " in line and " in t = " in line for line in out[2:])

@@ -276,6 +276,34 @@ class CollisionWorld:
                     out.append(Contact(ba.name, bb.name))
         return out
 
+    def body_balls(self) -> dict[str, tuple[int, NDArray[np.float64], float]]:
+        """Per robot body: its parent joint, and a ball holding all its shapes: centre in
+        that joint's frame and radius [m]."""
+        from tamp_tether.world.bounds import ball, corners  # a leaf module
+
+        objs = self.geom_model.geometryObjects
+        out: dict[str, tuple[int, NDArray[np.float64], float]] = {}
+        for b in self._bodies:
+            if b.kind == "robot":
+                pts = np.concatenate([corners(objs[g].geometry, objs[g].placement.homogeneous)
+                                      for g in b.geoms])
+                out[b.name] = (b.joint, *ball(pts))
+        return out
+
+    def tool_radius(self, T_frame_tool: Mat4) -> float:
+        """Radius [m] of a ball about a frame's origin holding the tool, the tool at
+        ``T_frame_tool`` in that frame (e.g. a grasp's TCP -> tool)."""
+        from tamp_tether.world.bounds import corners
+
+        objs = self.geom_model.geometryObjects
+        pts = np.concatenate([corners(objs[g].geometry, T_frame_tool @ T)
+                              for g, T in zip(self._tool_geoms, self._T_tool_shapes, strict=True)])
+        return float(np.max(np.linalg.norm(pts, axis=1)))
+
+    def tcp_joint(self, arm: str) -> tuple[int, Mat4]:
+        """The joint that carries ``arm``'s TCP and the TCP's pose in that joint's frame."""
+        return self._tcp_joint[arm]
+
     # --- per-scene pair activation -------------------------------------------
     def _mode(self, scene: Scene, probe: bool = False) -> tuple:
         return (scene.tool is not None, scene.all_tool_holders, scene.tool_resting,
@@ -484,6 +512,42 @@ class CollisionWorld:
                 out.append((self._class_of(ba, bb),
                             Clearance(d, self._bodies[ba].name, self._bodies[bb].name)))
         return out
+
+    # --- per-pair queries (the validator's certified clearance) ---------------------
+    def body_kinds(self) -> list[tuple[str, str]]:
+        """(name, kind) of every collision body, by body index."""
+        return [(b.name, b.kind) for b in self._bodies]
+
+    def pair_table(self) -> tuple[NDArray[np.int64], NDArray[np.int64], list[str]]:
+        """For every candidate pair (by pair index): its two bodies' indices and its
+        class (:data:`CLEARANCE_CLASSES`)."""
+        a = np.array([x for x, _ in self._pair_bodies], dtype=np.int64)
+        b = np.array([y for _, y in self._pair_bodies], dtype=np.int64)
+        return a, b, [self._class_of(x, y) for x, y in self._pair_bodies]
+
+    def pair_gaps(self, q: NDArray[np.float64], scene: Scene
+                  ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """The scene's checked pairs (pair indices) and per pair a lower bound [m] on its
+        distance at q: the gap between its two shapes' world bounding boxes (0 where
+        they overlap)."""
+        mode = self._mode(scene)
+        gd = self._data_for(mode)
+        self._place(q, scene, gd)
+        pairs = self._active_pair_array(mode)
+        lo, hi = self._world_boxes(gd)
+        ia, ib = self._geom_a[pairs], self._geom_b[pairs]
+        gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
+        return pairs, np.sqrt(np.einsum("ij,ij->i", gap, gap))
+
+    def pair_distances(self, q: NDArray[np.float64], scene: Scene,
+                       pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+        """The exact distances [m] of the pairs ``pairs`` (pair indices) at q (<= 0 in
+        contact)."""
+        mode = self._mode(scene)
+        gd = self._data_for(mode)
+        self._place(q, scene, gd)
+        return np.array([pin.computeDistance(self.geom_model, gd, int(k)).min_distance
+                         for k in pairs], dtype=float)
 
     def _active_pair_array(self, mode: tuple) -> NDArray[np.int64]:
         arr = self._active_array.get(mode)

@@ -1,0 +1,159 @@
+"""How far a body can move along a straight joint-space move: upper bounds through
+the kinematic chain (for certifying clearance between two checked configurations).
+
+A body is bounded by a ball (centre ``c``, radius ``r``) rigid with one joint J.
+When the joints go from q_a to q_b on a straight line, every point of the ball moves
+at most ``sum_j |dq_j| L_j`` over the joints j from the root to J, where ``L_j``
+bounds the point's distance from joint j's axis during the move (1 for a prismatic
+joint). At q_a that distance is at most ``|(c - o_j) x u_j| + r`` (joint j's origin
+``o_j`` and axis ``u_j``); during the move it grows by at most the ball's and the
+joint's displacement (each at most the configuration-independent bound below) and
+by the distance times the angle the axis turns (at most the ancestors' ``|dq|``).
+For a long move those second-order terms can exceed the configuration-independent
+bound, which is then taken instead.
+
+The configuration-independent bound (:meth:`ChainBounds.loose`) takes for ``L_j``
+the sum of the joint placements' offsets from j to J plus ``|c - o_J| + r``: the
+distance from o_j to any point of the ball along the chain, whatever the joints.
+
+Along the move the displacement from q_a grows at most linearly (the joint rates are
+constant), which lets a clearance measured at both ends bound the clearance in
+between (:func:`interval_lower_bound`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+_AXES = {"JointModelRX": 0, "JointModelRY": 1, "JointModelRZ": 2}
+_PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ")
+
+
+def corners(geometry, T_parent_shape: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The 8 corners of a coal shape's local bounding box placed at ``T_parent_shape``
+    (their convex hull holds the shape)."""
+    if geometry.aabb_local is None:
+        geometry.computeLocalAABB()
+    lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
+    pts = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                    for z in (lo[2], hi[2])])
+    T = np.asarray(T_parent_shape)
+    return pts @ T[:3, :3].T + T[:3, 3]
+
+
+def ball(points: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+    """A ball holding ``points``: their bounding box's centre and the farthest point's
+    distance from it."""
+    c = (points.min(axis=0) + points.max(axis=0)) / 2.0
+    return c, float(np.max(np.linalg.norm(points - c, axis=1)))
+
+
+class ChainBounds:
+    """Displacement bounds for balls rigid with the joints of a Pinocchio model whose
+    joints are one-axis revolute (about x, y or z) or prismatic."""
+
+    def __init__(self, model: pin.Model) -> None:
+        self.model = model
+        self.data = model.createData()
+        nv = self.nv = model.nv
+        self._v_joint = np.zeros(nv, dtype=np.int64)  # velocity index -> joint id
+        self._axis = np.zeros(nv, dtype=np.int64)  # its axis in the joint frame (-1: prismatic)
+        self._support = np.zeros((model.njoints, nv), dtype=bool)
+        self._reach = np.zeros((model.njoints, nv))  # loose: |o_j -> o_J| along the chain
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            kind = jm.shortname()
+            if jm.nv != 1 or (kind not in _AXES and kind not in _PRISMATIC):
+                raise ValueError(f"motion bounds: joint {model.names[j]} of kind {kind} "
+                                 "(only one-axis revolute and prismatic joints)")
+            self._v_joint[jm.idx_v] = j
+            self._axis[jm.idx_v] = _AXES.get(kind, -1)
+        for J in range(model.njoints):
+            chain = [int(j) for j in model.supports[J]][1:]  # from the root to J
+            reach = 0.0
+            for j in reversed(chain):
+                jm = model.joints[j]
+                self._support[J, jm.idx_v] = True
+                self._reach[J, jm.idx_v] = reach
+                if self._axis[jm.idx_v] < 0:  # a prismatic joint stretches the chain
+                    reach += max(abs(model.lowerPositionLimit[jm.idx_q]),
+                                 abs(model.upperPositionLimit[jm.idx_q]))
+                reach += float(np.linalg.norm(model.jointPlacements[j].translation))
+        self._revolute = self._axis >= 0
+        # strict ancestors per velocity index (the joints that turn its axis)
+        self._ancestors = np.zeros((nv, nv), dtype=bool)
+        for v in range(nv):
+            j = int(self._v_joint[v])
+            self._ancestors[v] = self._support[int(model.parents[j])]
+
+    def common(self, ja: int, jb: int) -> NDArray[np.bool_]:
+        """Over the velocity indices: the joints that carry both joint ja and joint jb."""
+        return self._support[ja] & self._support[jb]
+
+    def step(self, q_a: NDArray[np.float64], q_b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """|dq| of the straight move q_a -> q_b over the velocity indices."""
+        return np.abs(pin.difference(self.model, q_a, q_b))
+
+    def frames(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Every joint's placement in the world at q (4 x 4 each, by joint id)."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return np.array([M.homogeneous for M in self.data.oMi])
+
+
+    def loose(self, joints: NDArray[np.int64], offsets: NDArray[np.float64],
+              dq: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Configuration-independent bounds for balls rigid with ``joints`` whose points
+        lie within ``offsets`` [m] of their joint's origin."""
+        return self.loose_levers(joints, offsets) @ dq
+
+    def loose_levers(self, joints: NDArray[np.int64], offsets: NDArray[np.float64]
+                     ) -> NDArray[np.float64]:
+        """The lever matrix of :meth:`loose` (balls x velocity indices)."""
+        lever = self._reach[joints] + offsets[:, None] * (self._support[joints] & self._revolute)
+        prism = self._support[joints] & ~self._revolute
+        return np.where(prism, 1.0, lever)
+
+    def moved(self, Ts: NDArray[np.float64], joints: NDArray[np.int64],
+              centres: NDArray[np.float64], radii: NDArray[np.float64],
+              dq: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Bounds [m] on how far any point of each ball (rigid with joint ``joints[i]``,
+        centre ``centres[i]`` in the world at the move's start, where the joints'
+        placements are ``Ts`` (:meth:`frames`), radius ``radii[i]``) moves over the
+        straight move by ``dq``."""
+        if len(joints) == 0:
+            return np.zeros(0)
+        cols = np.flatnonzero(dq)  # only the joints that move count
+        if len(cols) == 0:
+            return np.zeros(len(joints))
+        d = dq[cols]
+        Tv = Ts[self._v_joint[cols]]
+        origins = Tv[:, :3, 3]
+        U = Tv[np.arange(len(cols)), :3, np.maximum(self._axis[cols], 0)]  # joint axes
+        diff = centres[:, None, :] - origins[None, :, :]
+        dist2 = np.einsum("nkj,nkj->nk", diff, diff)
+        along = np.einsum("nkj,kj->nk", diff, U)
+        perp = np.sqrt(np.maximum(dist2 - along * along, 0.0))  # from each joint's axis
+        dist = np.sqrt(dist2)
+        own = np.linalg.norm(centres - Ts[joints, :3, 3], axis=1)
+        sup = self._support[joints][:, cols]
+        rev = self._revolute[cols]
+        loose_lever = self._reach[joints][:, cols] + (own + radii)[:, None] * (sup & rev)
+        loose = np.where(sup & ~rev, 1.0, loose_lever) @ d
+        turn = self._ancestors[cols][:, cols].astype(float) @ d  # how far each axis turns
+        lever = (perp + radii[:, None] + 2.0 * loose[:, None]
+                 + (dist + radii[:, None]) * turn[None, :])
+        lever = np.where(sup & rev, lever, np.where(sup, 1.0, 0.0))
+        return np.minimum(lever @ d, loose)  # (for a long move the loose one can be less)
+
+
+def interval_lower_bound(d_a: float, d_b: float, moved: float) -> float:
+    """A lower bound on the distance of two bodies over a straight joint-space move,
+    from their distances ``d_a``, ``d_b`` at its ends and a bound ``moved`` on how far
+    the two together can move over it (the sum of both bodies' bounds): from each end
+    the distance shrinks at most linearly, so it is at least ``max(d_a - tau moved,
+    d_b - (1 - tau) moved)`` at ``tau``; the smallest of that over ``tau`` in [0, 1]. An
+    end's distance may be a lower bound itself (a pair only known to be farther than
+    some distance there)."""
+    return max((d_a + d_b - moved) / 2.0, d_a - moved, d_b - moved)

@@ -1,0 +1,143 @@
+"""Clearance certified between samples: the motion bounds hold, a certified bound is
+a true lower bound, and a move through a contact between two clear ends is not
+certified."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from tamp_tether.certify import Certifier, Movers
+from tamp_tether.world import Scene
+from tamp_tether.world.bounds import ChainBounds, corners, interval_lower_bound
+
+ARMS = ("master.rarm", "master.larm", "assistant.larm", "assistant.rarm")
+
+
+def _random_move(world, rng, step):
+    """Two configurations: every arm joint at random within its limits, then moved by
+    up to ``step`` rad."""
+    kin = world.kin
+    q_a = world.home.copy()
+    for name in ARMS:
+        arm = kin.arms[name]
+        q_a[arm.q_index] = rng.uniform(arm.lower, arm.upper)
+    q_b = q_a.copy()
+    for name in ARMS:
+        arm = kin.arms[name]
+        q_b[arm.q_index] = np.clip(q_a[arm.q_index] + rng.uniform(-step, step, len(arm.q_index)),
+                                   arm.lower, arm.upper)
+    return q_a, q_b
+
+
+def _corners_along(world, q_a, q_b, taus):
+    """Per tau, every robot body's shape corners in the world (one array per body)."""
+    model, data = world.kin.model, world.kin.model.createData()
+    gm = world.collision.geom_model
+    out = []
+    for tau in taus:
+        q = (1 - tau) * q_a + tau * q_b
+        pin.forwardKinematics(model, data, q)
+        pts = {}
+        for name, (joint, _, _) in world.collision.body_balls().items():
+            M = data.oMi[joint].homogeneous
+            geoms = [g for g in gm.geometryObjects if g.parentJoint == joint
+                     and model.frames[g.parentFrame].name == name]
+            pts[name] = np.concatenate([corners(g.geometry, M @ g.placement.homogeneous)
+                                        for g in geoms])
+        out.append(pts)
+    return out
+
+
+@pytest.mark.parametrize("tight", [False, True], ids=["loose", "tight"])
+def test_no_point_of_a_link_moves_farther_than_its_bound(world, tight):
+    """Over 40 random straight moves of all four arms (up to 0.3 rad a joint, and up to
+    0.01 rad), every corner of every link's shapes stays within tau x its body's bound
+    of where it started, at 21 points along the move; for the small moves the tight
+    bound is well below the loose one."""
+    rng = np.random.default_rng(3)
+    chain = ChainBounds(world.kin.model)
+    balls = world.collision.body_balls()
+    names = list(balls)
+    joints = np.array([j for j, _, _ in balls.values()])
+    local = np.array([c for _, c, _ in balls.values()])
+    radii = np.array([r for _, _, r in balls.values()])
+    taus = np.linspace(0.0, 1.0, 21)
+    ratios = []
+    for k in range(40):
+        q_a, q_b = _random_move(world, rng, 0.3 if k % 2 else 0.01)
+        dq = chain.step(q_a, q_b)
+        Ts = chain.frames(q_a)
+        centres = np.einsum("nij,nj->ni", Ts[joints, :3, :3], local) + Ts[joints, :3, 3]
+        loose = chain.loose(joints, np.linalg.norm(local, axis=1) + radii, dq)
+        bound = chain.moved(Ts, joints, centres, radii, dq) if tight else loose
+        assert np.all(bound <= loose + 1e-12)
+        if k % 2 == 0:
+            moving = loose > 0
+            ratios.append(np.mean(bound[moving] / loose[moving]))
+        path = _corners_along(world, q_a, q_b, taus)
+        for tau, pts in zip(taus, path, strict=True):
+            for i, name in enumerate(names):
+                moved = np.linalg.norm(pts[name] - path[0][name], axis=1).max()
+                assert moved <= tau * bound[i] + 1e-9, (name, tau)
+    if tight:
+        assert np.mean(ratios) < 0.8
+
+
+def test_the_interval_bound_is_the_smallest_of_the_two_cones():
+    assert interval_lower_bound(0.01, 0.01, 0.004) == pytest.approx(0.008)
+    assert interval_lower_bound(0.01, 0.01, 0.03) == pytest.approx(-0.005)
+    # one end far: the bound from the near end alone
+    assert interval_lower_bound(0.05, 0.01, 0.02) == pytest.approx(0.03)
+    # dense check of the definition
+    for da, db, m in [(0.003, 0.007, 0.006), (0.02, 0.001, 0.004), (0.0, 0.0, 0.001)]:
+        taus = np.linspace(0, 1, 10001)
+        want = np.min(np.maximum(da - taus * m, db - (1 - taus) * m))
+        assert interval_lower_bound(da, db, m) == pytest.approx(want, abs=1e-6)
+
+
+def _certifier(world):
+    return Certifier(world, 0.01, 0.0, 0.0, lambda q, ctx: (Scene(), np.zeros((2, 3))))
+
+
+def _dense_min(world, q_a, q_b, n=400):
+    return min(world.collision.clearance((1 - t) * q_a + t * q_b).distance
+               for t in np.linspace(0.0, 1.0, n))
+
+
+def test_a_certified_bound_holds_between_the_samples(world):
+    """On random small moves with clear ends, the certified smallest distance is at
+    most every distance measured densely (400 points) along the move."""
+    rng = np.random.default_rng(5)
+    done = 0
+    while done < 6:
+        q_a, q_b = _random_move(world, rng, 0.05)
+        if world.collision.in_collision(q_a) or world.collision.in_collision(q_b):
+            continue
+        cert = _certifier(world)
+        cert.interval(cert.probe(0.0, q_a, ()), cert.probe(1.0, q_b, ()), Movers())
+        lowest = min(v for v in cert.out.minimum.values() if v is not None)
+        assert lowest <= _dense_min(world, q_a, q_b) + 1e-9
+        done += 1
+
+
+def test_a_move_through_a_contact_between_two_clear_ends_is_not_certified(world):
+    """The master's right arm swept through the other arm or the table between two
+    collision-free configurations: both ends are clear, the middle is not; the
+    certifier says the interval is not certified, naming a pair."""
+    rng = np.random.default_rng(11)
+    coll = world.collision
+    for _ in range(2000):
+        q_a, q_b = _random_move(world, rng, 1.2)
+        if coll.in_collision(q_a) or coll.in_collision(q_b):
+            continue
+        if not coll.in_collision((q_a + q_b) / 2):
+            continue
+        break
+    else:
+        pytest.fail("no move through a contact found")
+    cert = _certifier(world)
+    cert.interval(cert.probe(0.0, q_a, ()), cert.probe(1.0, q_b, ()), Movers())
+    assert cert.out.uncertified
+    t_a, t_b, _, a, b = cert.out.uncertified[0]
+    assert 0.0 <= t_a < t_b <= 1.0 and a and b
+    assert min(v for v in cert.out.minimum.values() if v is not None) <= 0.0
