@@ -340,3 +340,58 @@ def test_the_graph_s_work_budget_ends_a_search_with_a_reason_not_a_wall_clock():
     assert messages[0] == messages[1]
     assert f"work budget is spent ({budget} nodes evaluated), in the search from" in messages[0]
     assert messages[0].startswith("goal ")
+
+
+def test_a_carry_that_fails_one_way_is_the_earlier_carry_backwards(monkeypatch):
+    """Task iii's first carry between two poses, grounded; then the carry back, with
+    every planner failing: it is the first carry's path backwards, from the second
+    node's joints to the first's, and every point of it is collision-free and keeps
+    the carry limits. With no earlier carry the failure stands."""
+    import numpy as np
+
+    import tamp_tether.task.ground as ground_mod
+    from tamp_tether.motion.cartesian import CartesianFailed
+    from tamp_tether.motion.rrt import MotionFailed
+    from tamp_tether.task.ground import Grounder, GroundingFailed, carry_test
+
+    sc, graph, via = _graph(TASKS["iii"])
+    steps = graph.search(sc.task.start, sc.task.goals[0], via)
+    k = next(i for i, s in enumerate(steps) if s.edge == "transfer")
+    a, b = steps[k - 1].node, steps[k].node
+    world = graph.world
+    carry = ground_mod.CABLE_CARRY  # the four-arm method's limits, as _graph's
+    g = Grounder(graph, None, carry)
+
+    def config(node):
+        r = graph.reach(node)
+        return r.q_lift if graph.poses[node[0]].kind == "table" else r.q_grasp
+
+    q_a = world.home.copy()
+    idx = world.kin.arms[a[2]].q_index
+    q_a[idx] = config(a)[idx]
+    there = g._carry(ground_mod._Cursor(q_a.copy()), b, config(b), (a, b))
+
+    def fail(*args, **kw):
+        raise CartesianFailed("forced", 0)
+
+    def fail_free(*args, **kw):
+        raise MotionFailed("forced")
+
+    monkeypatch.setattr(ground_mod, "cartesian_line", fail)
+    monkeypatch.setattr(ground_mod, "plan_free_move", fail_free)
+    q_b = q_a.copy()
+    q_b[idx] = there.path[-1]
+    back = g._carry(ground_mod._Cursor(q_b.copy()), a, config(a), (b, a))
+    np.testing.assert_array_equal(back.path, there.path[::-1])
+    np.testing.assert_array_equal(back.path[-1], config(a)[idx])
+    test = carry_test(world, carry)
+    T_tcp_tool = np.linalg.inv(graph.grasps[a[1]].T_tool_tcp)
+    scene = g._carried(a)
+    for p in back.path:
+        q = q_b.copy()
+        q[idx] = p
+        assert not world.collision.in_collision(q, scene)
+        assert not test(q, world.kin.tcp_pose(q, a[2]) @ T_tcp_tool, a[2])
+    graph.carries.clear()
+    with pytest.raises(GroundingFailed):
+        g._carry(ground_mod._Cursor(q_b.copy()), a, config(a), (b, a))

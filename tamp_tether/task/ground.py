@@ -142,6 +142,11 @@ def carry_test(world: World, lim: CarryLimits):
     return why
 
 
+#: Joint tolerance [rad] within which a carry grounded one way ends where the one asked
+#: for the other way starts (a straight line may end that close to a node's own joints).
+CARRY_BACK_TOL = 1e-6
+
+
 class Grounder:
     def __init__(self, graph: RegraspGraph, motion: MotionOptions | None = None,
                  carry: CarryLimits | None = None) -> None:
@@ -219,6 +224,11 @@ class Grounder:
         what = f"transfer to {node[0]} with {arm}"
         scene = self._carried(node)
         constraint = self._carry_constraint(node)
+        idx = self.w.kin.arms[arm].q_index
+        q_end = cur.q.copy()
+        q_end[idx] = target[idx]
+        q_start = cur.q.copy()
+        seg = None
         if constraint is not None:
             T_end = self.w.kin.tcp_pose(target, arm)
             try:
@@ -227,12 +237,39 @@ class Grounder:
             except CartesianFailed as exc:
                 log.info("%s: Cartesian carry failed (%s); trying OMPL", what, exc)
             else:
-                idx = self.w.kin.arms[arm].q_index
                 cur.q = cur.q.copy()
                 cur.q[idx] = path[-1]
-                return Segment("carry", arm, path, frozenset({arm}))
-        return self._free(cur, arm, target, scene, "carry", frozenset({arm}), edge, what,
-                          constraint)
+                seg = Segment("carry", arm, path, frozenset({arm}))
+        if seg is None:
+            try:
+                seg = self._free(cur, arm, target, scene, "carry", frozenset({arm}), edge,
+                                 what, constraint)
+            except GroundingFailed:
+                back = self._carried_back(arm, node[1], q_start, q_end)
+                if back is None:
+                    raise
+                # the same carry the other way round, grounded earlier in this solve: the
+                # same grasp, limits and other joints, so its path backwards is one too
+                log.info("%s: planning failed; the carry grounded the other way, backwards",
+                         what)
+                path = np.array(back[::-1])
+                path[0] = q_start[idx]  # (the ends agree within CARRY_BACK_TOL)
+                path[-1] = target[idx]
+                cur.q = cur.q.copy()
+                cur.q[idx] = path[-1]
+                seg = Segment("carry", arm, path, frozenset({arm}))
+        self.g.carries.setdefault((arm, node[1]), []).append((q_start, cur.q.copy(), seg.path))
+        return seg
+
+    def _carried_back(self, arm: str, grasp: int, q_start: NDArray[np.float64],
+                      q_end: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The path of a carry grounded earlier in this solve from (about) ``q_end`` to
+        (about) ``q_start`` with the same arm and grasp, every other joint the same."""
+        for a, b, path in self.g.carries.get((arm, grasp), ()):
+            if (np.allclose(a, q_end, rtol=0.0, atol=CARRY_BACK_TOL)
+                    and np.allclose(b, q_start, rtol=0.0, atol=CARRY_BACK_TOL)):
+                return path
+        return None
 
     def _carried(self, node: Node) -> Scene:
         g = self.g.grasps[node[1]]

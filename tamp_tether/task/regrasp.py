@@ -173,6 +173,9 @@ class RegraspGraph:
         self._reads: dict[tuple, object] | None = None  # the running search's reads
         #: grounded motions of node paths (``tms.plan_task``'s memo across replans)
         self.grounded: dict = {}
+        #: carries grounded in this solve by (arm, grasp): (start, end, path) each; a carry
+        #: that fails the other way round is such a path backwards
+        self.carries: dict = {}
         self._estimates: dict[tuple[str, str], float] = {}
         self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
