@@ -114,7 +114,6 @@ class Certifier:
         names = self.coll.body_kinds()
         self._body = {n: i for i, (n, _) in enumerate(names)}
         self.n_bodies = len(names)
-        self._robot_body = np.array([k == "robot" for _, k in names])
         balls = self.coll.body_balls()
         self._ball_body = np.array([self._body[n] for n in balls], dtype=np.int64)
         self._joints = np.array([j for j, _, _ in balls.values()], dtype=np.int64)
