@@ -56,3 +56,49 @@ def test_check_and_solve_agree_on_a_goal_only_non_roomy_grasps_reach(non_roomy, 
     doc = json.loads(plan.read_text())
     assert doc["status"] == "no_plan"
     assert "no master hand can grasp the tool at probe" in doc["reason"]
+
+
+def test_a_master_with_no_sequence_under_the_cable_room_limits_tries_them_relaxed(
+        world, scenario, monkeypatch):
+    """The relaxed problem has every grasp and the 45 deg exit limit (its poses include
+    the strict ones); solve tries it when the strict search finds no sequence, says so
+    in the solution, and names both failures when neither works."""
+    import math
+
+    import tamp_tether.solver as solver_mod
+    from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.methods import master_problem
+    from tamp_tether.task.grasp_cache import cached_grasps
+    from tamp_tether.task.tms import NoSequence
+
+    method = get_method("tms+ams")
+    gadget = scenario_gadget(scenario)
+    strict = master_problem(method, world, gadget)
+    loose = master_problem(method, world, gadget, relaxed=True)
+    assert len(loose.grasps) == len(cached_grasps(world, "master.rarm")) > len(strict.grasps)
+    assert loose.options.carry.max_exit_tilt == pytest.approx(math.radians(45))
+    assert strict.options.carry.max_exit_tilt == pytest.approx(math.radians(20))
+    names = {p.name for p in loose.via}
+    assert {p.name for p in strict.via} <= names
+
+    graphs = []
+
+    def fake(sc, w, g, graph, rng, opt, *rest):
+        graphs.append((len(graph.grasps), opt.tms.carry.max_exit_tilt))
+        if len(graphs) == 1:
+            raise NoSequence("goal 1 (goal1): no sequence (strict)")
+        return solver_mod.Solution(sc, "tms+ams", 0, "success", None, None, {}, w)
+
+    monkeypatch.setattr(solver_mod, "_solve_with_slider", fake)
+    sol = solver_mod.solve(scenario, solver_mod.SolveOptions(method="tms+ams"), world)
+    assert sol.cable_room == "relaxed"
+    assert graphs == [(len(strict.grasps), strict.options.carry.max_exit_tilt),
+                      (len(loose.grasps), loose.options.carry.max_exit_tilt)]
+
+    def never(*args):
+        raise NoSequence("goal 1 (goal1): no sequence")
+
+    monkeypatch.setattr(solver_mod, "_solve_with_slider", never)
+    with pytest.raises(NoSequence, match="no sequence; with the cable-room limits relaxed: "
+                                         "goal 1"):
+        solver_mod.solve(scenario, solver_mod.SolveOptions(method="tms+ams"), world)
