@@ -201,9 +201,6 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
         print(f"slider: in {a.grasp.arm} (grasp {a.grasp.index}, {a.grasps_tried} "
               f"tried), {len(a.steps)} slider steps, {a.reused} reused; {who}; master "
               f"replanned {sol.feedback} times for it")
-    if sol.cable_room == "relaxed":
-        print("master: no sequence with the grasps that leave the cable room and the "
-              "exit within 20 deg; planned with every grasp and 45 deg")
     if report.ok:
         print(f"validation: no violation ({report.samples} samples re-checked)")
     else:

@@ -28,7 +28,7 @@ from tamp_tether.errors import ScenarioError
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.task.grasp_cache import cached_grasps
 from tamp_tether.task.grasps import Grasp
-from tamp_tether.task.ground import CABLE_CARRY, RELAXED_CARRY, CarryLimits
+from tamp_tether.task.ground import CABLE_CARRY, CarryLimits
 from tamp_tether.task.placements import ToolPose, handover_poses, table_placements
 from tamp_tether.task.tms import TMSOptions
 from tamp_tether.world.world import World
@@ -110,21 +110,17 @@ class MasterProblem:
 
 
 def master_problem(method: Method, world: World, gadget: Gadget,
-                   options: TMSOptions | None = None, relaxed: bool = False) -> MasterProblem:
-    """What the master's planner sees under ``method``. ``relaxed``: a method that
-    leaves the cable room does it less strictly (every grasp, the tool's exit within
-    :data:`RELAXED_CARRY`'s 45 deg instead of CABLE_CARRY's 20 deg): the second try when
-    the master has no sequence under the strict limits."""
+                   options: TMSOptions | None = None) -> MasterProblem:
+    """What the master's planner sees under ``method``."""
     opt = options or TMSOptions()
     grasps = cached_grasps(world, "master.rarm")
     spec = world.scenario.planner.regrasp
     via = table_placements(world, spec) + handover_poses(world, spec)
     why = ""
     if method.cable_room:
-        if opt.carry is None or relaxed:
-            opt = replace(opt, carry=RELAXED_CARRY if relaxed else CABLE_CARRY)
-        if not relaxed:
-            grasps = roomy_grasps(world, "master.rarm", grasps)
+        if opt.carry is None:
+            opt = replace(opt, carry=CABLE_CARRY)
+        grasps = roomy_grasps(world, "master.rarm", grasps)
         via = upright_poses(world, via, opt.carry)
         why = home_exit_problem(world, opt.carry.max_exit_tilt)
     if method.straight_cable:

@@ -34,7 +34,7 @@ from tamp_tether.methods import get_method, master_problem
 from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action, Regrasp
 from tamp_tether.task.placements import task_poses
-from tamp_tether.task.tms import NoSequence, TaskPlan, TMSOptions, build_graph, plan_task
+from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
 from tamp_tether.world.world import World, build_world
 
@@ -79,9 +79,6 @@ class Solution:
         cable: The cable verdict (judged straight cable for TMS; AMS clearance otherwise).
         assistant_samples: Master samples Alg. 1 went through over the solve (its work:
             every slider grasp and every replan; 0 without a slider).
-        cable_room: For a method whose master leaves the cable room: ``strict`` (the
-            grasps that leave it, the exit within 20 deg) or ``relaxed`` (no sequence
-            that way: every grasp, 45 deg); "" otherwise.
     """
 
     scenario: Scenario
@@ -100,7 +97,6 @@ class Solution:
     gadget_state: Any = None
     commands: tuple[StepCommand, ...] = ()
     assistant_samples: int = 0
-    cable_room: str = ""
 
     @property
     def n_handovers(self) -> int:
@@ -173,30 +169,8 @@ def _solve(scenario: Scenario, opt: SolveOptions, world: World | None) -> Soluti
         return Solution(scenario, method.name, seed, verdict.status, task, verdict, timings,
                         world, task.actions)
     slider_arms = list(method.slider_arms) if method.slider_arms else None
-    try:
-        sol = _solve_with_slider(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt),
-                                 method.name, seed, timings, slider_arms)
-    except NoSequence as strict:
-        if not method.cable_room:
-            raise
-        # the cable-room limits are what leaves the master no way: try less strictly
-        # (every grasp, the exit within 45 deg); the assistant then says what it can do
-        base = replace(opt.tms, motion=replace(opt.tms.motion, seed=seed))
-        loose = master_problem(method, world, gadget, base, relaxed=True)
-        if loose.exit_problem:
-            raise
-        log.info("%s: no master sequence under the cable-room limits; again with them "
-                 "relaxed", strict)
-        graph = build_graph(world, loose.grasps, task_poses(scenario), loose.via, rng,
-                            loose.options, loose.arms)
-        try:
-            sol = _solve_with_slider(scenario, world, gadget, graph, rng,
-                                     replace(opt, tms=loose.options), method.name, seed,
-                                     timings, slider_arms)
-        except NoSequence as exc:
-            raise NoSequence(f"{strict}; with the cable-room limits relaxed: {exc}") from None
-        return replace(sol, cable_room="relaxed")
-    return replace(sol, cable_room="strict") if method.cable_room else sol
+    return _solve_with_slider(scenario, world, gadget, graph, rng, replace(opt, tms=tms_opt),
+                              method.name, seed, timings, slider_arms)
 
 
 def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, timings,

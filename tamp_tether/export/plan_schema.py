@@ -189,11 +189,6 @@ _METRICS = {
         "master_replans_for_the_assistant": _COUNT,
         "nodes_evaluated": _COUNT,
         "assistant_samples_evaluated": _COUNT,
-        "cable_room_limits": {"enum": ["strict", "relaxed", None],
-                              "description": "how the master left the cable room: strict "
-                              "(the grasps that leave it, the exit within 20 deg), relaxed "
-                              "(no sequence that way: every grasp, 45 deg), null (a method "
-                              "without)"},
         "motion_repairs": _COUNT,
     },
     "required": ["execution_duration", "master_only_duration", "min_cable_clearance",

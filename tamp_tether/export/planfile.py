@@ -232,7 +232,6 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "regrasps": sol.n_regrasps,
             "nodes_evaluated": sol.task.nodes_evaluated,
             "assistant_samples_evaluated": sol.assistant_samples,
-            "cable_room_limits": sol.cable_room or None,
             "motion_repairs": sol.task.repairs,
         },
     }

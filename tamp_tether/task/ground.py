@@ -98,10 +98,6 @@ class CarryLimits:
 #: and the carried tool 10 cm inside the table's edges (where the assistant reaches).
 CABLE_CARRY = CarryLimits(max_exit_tilt=math.radians(20), table_margin=0.10,
                           assist_lean=math.radians(90))
-#: The four-arm method's limits when the master has no sequence under CABLE_CARRY and the
-#: grasps that leave the cable room (``methods.master_problem(..., relaxed=True)``).
-RELAXED_CARRY = CarryLimits(max_exit_tilt=math.radians(45), table_margin=0.10,
-                            assist_lean=math.radians(90))
 
 
 def exit_off_limits(z: NDArray[np.float64], toward: NDArray[np.float64], lean: float) -> float:

@@ -19,14 +19,10 @@ from tamp_tether.task.actions import Action, SymbolicState, apply_all
 from tamp_tether.task.grasps import Grasp
 from tamp_tether.task.ground import CarryLimits, Grounder, GroundingFailed, carry_test
 from tamp_tether.task.placements import ToolPose
-from tamp_tether.task.regrasp import BudgetSpent, GraphOptions, Node, NoPath, RegraspGraph
+from tamp_tether.task.regrasp import GraphOptions, Node, NoPath, RegraspGraph
 from tamp_tether.world.world import World
 
 log = logging.getLogger(__name__)
-
-
-class NoSequence(PlanningFailed):
-    """The master's graph has no sequence to a goal (not a spent budget)."""
 
 
 @dataclass(frozen=True)
@@ -115,10 +111,8 @@ def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPla
             t0 = time.perf_counter()
             try:
                 steps = graph.search(cur, goal, via_names, held)
-            except BudgetSpent as exc:
-                raise PlanningFailed(f"{where}: {exc.why}") from None
             except NoPath as exc:
-                raise NoSequence(f"{where}: {exc.why}") from None
+                raise PlanningFailed(f"{where}: {exc.why}") from None
             finally:
                 t_search += time.perf_counter() - t0
             t0 = time.perf_counter()
