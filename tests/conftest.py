@@ -6,9 +6,15 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from tamp_tether.scenario import load_scenario
 from tamp_tether.world import build_world
+
+# Property tests draw the same examples every run: one that failed only sometimes
+# would block landing at random (a failure a random run found is kept as an @example).
+settings.register_profile("tamp-tether", derandomize=True)
+settings.load_profile("tamp-tether")
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"

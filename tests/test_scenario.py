@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from conftest import PAPER_TASKS, ROOT, SCENARIOS, TASKS, WORKCELL
@@ -354,6 +354,7 @@ _EDIT = (st.tuples(st.sampled_from(_ALL_PATHS), st.none() | _VALUE)
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(_EDIT, min_size=1, max_size=3))
+@example([(("tool",), {"]": None})])  # a key ending in "]" (found by a random run)
 def test_any_mutated_scenario_gives_a_world_or_a_typed_error(edits):
     """Replace (or, for None, delete) values of the shipped workcell; then load it and
     build what `check` and `solve` build first: a result or a TampTetherError, never

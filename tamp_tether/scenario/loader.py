@@ -137,7 +137,7 @@ def _origin_fn(origins: dict[str, str], top: str):
         while k:
             if k in origins:
                 return origins[k]
-            if k.endswith("]"):
+            if k.endswith("]") and "[" in k:  # (a key may itself end in "]")
                 k = k[: k.rindex("[")]
             else:
                 k = k.rsplit(".", 1)[0] if "." in k else ""
