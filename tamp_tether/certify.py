@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.world.bounds import ChainBounds
+from tamp_tether.world.bounds import ChainBounds, interval_lower_bound
 from tamp_tether.world.collision import CLEARANCE_CLASSES, Scene
 
 #: Halvings of one re-check interval before a bound not above zero is called not
@@ -222,7 +222,7 @@ class Certifier:
         (above zero; at least ``keep`` of the distance at the ends, the within for pairs
         known only by their boxes)."""
         da, db = a.dist, b.dist
-        lb = np.maximum.reduce([(da + db - m) / 2.0, da - m, db - m])
+        lb = interval_lower_bound(da, db, m)
         lb = np.minimum(lb, np.where(a.exact, da, np.inf))
         lb = np.minimum(lb, np.where(b.exact, db, np.inf))
         ref = np.minimum(np.where(a.exact, da, self.within), np.where(b.exact, db, self.within))

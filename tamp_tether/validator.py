@@ -29,8 +29,8 @@ With ``clearance`` it also measures, at the same steps, the smallest distance pe
 class of checked pairs (robot–robot, a robot's own links, robot–environment, the
 tool or slider, the cable; :data:`tamp_tether.world.collision.CLEARANCE_CLASSES`)
 with the pair and the time, exactly for the pairs closer than
-:data:`CLEARANCE_WITHIN` (the others are only known to be further). With ``certify`` it bounds the
-smallest distance per class over every instant between the steps too
+:data:`CLEARANCE_WITHIN` (the others are only known to be further). With ``certify``
+it bounds the smallest distance per class over every instant between the steps too
 (:mod:`tamp_tether.certify`).
 """
 
@@ -189,6 +189,12 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     out: list[Violation] = []
     out += _limits(tl, kin)
     grasps = {g["index"]: np.asarray(g["T_tool_tcp"], float) for g in plan["grasps"]}
+    tcp_tool = {i: inv(T) for i, T in grasps.items()}
+
+    def tool_in(q, arm: str, g: int):
+        """The tool's pose with ``arm``'s hand at q holding it with grasp ``g``."""
+        return kin.tcp_pose(q, arm) @ tcp_tool[g]
+
     assistant = plan.get("assistant")
     b = scenario.cable.slider.offset
     slider_arm = assistant["slider_arm"] if assistant else None
@@ -237,7 +243,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         held, T_rest, near, touch_tool, touching = ctx
         if held:
             arm, g = held[0]
-            T_tool = kin.tcp_pose(q, arm) @ inv(grasps[g])
+            T_tool = tool_in(q, arm, g)
         else:
             T_tool = np.array(T_rest).reshape(4, 4)
         shape, _, scene = see(q, T_tool, touch_tool, near, touching)
@@ -250,7 +256,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         held = []
         for arm, g in dict([*a.context[0], *b_.context[0]]).items():
             if g not in tool_radius:
-                tool_radius[g] = world.collision.tool_radius(inv(grasps[g]))
+                tool_radius[g] = world.collision.tool_radius(tcp_tool[g])
             held.append((arm, tool_radius[g]))
         return Movers(tuple(sorted(held)), slider_arm, gadget.holding_arm())
 
@@ -282,10 +288,10 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
                 out.append(Violation(t, "tool held without a grasp", arm))
                 last = None
                 continue
-            T_tool = kin.tcp_pose(q, arm) @ inv(grasps[grasp_of[arm]])
+            T_tool = tool_in(q, arm, grasp_of[arm])
             for other in holders - {arm}:
                 if other in grasp_of:
-                    T_o = kin.tcp_pose(q, other) @ inv(grasps[grasp_of[other]])
+                    T_o = tool_in(q, other, grasp_of[other])
                     _jump(out, t, T_tool, T_o, f"{other} and {arm} hold it at different places")
             if holders != prev_holders:
                 _jump(out, t, T_tool, T_prev, f"{arm} takes the tool where it is not")

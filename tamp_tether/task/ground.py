@@ -62,6 +62,12 @@ class _Cursor:
 
     q: NDArray[np.float64]
 
+    def move(self, idx: NDArray[np.int64], q_arm: NDArray[np.float64]) -> None:
+        """The arm with joints ``idx`` has moved to ``q_arm`` (a new array: the old one
+        may be shared)."""
+        self.q = self.q.copy()
+        self.q[idx] = q_arm
+
 
 log = logging.getLogger(__name__)
 
@@ -186,8 +192,7 @@ class Grounder:
                                   constraint)
         except MotionFailed as exc:
             raise GroundingFailed(edge, what, exc.why) from None
-        cur.q = cur.q.copy()
-        cur.q[idx] = path[-1]
+        cur.move(idx, path[-1])
         return Segment(kind, arm, path, holding)
 
     def _line(self, cur: _Cursor, arm: str, q_target: NDArray[np.float64], scene: Scene,
@@ -205,8 +210,7 @@ class Grounder:
             own = not exc.why.startswith("collision") and self._at_node(cur.q, arm, at)
             raise GroundingFailed(edge, what, str(exc), at if own else None) from None
         idx = self.w.kin.arms[arm].q_index
-        cur.q = cur.q.copy()
-        cur.q[idx] = path[-1]
+        cur.move(idx, path[-1])
         return Segment(kind, arm, path, holding)
 
     def _at_node(self, q: NDArray[np.float64], arm: str, node: Node) -> bool:
@@ -237,8 +241,7 @@ class Grounder:
             except CartesianFailed as exc:
                 log.info("%s: Cartesian carry failed (%s); trying OMPL", what, exc)
             else:
-                cur.q = cur.q.copy()
-                cur.q[idx] = path[-1]
+                cur.move(idx, path[-1])
                 seg = Segment("carry", arm, path, frozenset({arm}))
         if seg is None:
             try:
@@ -255,8 +258,7 @@ class Grounder:
                 path = np.array(back[::-1])
                 path[0] = q_start[idx]  # (the ends agree within CARRY_BACK_TOL)
                 path[-1] = target[idx]
-                cur.q = cur.q.copy()
-                cur.q[idx] = path[-1]
+                cur.move(idx, path[-1])
                 seg = Segment("carry", arm, path, frozenset({arm}))
         self.g.carries.setdefault((arm, node[1]), []).append((q_start, cur.q.copy(), seg.path))
         return seg

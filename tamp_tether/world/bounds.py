@@ -101,19 +101,19 @@ class ChainBounds:
         pin.forwardKinematics(self.model, self.data, q)
         return np.array([M.homogeneous for M in self.data.oMi])
 
-
     def loose(self, joints: NDArray[np.int64], offsets: NDArray[np.float64],
               dq: NDArray[np.float64]) -> NDArray[np.float64]:
         """Configuration-independent bounds for balls rigid with ``joints`` whose points
         lie within ``offsets`` [m] of their joint's origin."""
         return self.loose_levers(joints, offsets) @ dq
 
-    def loose_levers(self, joints: NDArray[np.int64], offsets: NDArray[np.float64]
-                     ) -> NDArray[np.float64]:
-        """The lever matrix of :meth:`loose` (balls x velocity indices)."""
-        lever = self._reach[joints] + offsets[:, None] * (self._support[joints] & self._revolute)
-        prism = self._support[joints] & ~self._revolute
-        return np.where(prism, 1.0, lever)
+    def loose_levers(self, joints: NDArray[np.int64], offsets: NDArray[np.float64],
+                     cols: NDArray[np.int64] | slice = slice(None)) -> NDArray[np.float64]:
+        """The lever matrix of :meth:`loose` (balls x velocity indices; ``cols``: only
+        those velocity indices)."""
+        sup, rev = self._support[joints][:, cols], self._revolute[cols]
+        lever = self._reach[joints][:, cols] + offsets[:, None] * (sup & rev)
+        return np.where(sup & ~rev, 1.0, lever)
 
     def moved(self, Ts: NDArray[np.float64], joints: NDArray[np.int64],
               centres: NDArray[np.float64], radii: NDArray[np.float64],
@@ -139,8 +139,7 @@ class ChainBounds:
         own = np.linalg.norm(centres - Ts[joints, :3, 3], axis=1)
         sup = self._support[joints][:, cols]
         rev = self._revolute[cols]
-        loose_lever = self._reach[joints][:, cols] + (own + radii)[:, None] * (sup & rev)
-        loose = np.where(sup & ~rev, 1.0, loose_lever) @ d
+        loose = self.loose_levers(joints, own + radii, cols) @ d
         turn = self._ancestors[cols][:, cols].astype(float) @ d  # how far each axis turns
         lever = (perp + radii[:, None] + 2.0 * loose[:, None]
                  + (dist + radii[:, None]) * turn[None, :])
@@ -148,12 +147,12 @@ class ChainBounds:
         return np.minimum(lever @ d, loose)  # (for a long move the loose one can be less)
 
 
-def interval_lower_bound(d_a: float, d_b: float, moved: float) -> float:
+def interval_lower_bound(d_a, d_b, moved):
     """A lower bound on the distance of two bodies over a straight joint-space move,
     from their distances ``d_a``, ``d_b`` at its ends and a bound ``moved`` on how far
     the two together can move over it (the sum of both bodies' bounds): from each end
     the distance shrinks at most linearly, so it is at least ``max(d_a - tau moved,
     d_b - (1 - tau) moved)`` at ``tau``; the smallest of that over ``tau`` in [0, 1]. An
     end's distance may be a lower bound itself (a pair only known to be farther than
-    some distance there)."""
-    return max((d_a + d_b - moved) / 2.0, d_a - moved, d_b - moved)
+    some distance there). Element-wise on arrays."""
+    return np.maximum(np.maximum((d_a + d_b - moved) / 2.0, d_a - moved), d_b - moved)

@@ -26,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4, segment_pose
+from tamp_tether.world.bounds import ball, corners
 from tamp_tether.world.kinematics import Kinematics
 from tamp_tether.world.shapes import Solid
 
@@ -279,8 +280,6 @@ class CollisionWorld:
     def body_balls(self) -> dict[str, tuple[int, NDArray[np.float64], float]]:
         """Per robot body: its parent joint, and a ball holding all its shapes: centre in
         that joint's frame and radius [m]."""
-        from tamp_tether.world.bounds import ball, corners  # a leaf module
-
         objs = self.geom_model.geometryObjects
         out: dict[str, tuple[int, NDArray[np.float64], float]] = {}
         for b in self._bodies:
@@ -293,8 +292,6 @@ class CollisionWorld:
     def tool_radius(self, T_frame_tool: Mat4) -> float:
         """Radius [m] of a ball about a frame's origin holding the tool, the tool at
         ``T_frame_tool`` in that frame (e.g. a grasp's TCP -> tool)."""
-        from tamp_tether.world.bounds import corners
-
         objs = self.geom_model.geometryObjects
         pts = np.concatenate([corners(objs[g].geometry, T_frame_tool @ T)
                               for g, T in zip(self._tool_geoms, self._T_tool_shapes, strict=True)])
@@ -502,10 +499,7 @@ class CollisionWorld:
             return out
         # gd is placed by that call
         pairs = self._active_pair_array(base)
-        lo, hi = self._world_boxes(gd)
-        ia, ib = self._geom_a[pairs], self._geom_b[pairs]
-        gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
-        for k in pairs[np.einsum("ij,ij->i", gap, gap) < within * within].tolist():
+        for k in pairs[self._box_gaps(gd, pairs) < within].tolist():
             d = float(pin.computeDistance(self.geom_model, gd, k).min_distance)
             if d < within:
                 ba, bb = self._pair_bodies[k]
@@ -534,10 +528,15 @@ class CollisionWorld:
         gd = self._data_for(mode)
         self._place(q, scene, gd)
         pairs = self._active_pair_array(mode)
+        return pairs, self._box_gaps(gd, pairs)
+
+    def _box_gaps(self, gd: pin.GeometryData, pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Per pair (placed in ``gd``): the distance [m] between its two shapes' world
+        bounding boxes (0 where they overlap), a lower bound on the pair's distance."""
         lo, hi = self._world_boxes(gd)
         ia, ib = self._geom_a[pairs], self._geom_b[pairs]
         gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
-        return pairs, np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        return np.sqrt(np.einsum("ij,ij->i", gap, gap))
 
     def pair_distances(self, q: NDArray[np.float64], scene: Scene,
                        pairs: NDArray[np.int64]) -> NDArray[np.float64]:
