@@ -107,7 +107,7 @@ class Certifier:
     def __init__(self, world, within: float, slider_radius: float, trims: float,
                  scene_at: Callable[[NDArray[np.float64], tuple],
                                     tuple[Scene, NDArray[np.float64]]]) -> None:
-        self.coll = world.collision
+        self.coll = world.collision.exact()  # no planning margins
         self.within = within
         self.scene_at = scene_at
         self.chain = ChainBounds(world.kin.model)

@@ -187,6 +187,13 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
         print("waits: " + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s"
                                     for k, v in (timed.waits or {}).items()))
     print(f"cable: {sol.cable.summary()}")
+    coll = sol.world.collision
+    kept = ", ".join(f"{c.replace('_', '-')} {coll.margins.get(c, 0.0) * 1000:g} mm"
+                     + ("" if coll.margins.get(c, 0.0) else " (none kept)")
+                     for c in coll.MARGIN_CLASSES)
+    capped = f"; {len(coll.home_capped)} pairs closer at home kept less" \
+        if coll.home_capped else ""
+    print(f"clearance margins: {kept}{capped}")
     if sol.commands:
         moved = sum(c.command.length for c in sol.commands)
         print(f"gadget: {len(sol.commands)} motor commands "
@@ -267,6 +274,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
               f"samples; measured below {report.clearance_within * 1000:.0f} mm):")
         for cls, c in report.clearances.items():
             print(f"  {cls}: {c.describe(report.clearance_within)}")
+        for line in report.below_margin():
+            print(f"warning: {line}")
     if report.certified is not None:
         _print_certified(report.certified)
     return EXIT_OK if report.ok else EXIT_INFEASIBLE

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -122,6 +122,20 @@ class Report:
     clearances: dict[str, ClassClearance] | None = None
     clearance_within: float = CLEARANCE_WITHIN
     certified: Certified | None = None
+    #: the scenario's planning margins [m] by class (a class missing: none)
+    margins: dict[str, float] = field(default_factory=dict)
+
+    def below_margin(self) -> list[str]:
+        """Warnings: each class whose sampled clearance is under the planner's margin
+        (the plan is still valid above contact)."""
+        out = []
+        for cls, m in self.margins.items():
+            c = (self.clearances or {}).get(cls)
+            if c is not None and c.distance is not None and 0.0 < c.distance < m:
+                out.append(f"{cls}: {c.distance * 1000:.2f} mm, below the planner's "
+                           f"{m * 1000:.0f} mm margin ({c.body_a} – {c.body_b} at "
+                           f"t = {c.t:.3f} s)")
+        return out
 
     @property
     def ok(self) -> bool:
@@ -184,6 +198,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     :mod:`tamp_tether.certify`)."""
     world = build_world(scenario)
     kin = world.kin
+    coll = world.collision.exact()  # contact is distance 0: no planning margins here
     gadget = scenario_gadget(scenario)
     tl = _Timeline(plan, world, file)
     out: list[Violation] = []
@@ -256,7 +271,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         held = []
         for arm, g in dict([*a.context[0], *b_.context[0]]).items():
             if g not in tool_radius:
-                tool_radius[g] = world.collision.tool_radius(tcp_tool[g])
+                tool_radius[g] = coll.tool_radius(tcp_tool[g])
             held.append((arm, tool_radius[g]))
         return Movers(tuple(sorted(held)), slider_arm, gadget.holding_arm())
 
@@ -322,11 +337,11 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
                 why.append(f"gadget: {why_state}")
         for w in why:
             out.append(Violation(t, w))
-        if world.collision.in_collision(q, scene):
-            for c in world.collision.contacts(q, scene):
+        if coll.in_collision(q, scene):
+            for c in coll.contacts(q, scene):
                 out.append(Violation(t, "collision", str(c)))
         if clearance:
-            close = world.collision.close_pairs(q, scene, CLEARANCE_WITHIN)
+            close = coll.close_pairs(q, scene, CLEARANCE_WITHIN)
             for cls, c in close:
                 best = closest.get(cls)
                 if best is None or c.distance < best.distance:  # (the first, at a tie)
@@ -349,7 +364,8 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     if clearance:
         clearances = {c: closest.get(c, ClassClearance(None)) for c in CLEARANCE_CLASSES}
     return Report(tuple(out), len(tl.times()), float(tl.t[-1]), clearances,
-                  certified=None if cert is None else cert.out)
+                  certified=None if cert is None else cert.out,
+                  margins=dict(world.collision.margins))
 
 
 def _limits(tl: _Timeline, kin) -> list[Violation]:

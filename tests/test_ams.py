@@ -237,13 +237,13 @@ class _KeptCollidesAt(CableChecks):
 def test_a_move_to_a_far_candidate_starts_from_a_state_that_is_checked(world, scenario):
     """The master arrives at a sample with the slider where it was, then waits while
     the slider moves to a far candidate: that arrival state is checked like a reused
-    pose. The tool is 6 cm further on at sample 2 (every candidate is far); when the
+    pose. The tool is 10 cm further on at sample 2 (every candidate is far); when the
     kept pose collides there, no move may start there."""
     gadget = load_gadget(scenario.gadget.type, dict(scenario.gadget.params), scenario.source)
     samples = _resting_samples(world, scenario, 4)
     for k in (2, 3):
         T = samples[k].T_world_tool.copy()
-        T[2, 3] += 0.06
+        T[2, 3] += 0.10
         samples[k] = Sample(k, 0, 0, world.home, T, frozenset(), "free")
     ok = _planner(world, gadget, _KeptCollidesAt).plan(samples, world.home)
     assert any(s.transition and s.sample == 2 for s in ok.steps)

@@ -13,16 +13,16 @@ from tamp_tether.world.bounds import ChainBounds, corners, interval_lower_bound
 ARMS = ("master.rarm", "master.larm", "assistant.larm", "assistant.rarm")
 
 
-def _random_move(world, rng, step):
-    """Two configurations: every arm joint at random within its limits, then moved by
-    up to ``step`` rad."""
+def _random_move(world, rng, step, arms=ARMS):
+    """Two configurations: every joint of ``arms`` at random within its limits, then
+    moved by up to ``step`` rad."""
     kin = world.kin
     q_a = world.home.copy()
-    for name in ARMS:
+    for name in arms:
         arm = kin.arms[name]
         q_a[arm.q_index] = rng.uniform(arm.lower, arm.upper)
     q_b = q_a.copy()
-    for name in ARMS:
+    for name in arms:
         arm = kin.arms[name]
         q_b[arm.q_index] = np.clip(q_a[arm.q_index] + rng.uniform(-step, step, len(arm.q_index)),
                                    arm.lower, arm.upper)
@@ -125,9 +125,9 @@ def test_a_move_through_a_contact_between_two_clear_ends_is_not_certified(world)
     collision-free configurations: both ends are clear, the middle is not; the
     certifier says the interval is not certified, naming a pair."""
     rng = np.random.default_rng(11)
-    coll = world.collision
+    coll = world.collision.exact()  # the certifier's world: contact is distance 0
     for _ in range(2000):
-        q_a, q_b = _random_move(world, rng, 1.2)
+        q_a, q_b = _random_move(world, rng, 1.2, ("master.rarm",))
         if coll.in_collision(q_a) or coll.in_collision(q_b):
             continue
         if not coll.in_collision((q_a + q_b) / 2):

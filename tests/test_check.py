@@ -34,15 +34,21 @@ def test_every_pose_has_exactly_the_expected_hands(report):
     assert report.ok
 
 
-def test_goal3_forces_a_different_grasp_than_the_start(report):
-    by_name = {p.name: p for p in report.poses}
+def test_the_tool_on_its_side_forces_a_different_grasp_than_the_start(tmp_path):
+    """The tool lying on its side where only the right hand reaches: that hand grasps
+    it there, and at the (upright) start, but with no grasp in common."""
+    f = tmp_path / "side.yaml"
+    f.write_text(f"extends: {WORKCELL}\ntask:\n  poses:\n"
+                 "    side: {xyz: [0.50, -0.30, 0.94], rpy: [90 deg, 0, 90 deg]}\n"
+                 "  goals: [side]\n")
+    by_name = {p.name: p for p in check_scenario(build_world(load_scenario(f))).poses}
 
     def grasps(name):
         hand = next(h for h in by_name[name].hands if h.arm == "master.rarm")
         return {g.index for g, _ in hand.feasible}
 
-    assert grasps("start") and grasps("goal3")
-    assert not grasps("start") & grasps("goal3")
+    assert grasps("start") and grasps("side")
+    assert not grasps("start") & grasps("side")
 
 
 def test_feasible_grasps_really_reach_and_are_collision_free(world, report):

@@ -21,7 +21,7 @@ from tamp_tether.world.collision import Scene
 # a free move of the master's right arm whose straight line collides: RRT-Connect runs
 ARM = "master.rarm"
 QA = np.array([-0.654, -1.882, -0.7, 0.341, -0.681, 2.14])
-QB = np.array([-1.119, -2.381, -1.728, 0.27, 1.557, 0.049])
+QB = np.array([0.588, 0.464, -1.772, 1.573, 1.091, 2.728])
 OTHER = np.array([-0.2, -1.0, -1.5, 0.0, 0.5, 0.0])
 
 

@@ -52,5 +52,10 @@ def test_keyframe_strip_has_a_picture_per_action(solutions, tmp_path):
     img = image.imread(png)[..., :3]
     rows = -(-len(plan["actions"]) // 3)
     assert img.shape[0] == pytest.approx(rows * 450, abs=2) and img.shape[1] == 3 * 450
-    green = (img[..., 1] > img[..., 0] + 0.15) & (img[..., 1] > img[..., 2] + 0.1)
-    assert green.sum() > 20 * len(plan["actions"])  # a cable in every picture
+    # a cable (green, paler where the robots' translucent links cover it) in every
+    # picture, none in the empty cells of the last row
+    green = (img[..., 1] > img[..., 0] + 0.08) & (img[..., 1] > img[..., 2] + 0.05)
+    cells = [green[r * 450:(r + 1) * 450, c * 450:(c + 1) * 450].sum()
+             for r in range(rows) for c in range(3)]
+    n = len(plan["actions"])
+    assert min(cells[:n]) > 50 and not any(cells[n:]), cells

@@ -58,7 +58,9 @@ def test_digests_tell_which_states_a_change_leaves_alone(world, scenario):
 
 def test_a_resumed_run_plans_what_a_fresh_one_plans(world, scenario):
     """The master's plan changes from sample 20 on: the planner that ran the first
-    plan resumes and gives the plan a fresh planner gives, evaluating fewer samples."""
+    plan resumes and gives the plan a fresh planner gives, evaluating fewer samples:
+    the 17 before the first state the change reaches (the runs then do the same work,
+    a bridge over a dead end included)."""
     first = _lifting(world, scenario, 30)
     second = _lifting(world, scenario, 30, turn_from=20)
     warm = _planner(world, scenario)
@@ -67,8 +69,8 @@ def test_a_resumed_run_plans_what_a_fresh_one_plans(world, scenario):
     resumed = warm.plan(second, world.home)
     fresh_planner = _planner(world, scenario)
     fresh = fresh_planner.plan(second, world.home)
-    assert warm.evaluated - before == 30 - (20 - LOOKAHEAD)
-    assert fresh_planner.evaluated == 30
+    assert warm.evaluated - before == fresh_planner.evaluated - (20 - LOOKAHEAD)
+    assert fresh_planner.evaluated >= 30 - (20 - LOOKAHEAD)
     assert resumed.grasp == fresh.grasp and len(resumed.steps) == len(fresh.steps)
     for r, f in zip(resumed.steps, fresh.steps, strict=True):
         assert (r.sample, r.transition, r.candidate) == (f.sample, f.transition, f.candidate)

@@ -355,6 +355,7 @@ _EDIT = (st.tuples(st.sampled_from(_ALL_PATHS), st.none() | _VALUE)
 @settings(max_examples=300, deadline=None)
 @given(st.lists(_EDIT, min_size=1, max_size=3))
 @example([(("tool",), {"]": None})])  # a key ending in "]" (found by a random run)
+@example([(("cable",), []), (("cable", "radius"), None)])  # a key into a list (the test's own bug)
 def test_any_mutated_scenario_gives_a_world_or_a_typed_error(edits):
     """Replace (or, for None, delete) values of the shipped workcell; then load it and
     build what `check` and `solve` build first: a result or a TampTetherError, never
@@ -374,7 +375,8 @@ def test_any_mutated_scenario_gives_a_world_or_a_typed_error(edits):
         else:
             if isinstance(node, dict) and value is None:
                 node.pop(path[-1], None)
-            elif isinstance(node, dict) or (isinstance(node, list) and path[-1] < len(node)):
+            elif isinstance(node, dict) or (isinstance(node, list) and isinstance(
+                    path[-1], int) and path[-1] < len(node)):
                 node[path[-1]] = value
     result = _load_text(yaml.safe_dump(raw))
     if isinstance(result, Scenario):

@@ -49,8 +49,13 @@ def test_left_side_goal_forces_a_handover(left_handover):
     assert isinstance(first, Pick) and first.arm == "master.rarm"
 
 
+#: The tool lying on its side, right hand only: no grasp of the upright start works there
+#: (test_check.py), so the grasp must change on the way.
+SIDE = "side: {xyz: [0.50, -0.30, 0.94], rpy: [90 deg, 0, 90 deg]}"
+
+
 def test_goal_orientation_unreachable_with_the_start_grasp_forces_a_regrasp(tmp_path):
-    sc = _scenario(tmp_path, "turn", "task: {goals: [goal3]}\n")
+    sc = _scenario(tmp_path, "turn", f"task:\n  poses:\n    {SIDE}\n  goals: [side]\n")
     sol = solve(sc, SolveOptions(method="tms"))
     acts = sol.task.actions
     changes = [a for a in acts if isinstance(a, (Regrasp, Handover))]
@@ -156,10 +161,13 @@ def _graph(path, method="tms+ams"):
     return sc, graph, [n for n in graph.poses if n not in sc.task.poses]
 
 
-def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it():
+def test_a_later_stages_trouble_sends_the_search_another_way_without_blocking_it(tmp_path):
     """Trouble on an edge or at a pose makes it dearer: the next path goes round it,
-    and with the trouble gone the first path comes back (nothing was blocked)."""
-    sc, graph, via = _graph(TASKS["ii"])
+    and with the trouble gone the first path comes back (nothing was blocked). The
+    goal is on the left (goal4): the tool crosses the table on the way."""
+    f = tmp_path / "left.yaml"
+    f.write_text(f"extends: {TASKS['i']}\ntask: {{goals: [goal4]}}\n")
+    sc, graph, via = _graph(f)
     start, goal = sc.task.start, sc.task.goals[0]
     first = [s.node for s in graph.search(start, goal, via)]
     assert len(first) > 2, first  # the tool goes through an intermediate pose

@@ -296,3 +296,18 @@ def test_validate_cli_prints_the_certified_clearance(good, certified, tmp_path, 
     assert [line.split(":")[0].strip() for line in out[2:]] == [
         "robot_robot", "robot_self", "robot_environment", "tool_slider", "cable"]
     assert all(" mm, " in line and " in t = " in line for line in out[2:])
+
+
+def test_the_planner_s_margins_hold_at_every_sample_of_a_table_i_plan(good):
+    """Task iii's plan (tms+ams, the suite's shared solve) re-checked at the
+    validator's steps: per robot class the smallest distance is at least the
+    scenario's margin less 1 mm (the issue's target: the timed trajectory departs a
+    little from the checked moves), and the plan file says which margins were kept."""
+    sol, plan = good
+    margins = sol.scenario.planner.clearance.margins()
+    assert plan["metrics"]["clearance_margins"] == {**margins, "capped_at_home": []}
+    report = validate_plan(sol.scenario, plan, clearance=True)
+    assert report.ok and report.margins == {c: m for c, m in margins.items() if m > 0}
+    for cls, m in margins.items():
+        got = report.clearances[cls]
+        assert got.distance is None or got.distance >= m - 0.001, (cls, got)

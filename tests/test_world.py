@@ -122,7 +122,7 @@ def test_broad_phase_agrees_with_pairwise_near_home(world, scenario):
     arm_of = dict(zip(world.collision.body_names, world.collision._arm_of, strict=True))
     n_coll = n_mine = 0
     for k in range(1000):
-        q = world.home + rng.normal(0.0, 0.12, world.kin.nq)
+        q = world.home + rng.normal(0.0, 0.25, world.kin.nq)
         q = np.clip(q, world.kin.lower, world.kin.upper)
         s = scenes[k % 4]
         full = _every_pair(world.collision, q, s)
@@ -147,16 +147,43 @@ def test_queries_do_not_depend_on_call_history(world, scenario):
     world.collision.in_collision(q, Scene(tool=Attached("master.rarm", np.eye(4))))
     world.collision.contacts(q, Scene(cable=((np.zeros(3), np.ones(3)),)))
     again = world.collision.clearance(q, s)
-    # equal up to coal's GJK warm start, which may change the last bits
+    # bit for bit: coal's cached GJK guess (which changed the last bits) is off
     assert (again.body_a, again.body_b) == (first.body_a, first.body_b)
-    assert again.distance == pytest.approx(first.distance, rel=1e-9)
+    assert again.distance == first.distance
+
+
+def test_a_curved_pair_s_distance_does_not_depend_on_the_queries_before():
+    """The suction model's wrist is a cylinder: its distance to the forearm at one
+    configuration is the same bits after 50 queries at others (with the cached GJK
+    guess Pinocchio turns on, it differed every time)."""
+    from conftest import SCENARIOS
+    from tamp_tether.scenario import load_scenario
+    from tamp_tether.world import build_world
+
+    w = build_world(load_scenario(SCENARIOS / "pulley" / "suction_stack.yaml"))
+    c = w.collision.exact()
+    a, b, _ = c.pair_table()
+    names = c.body_names
+    k = np.array([next(i for i, (x, y) in enumerate(zip(a, b, strict=True))
+                       if (names[x], names[y]) == ("master/LARM_J3", "master/LARM_J5"))])
+    arm = w.kin.arms["master.larm"]
+    rng = np.random.default_rng(0)
+    q0 = w.home.copy()
+    q0[arm.q_index] = rng.uniform(arm.lower, arm.upper)
+    first = c.pair_distances(q0, Scene(), k)[0]
+    for _ in range(50):
+        q = w.home.copy()
+        q[arm.q_index] = rng.uniform(arm.lower, arm.upper)
+        c.pair_distances(q, Scene(), k)
+        c.in_collision(q, Scene())
+        assert c.pair_distances(q0, Scene(), k)[0] == first
 
 
 def test_overlap_is_found_whatever_the_previous_query_was(world, scenario):
     """Regression: coal's narrow phase once missed a box-box overlap after a query
     in which the same pair was apart."""
     apart = Scene(tool=scenario.tool_pose("start"), tool_resting=True)
-    inside = Scene(tool=pose((0.0, 0.2, 0.9)), tool_resting=True)  # in the master's pedestal
+    inside = Scene(tool=pose((0.0, 0.2, 0.8)), tool_resting=True)  # in the master's stand
     q = world.home
     assert world.collision.contacts(q, apart) == []
     found = {frozenset((c.body_a, c.body_b)) for c in world.collision.contacts(q, inside)}
@@ -180,7 +207,7 @@ def test_mesh_tool_shape_loads_with_its_hull(tmp_path):
     np.testing.assert_allclose(hull.max(axis=0), h)
     T = w.scenario.tool_pose("start")
     assert not w.collision.in_collision(w.home, Scene(tool=T, tool_resting=True))
-    assert w.collision.contacts(w.home, Scene(tool=pose((0.0, 0.2, 0.9)), tool_resting=True))
+    assert w.collision.contacts(w.home, Scene(tool=pose((0.0, 0.2, 0.8)), tool_resting=True))
 
 
 def test_every_shipped_scenario_builds_its_world():
@@ -267,15 +294,30 @@ def test_near_flags_the_pairs_a_moving_arm_brings_closer_than_the_margin(world):
             n_near += d < margin
             n_far += d >= margin
     assert n_near > 10 and n_far > 10
-    # the closest pair at home is near for an arm that moves one of its bodies, not
-    # for an arm of the other robot (whose own pairs are farther apart here)
-    home = c.clearance(world.home, Scene())
-    arms = {c._arm_of[i] for i, b in enumerate(c._bodies) if b.name in (home.body_a, home.body_b)}
-    mover = next(a for a in sorted(arms) if a)
-    other = next(a for a in world.kin.arms if a.split(".")[0] != mover.split(".")[0])
-    assert c.near(world.home, Scene(), home.distance + 1e-4, mover)
-    assert not c.near(world.home, Scene(), home.distance - 1e-4, mover)
-    assert not c.near(world.home, Scene(), home.distance + 1e-4, other)
+    # the master's left wrist turned until its closest pair is 3-5 mm apart: near at
+    # 6 mm for that arm, not for the assistant's arms (their pairs are farther apart)
+    exact = c.exact()
+    gd = exact._data_for(exact._mode(Scene()))
+
+    def closest_moved(q, a: str) -> float:
+        exact._place(q, Scene(), gd)
+        return min(pin.computeDistance(exact.geom_model, gd, k).min_distance
+                   for k, (ia, ib) in enumerate(exact._pair_bodies)
+                   if gd.activeCollisionPairs[k] and a in (exact._arm_of[ia], exact._arm_of[ib]))
+
+    j4 = world.kin.q_index("master/LARM_JOINT4")
+    q = world.home.copy()
+    for step in np.linspace(0.0, 1.7, 171):
+        q[j4] = world.home[j4] + step
+        if 0.003 < closest_moved(q, arm) < 0.005:
+            break
+    else:
+        pytest.fail("no wrist angle brings the pair 3-5 mm apart")
+    others = ("assistant.larm", "assistant.rarm")
+    assert all(closest_moved(q, a) > 0.01 for a in others)
+    assert exact.near(q, Scene(), 0.006, arm)
+    assert not exact.near(q, Scene(), 0.003, arm)
+    assert not any(exact.near(q, Scene(), 0.006, a) for a in others)
 
 
 def test_close_pairs_are_every_pair_closer_than_the_bound_with_its_distance(world, scenario):

@@ -4,6 +4,10 @@ name: nextage
 urdf:
   gripper: robot.urdf
   suction: robot_suction.urdf
+# link pairs never checked for collision (written by make_urdf.py, see README)
+srdf:
+  gripper: robot.srdf
+  suction: robot_suction.srdf
 root_link: WAIST
 torso_joints: [CHEST_JOINT0, HEAD_JOINT0, HEAD_JOINT1]
 arms:

@@ -3,11 +3,12 @@
 <robot name="nextage_suction">
   <link name="WAIST">
     <inertial><mass value="30"/><origin xyz="0 0 0"/><inertia ixx="0.03" iyy="0.03" izz="0.03" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="-0.183 0 -0.37" rpy="0 0 0"/><geometry><box size="0.588 0.588 1.2"/></geometry></collision>
+    <collision><origin xyz="-0.183 0 -0.535" rpy="0 0 0"/><geometry><box size="0.588 0.588 0.87"/></geometry></collision>
+    <collision><origin xyz="-0.03 0 0.065" rpy="0 0 0"/><geometry><box size="0.14 0.13 0.33"/></geometry></collision>
   </link>
   <link name="CHEST">
     <inertial><mass value="3"/><origin xyz="0 0 0"/><inertia ixx="0.003" iyy="0.003" izz="0.003" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="-0.051 0.0005 0.392" rpy="0 0 0"/><geometry><box size="0.272 0.445 0.324"/></geometry></collision>
+    <collision><origin xyz="-0.051 0 0.392" rpy="0 0 0"/><geometry><box size="0.272 0.2 0.324"/></geometry></collision>
   </link>
   <joint name="CHEST_JOINT0" type="revolute">
     <parent link="WAIST"/><child link="CHEST"/>
@@ -24,7 +25,7 @@
   </joint>
   <link name="HEAD1">
     <inertial><mass value="0.081"/><origin xyz="0 0 0"/><inertia ixx="0.000081" iyy="0.000081" izz="0.000081" ixy="0" ixz="0" iyz="0"/></inertial>
-    <collision><origin xyz="-0.0355 0 0.084" rpy="0 0 0"/><geometry><box size="0.239 0.218 0.208"/></geometry></collision>
+    <collision><origin xyz="-0.0355 0 0.094" rpy="0 0 0"/><geometry><box size="0.239 0.218 0.188"/></geometry></collision>
   </link>
   <joint name="HEAD_JOINT1" type="revolute">
     <parent link="HEAD0"/><child link="HEAD1"/>

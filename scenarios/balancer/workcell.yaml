@@ -14,8 +14,12 @@ robots:
     model: nextage
     end_effector: gripper
     base: {xyz: [1.02, 0.0, 0.97], rpy: [0, 0, 180 deg]}
-    # both arms turned out to the sides: a hand that waits is off the table
-    home: {LARM_JOINT0: 86 deg, RARM_JOINT0: -86 deg}
+    # both arms stretched out to the sides: a hand that waits is off the table (TCP
+    # 0.70 m to the side of the assistant, 0.79 m from the master). The arms clear the
+    # assistant's own torso by 22 mm; the earlier J0 +-86 deg put both upper arms into
+    # its chest and against each other behind it.
+    home: {LARM_JOINT0: 60 deg, LARM_JOINT1: -100 deg, LARM_JOINT2: -10 deg,
+           RARM_JOINT0: -60 deg, RARM_JOINT1: -100 deg, RARM_JOINT2: -10 deg}
 workcell:
   table:
     top: 0.915
@@ -51,7 +55,7 @@ task:
     start: {xyz: [0.40, -0.40, 0.935], rpy: [0, 0, 180 deg]}  # right hand only
     goal1: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, 90 deg]}   # right hand only
     goal2: {xyz: [0.50, -0.20, 0.935], rpy: [0, 0, -90 deg]}  # right hand only
-    # no grasp that works at the start works here: needs a regrasp on the table
+    # the start turned 120 deg (right hand only)
     goal3: {xyz: [0.50, -0.30, 0.935], rpy: [0, 0, 60 deg]}   # right hand only
     goal4: {xyz: [0.40, 0.40, 0.935], rpy: [0, 0, 180 deg]}   # left hand only
     goal5: {xyz: [0.50, 0.30, 0.935], rpy: [0, 0, -90 deg]}   # left hand only

@@ -190,6 +190,18 @@ _METRICS = {
         "nodes_evaluated": _COUNT,
         "assistant_samples_evaluated": _COUNT,
         "motion_repairs": _COUNT,
+        # optional: files written before the margins have none
+        "clearance_margins": {
+            "type": "object", "description": "the planner's clearance margins [m] by "
+            "pair class, and the pairs capped at the home ([body, body, margin])",
+            "properties": {
+                "robot_robot": {"type": "number", "minimum": 0},
+                "robot_self": {"type": "number", "minimum": 0},
+                "robot_environment": {"type": "number", "minimum": 0},
+                "capped_at_home": {"type": "array", "items": {"type": "array"}},
+            },
+            "required": ["robot_robot", "robot_self", "robot_environment", "capped_at_home"],
+        },
     },
     "required": ["execution_duration", "master_only_duration", "min_cable_clearance",
                  "handovers", "regrasps", "holds"],

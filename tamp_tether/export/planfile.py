@@ -233,8 +233,16 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "nodes_evaluated": sol.task.nodes_evaluated,
             "assistant_samples_evaluated": sol.assistant_samples,
             "motion_repairs": sol.task.repairs,
+            "clearance_margins": _margins(sol.world.collision),
         },
     }
+
+
+def _margins(coll) -> dict:
+    """The clearance margins the planner kept [m] by pair class (0: none, the plan
+    says so), and the pairs whose margin the robots' home capped."""
+    return {**{c: _r(coll.margins.get(c, 0.0)) for c in coll.MARGIN_CLASSES},
+            "capped_at_home": [[a, b, _r(m)] for a, b, m in coll.home_capped]}
 
 
 def no_plan_dict(scenario, method: str, seed: int, reason: str, status: str = "no_plan"

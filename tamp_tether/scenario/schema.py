@@ -211,6 +211,24 @@ class RegraspSpec:
 
 
 @dataclass(frozen=True)
+class ClearanceSpec:
+    """Clearance margins the planner keeps, by class of checked pair: closer counts as a
+    collision in every planning query (the validator still fails only at contact). A
+    pair already closer at the robots' home pose keeps that distance less 1 mm."""
+
+    robot_robot: float = spec("between the two robots", default=0.010, unit="m", ge=0.0,
+                              le=0.1)
+    robot_self: float = spec("between two links of one robot (and its two hands)",
+                             default=0.003, unit="m", ge=0.0, le=0.1)
+    robot_environment: float = spec("between a robot and the table or an obstacle",
+                                    default=0.001, unit="m", ge=0.0, le=0.1)
+
+    def margins(self) -> dict[str, float]:
+        return {"robot_robot": self.robot_robot, "robot_self": self.robot_self,
+                "robot_environment": self.robot_environment}
+
+
+@dataclass(frozen=True)
 class PlannerSpec:
     """Planner options."""
 
@@ -223,6 +241,8 @@ class PlannerSpec:
                                                           default="tms+ams")
     regrasp: RegraspSpec = spec("regrasp placements and handover poses",
                                 default=RegraspSpec())
+    clearance: ClearanceSpec = spec("clearance margins kept by the planner",
+                                    default=ClearanceSpec())
 
 
 @dataclass(frozen=True)

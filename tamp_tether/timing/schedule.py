@@ -129,7 +129,11 @@ class _Clock:
             return np.full(len(configs), self.t_now)
         m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt,
                                  self.lower[moving], self.upper[moving])
-        reached = self.t_now + m.waypoint_times
+        # the last waypoint is reached when the move ends (t_now after it), exactly:
+        # its own time may differ in the last bits, and a sample timed by the next
+        # move would come 4e-15 s before the one timed by this move
+        reached = self.t_now + np.minimum(m.waypoint_times, m.duration)
+        reached[-1] = self.t_now + m.duration
         k = len(m.t) - 1
         q = np.repeat(self.q[None, :], k, axis=0)
         q[:, moving] = m.q[1:]

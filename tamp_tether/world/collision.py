@@ -5,12 +5,14 @@ cable slider and up to two cable segments (capsules). Robots move with ``q``;
 the tool, slider and cable are placed per query by a :class:`Scene`. Queries
 are stateless from the caller's view: configuration and scene in, answer out.
 
-Pairs never checked: links of one robot that are adjacent or touch at the robot
-model's home pose or the scenario's (the coarse torso boxes overlap the upper
-arms there: arm-against-torso contacts go unchecked), bodies that are both
-fixed to the world, the tool against the hands that hold it (and the table while
-it rests on it), the slider against the hand that holds it, the cable against
-the slider and against the hands declared touching it.
+Pairs never checked: links of one robot joined by a joint (directly or through
+links without geometry) or disabled by its model's SRDF (``robots/<name>/*.srdf``,
+read with Pinocchio's SRDF reader), bodies that are both fixed to the world,
+the tool against the hands that hold it (and the table while it rests on it),
+the slider against the hand that holds it, the cable against the slider and
+against the hands declared touching it. The planner's world counts a robot pair
+closer than its clearance margin as a collision; :meth:`CollisionWorld.exact`
+(the validator's) counts contact only.
 A cable leaving a hand (a suction cup's tube) is checked against that hand like
 against anything else: the first few centimetres from its fitting are trimmed
 by the caller, the rest must stay off the cup and the wrist.
@@ -18,6 +20,8 @@ by the caller, the rest must stay off the cup and the wrist.
 
 from __future__ import annotations
 
+import warnings
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import coal
@@ -134,10 +138,27 @@ class CollisionWorld:
         tool: Tool shapes in the tool frame.
         slider_size: Slider box edges [m].
         cable_radius: Cable radius [m].
+        margins: Clearance margins [m] by pair class (``robot_robot``, ``robot_self``,
+            ``robot_environment``): a pair of that class closer than its margin is a
+            collision for every query. A pair already closer at the robots' home keeps
+            that distance less 1 mm (:attr:`home_capped`). :meth:`exact` is the same
+            world without margins (the validator's).
     """
 
+    #: Pair classes a margin can be set for.
+    MARGIN_CLASSES = ("robot_robot", "robot_self", "robot_environment")
+    #: A margin capped at the home distance keeps this much less than that distance [m].
+    HOME_SLACK = 0.001
+
     def __init__(self, kin: Kinematics, env: list[Solid], tool: list[Solid],
-                 slider_size: tuple[float, float, float], cable_radius: float) -> None:
+                 slider_size: tuple[float, float, float], cable_radius: float,
+                 margins: dict[str, float] | None = None) -> None:
+        self._args = (kin, env, tool, slider_size, cable_radius)
+        self._exact: CollisionWorld | None = None
+        self.margins = {c: float(m) for c, m in (margins or {}).items() if m > 0.0}
+        unknown = set(self.margins) - set(self.MARGIN_CLASSES)
+        if unknown:
+            raise ValueError(f"margins for unknown pair classes: {sorted(unknown)}")
         self.kin = kin
         self.model = kin.model
         self._data = self.model.createData()
@@ -202,18 +223,33 @@ class CollisionWorld:
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
         #: (pair mode, arm) -> indices of the mode's active pairs with a body of the arm
         self._active_arm: dict[tuple, list[int]] = {}
+        #: per pair index: its margin [m]; the pairs whose margin the home capped
+        self._pair_margin, self.home_capped = self._margins_at_home()
 
     # --- pair selection -----------------------------------------------------
-    def _adjacent(self, ja: int, jb: int) -> bool:
-        parents = self.model.parents
-        return ja == jb or parents[ja] == jb or parents[jb] == ja
+    def _adjacent_links(self) -> set[tuple[str, str]]:
+        """Link pairs joined by a joint, directly or through links without collision
+        geometry (as the SRDF generator and MoveIt's setup assistant count them)."""
+        root = ET.fromstring(self.kin.urdf)
+        parent = {j.find("child").get("link"): j.find("parent").get("link")
+                  for j in root.iter("joint")}
+        shaped = {b.name for b in self._bodies if b.kind == "robot"}
+        out = set()
+        for link in shaped:
+            up = parent.get(link)
+            while up is not None and up not in shaped:
+                up = parent.get(up)
+            if up is not None:
+                out.add(frozenset((link, up)))
+        return out
 
     def _candidate_pairs(self) -> list[tuple[int, int]]:
         """Every pair that can ever matter (static filters only)."""
         gm = self.geom_model
         n = len(gm.geometryObjects)
         bodies = [self._bodies[b] for b in self._geom_body]
-        home_touch = self._touching_at_home()
+        adjacent = self._adjacent_links()
+        disabled = self._srdf_disabled()
         pairs = []
         for a in range(n):
             for b in range(a + 1, n):
@@ -230,26 +266,70 @@ class CollisionWorld:
                 if fixed_a and fixed_b:
                     continue
                 if ba.kind == bb.kind == "robot" and ba.robot == bb.robot and (
-                        self._adjacent(ba.joint, bb.joint) or (a, b) in home_touch):
+                        frozenset((ba.name, bb.name)) in adjacent or (a, b) in disabled):
                     continue
                 pairs.append((a, b))
         return pairs
 
-    def _touching_at_home(self) -> set[tuple[int, int]]:
-        """Geometry pairs of the same robot that touch at the robot model's home pose
-        or at the scenario's (the coarse torso boxes overlap the upper arms there).
-        The model's home counts too, so that a scenario moving an arm out of the way
-        at home does not make its links newly collide with the torso box everywhere."""
+    def _srdf_disabled(self) -> set[tuple[int, int]]:
+        """Geometry pairs each robot's SRDF disables, read by Pinocchio's SRDF reader
+        (its link names prefixed with the robot's role, as in the combined model)."""
         gm = pin.buildGeomFromUrdfString(self.model, self.kin.urdf, pin.COLLISION)
         gm.addAllCollisionPairs()
-        out = set()
-        for q in (self.kin.model_home, self.kin.home):
-            gd = gm.createData()
-            pin.computeCollisions(self.model, self._data, gm, gd, q, False)
-            for k, cp in enumerate(gm.collisionPairs):
-                if gd.collisionResults[k].isCollision():
-                    out.add((min(cp.first, cp.second), max(cp.first, cp.second)))
-        return out
+        every = {(min(cp.first, cp.second), max(cp.first, cp.second))
+                 for cp in gm.collisionPairs}
+        for role, m in self.kin.robots.items():
+            if not m.disabled_pairs:
+                continue
+            root = ET.Element("robot", name=f"{role}/{m.name}")
+            for la, lb, reason in m.disabled_pairs:
+                ET.SubElement(root, "disable_collisions", link1=f"{role}/{la}",
+                              link2=f"{role}/{lb}", reason=reason)
+            pin.removeCollisionPairsFromXML(self.model, gm, ET.tostring(root, "unicode"))
+        kept = {(min(cp.first, cp.second), max(cp.first, cp.second))
+                for cp in gm.collisionPairs}
+        return every - kept
+
+    def _new_data(self) -> pin.GeometryData:
+        """Query data whose answers do not depend on the queries before: Pinocchio turns
+        on coal's cached GJK guess (each pair's narrow phase starts from its last
+        answer), which changed distances in their last bits with the call history (a
+        cylinder's, in every one of 200 tries); off, every query starts afresh."""
+        gd = pin.GeometryData(self.geom_model)
+        with warnings.catch_warnings():  # the flag is deprecated in coal, not removed
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req in (*gd.collisionRequests, *gd.distanceRequests):
+                req.enable_cached_gjk_guess = False
+        return gd
+
+    def exact(self) -> CollisionWorld:
+        """This world without clearance margins (built once): contact is distance 0."""
+        if not self.margins:
+            return self
+        if self._exact is None:
+            self._exact = CollisionWorld(*self._args)
+        return self._exact
+
+    def _margins_at_home(self) -> tuple[NDArray[np.float64], list[tuple[str, str, float]]]:
+        """Per candidate pair its margin: its class's, capped at its distance at the
+        robots' home less :data:`HOME_SLACK` (so that the home, where every plan starts,
+        stays free); and those capped pairs as (body, body, margin)."""
+        out = np.zeros(len(self._pairs))
+        capped: list[tuple[str, str, float]] = []
+        if not self.margins:
+            return out, capped
+        gd = self._new_data()
+        pin.updateGeometryPlacements(self.model, self._data, self.geom_model, gd, self.kin.home)
+        for k, (ia, ib) in enumerate(self._pair_bodies):
+            m = self.margins.get(self._class_of(ia, ib), 0.0)
+            if m <= 0.0:
+                continue
+            d = float(pin.computeDistance(self.geom_model, gd, k).min_distance)
+            if d < m + self.HOME_SLACK:
+                m = max(0.0, d - self.HOME_SLACK)
+                capped.append((self._bodies[ia].name, self._bodies[ib].name, m))
+            out[k] = m
+        return out, sorted(set(capped))
 
     def static_contacts(self, tolerance: float = 1e-3) -> list[Contact]:
         """Bodies fixed in the world that interpenetrate by more than ``tolerance`` [m]
@@ -312,7 +392,7 @@ class CollisionWorld:
         gd = self._datas.get(mode)
         if gd is not None:
             return gd
-        gd = pin.GeometryData(self.geom_model)
+        gd = self._new_data()
         for req in gd.collisionRequests:
             # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
             # box-box overlap depending on the pair's previous query (a stale
@@ -329,13 +409,18 @@ class CollisionWorld:
             if self._pair_active(ba, bb, tool_on, holders, resting, slider_on, slider_holder,
                                  n_cable, touching, probe):
                 gd.activateCollisionPair(k)
+                if self._pair_margin[k] > 0.0:
+                    # coal reports the pair colliding closer than this; the broad phase
+                    # built on this data inflates the pair's boxes to match
+                    gd.collisionRequests[k].security_margin = self._pair_margin[k]
                 if margin and ba.kind == bb.kind == "robot":
                     arms, m = margin
                     a, b = self._arm_of[ia], self._arm_of[ib]
                     if a != b and (a in arms or b in arms):
                         # coal reports the pair colliding closer than this; the broad
                         # phase built on this data inflates the pair's boxes to match
-                        gd.collisionRequests[k].security_margin = m
+                        gd.collisionRequests[k].security_margin = max(
+                            m, gd.collisionRequests[k].security_margin)
         self._datas[mode] = gd
         return gd
 
@@ -465,7 +550,7 @@ class CollisionWorld:
         mode = (*base, key)
         bp = self._broadphase.get(mode)
         if bp is None:
-            gd = pin.GeometryData(self.geom_model)
+            gd = self._new_data()
             ref = self._data_for(base)
             gd.deactivateAllCollisionPairs()
             for k, active in enumerate(ref.activeCollisionPairs):

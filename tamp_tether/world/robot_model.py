@@ -12,6 +12,7 @@ and joint ``robot.yaml`` uses, and that Pinocchio builds.
 
     name: nextage                 # optional, default: the folder name
     urdf: {gripper: robot.urdf, suction: robot_suction.urdf}
+    srdf: {gripper: robot.srdf, suction: robot_suction.srdf}   # optional, see below
     root_link: WAIST
     torso_joints: [CHEST_JOINT0]  # optional
     arms:                         # both arms of a dual-arm robot
@@ -20,6 +21,13 @@ and joint ``robot.yaml`` uses, and that Pinocchio builds.
     home: {LARM_JOINT0: 0.26}     # optional [rad]
     gripper: {jaw_max: 0.085}     # end-effector numbers [m]; jaw_max needed for a gripper
     suction: {cup_radius: 0.022}
+
+The SRDF (read with Pinocchio's SRDF reader) lists the link pairs never checked for
+collision, each ``<disable_collisions link1= link2= reason=>`` naming two links of the
+URDF. Pairs of links joined by a joint (directly or through links without collision
+geometry) are never checked in any case; every other pair of the robot's links is,
+unless the SRDF disables it. Without an SRDF only the adjacent pairs are skipped, so a
+model whose coarse shapes overlap at its home pose is rejected when a scenario loads it.
 """
 
 from __future__ import annotations
@@ -72,6 +80,9 @@ class RobotModel:
         end_effector: ``gripper`` or ``suction``.
         ee_params: End-effector numbers from ``robot.yaml`` [m].
         accel_limits: Joint acceleration limits [rad/s^2] by joint name.
+        srdf_path: The SRDF naming the link pairs never checked (None: none).
+        srdf: Its text (for Pinocchio's SRDF reader).
+        disabled_pairs: Its (link1, link2, reason) entries.
     """
 
     name: str
@@ -84,6 +95,9 @@ class RobotModel:
     end_effector: str
     ee_params: dict[str, float]
     accel_limits: dict[str, float]
+    srdf_path: Path | None = None
+    srdf: str = ""
+    disabled_pairs: tuple[tuple[str, str, str], ...] = ()
 
 
 def _bad(file: Path | str, key: str, expected: str, got: str = "") -> RobotModelError:
@@ -177,25 +191,31 @@ def _meta(folder: Path) -> dict[str, Any]:
         _name(a, "hand_link", f, f"arms.{side}.")
     for key in ("home", "gripper", "suction"):
         _numbers(meta, key, f)
+    srdf = meta.get("srdf")
+    if srdf is not None and (not isinstance(srdf, dict) or not all(
+            isinstance(v, str) and v for v in srdf.values())):
+        raise _bad(f, "srdf", "a mapping of end effectors to SRDF files "
+                   "({gripper: robot.srdf})", _short(srdf))
     return meta
 
 
 # --- URDF ------------------------------------------------------------------------
-def _read_urdf(path: Path) -> tuple[str, ET.Element]:
+def _read_urdf(path: Path, kind: str = "URDF") -> tuple[str, ET.Element]:
+    """A URDF's (or an SRDF's) text and XML root, read within bounds."""
     try:
-        data = read_bounded(path, MAX_URDF_BYTES, "URDF")
+        data = read_bounded(path, MAX_URDF_BYTES, kind)
     except FileProblem as exc:
         raise _bad(path, "file", exc.expected, exc.got) from None
     if b"\0" in data:
-        raise _bad(path, "file", "a URDF (XML text)", "a binary file")
+        raise _bad(path, "file", f"a {kind} (XML text)", "a binary file")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise _bad(path, "file", "a URDF in UTF-8",
+        raise _bad(path, "file", f"a {kind} in UTF-8",
                    f"a byte {data[exc.start]:#04x} at offset {exc.start}") from None
     if "<!DOCTYPE" in text.upper() or "<!ENTITY" in text.upper():
         # entity definitions can expand without bound and a URDF never needs them
-        raise _bad(path, "file", "a URDF without <!DOCTYPE> or <!ENTITY> declarations",
+        raise _bad(path, "file", f"a {kind} without <!DOCTYPE> or <!ENTITY> declarations",
                    "a document type declaration")
     try:
         root = ET.fromstring(text)
@@ -307,6 +327,41 @@ def _check_urdf(path: Path, root: ET.Element) -> tuple[set[str], dict[str, str],
     return links, joints, roots.pop()
 
 
+def _read_srdf(path: Path, links: set[str]) -> tuple[str, tuple[tuple[str, str, str], ...]]:
+    """The SRDF's text and its disabled pairs, each naming two links of the URDF."""
+    text, root = _read_urdf(path, "SRDF")  # the same XML rules; the root is <robot> too
+    pairs = []
+    for k, el in enumerate(root.iter("disable_collisions")):
+        names = (el.get("link1"), el.get("link2"))
+        for attr, name in zip(("link1", "link2"), names, strict=True):
+            if name not in links:
+                raise _bad(path, f"disable_collisions[{k}] {attr}",
+                           "the name of a link of the URDF", _short(name))
+        if names[0] == names[1]:
+            raise _bad(path, f"disable_collisions[{k}]", "two different links",
+                       f"{names[0]} twice")
+        pairs.append((names[0], names[1], el.get("reason") or ""))
+    return text, tuple(pairs)
+
+
+def _srdf_path(meta: dict[str, Any], meta_file: Path, folder: Path, urdf_path: Path,
+               end_effector: str, explicit_urdf: bool) -> Path | None:
+    """The model's SRDF for the end effector: robot.yaml's ``srdf`` entry, or (for a
+    URDF named directly) a file beside it with the ``.srdf`` suffix; None if neither."""
+    files = meta.get("srdf") or {}
+    if end_effector in files and not explicit_urdf:
+        path = folder / files[end_effector]
+        if not path.resolve().is_relative_to(folder.resolve()):
+            raise _bad(meta_file, f"srdf.{end_effector}", "a file inside the model folder",
+                       str(path.resolve()))
+        if not path.is_file():
+            raise _bad(meta_file, f"srdf.{end_effector}", "an existing SRDF file",
+                       f"not found: {path}")
+        return path
+    beside = urdf_path.with_suffix(".srdf")
+    return beside if beside.is_file() else None
+
+
 def _check_names(meta: dict[str, Any], meta_file: Path, urdf_path: Path, links: set[str],
                  joints: dict[str, str], root_link: str) -> None:
     """The links and joints robot.yaml names exist in the URDF."""
@@ -381,6 +436,7 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
             the key or element and what was expected.
     """
     folder, urdf_path = _find_folder(model)
+    explicit_urdf = urdf_path is not None
     meta_file = folder / "robot.yaml"
     meta = _meta(folder)
     if urdf_path is None:
@@ -403,6 +459,8 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
         raise _bad(meta_file, "gripper.jaw_max", "the gripper's full opening [m] > 0",
                    _short(ee_params.get("jaw_max", "nothing")))
     _pinocchio_reads(text, urdf_path)
+    srdf_path = _srdf_path(meta, meta_file, folder, urdf_path, end_effector, explicit_urdf)
+    srdf_text, disabled = _read_srdf(srdf_path, links) if srdf_path else ("", ())
     accel = {}
     for j in root.iter("joint"):
         lim = j.find("limit")
@@ -418,4 +476,7 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
         end_effector=end_effector,
         ee_params=ee_params,
         accel_limits=accel,
+        srdf_path=srdf_path,
+        srdf=srdf_text,
+        disabled_pairs=disabled,
     )

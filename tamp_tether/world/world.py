@@ -192,15 +192,22 @@ def build_world(sc: Scenario) -> World:
         dataclasses.replace(solid_from_shape(s, ""), name=f"obstacle/{s.name or i}")
         for i, s in enumerate(sc.workcell.obstacles)]
     tool = build_tool(sc)
-    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size, sc.cable.radius)
+    collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size,
+                               sc.cable.radius, sc.planner.clearance.margins())
     static = collision.static_contacts()
     if static:
         raise WorldError(f"{sc.source}: fixed bodies intersect: "
                          + "; ".join(str(c) for c in static))
     home_contacts = collision.contacts(kin.home, Scene())
     if home_contacts:
-        raise WorldError(f"{sc.source}: robots collide at their home pose: "
-                         + "; ".join(str(c) for c in home_contacts))
+        role = home_contacts[0].body_a.split("/", 1)[0]
+        if role not in robots:
+            role = home_contacts[0].body_b.split("/", 1)[0]
+        srdf = robots[role][0].srdf_path if role in robots else None
+        raise WorldError(
+            f"{sc.source}: robots.{role}.home: expected a home pose free of collisions "
+            f"(every link pair {srdf.name if srdf else 'an SRDF'} does not disable is "
+            "checked), got " + "; ".join(str(c) for c in home_contacts))
     t = sc.workcell.table
     table = TableGeometry(t.top, (t.center[0] - t.size[0] / 2, t.center[0] + t.size[0] / 2),
                           (t.center[1] - t.size[1] / 2, t.center[1] + t.size[1] / 2))
