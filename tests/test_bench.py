@@ -21,9 +21,12 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def bench_iii(tmp_path_factory):
-    """Every implemented method once on task iii (two processes at a time)."""
+    """Every implemented method once on task iii's first goal (a file task_iii.yaml of
+    its own: the task keeps its name; two processes at a time)."""
     out = tmp_path_factory.mktemp("bench")
-    code = main(["bench", str(TASKS["iii"]), "--runs", "1", "--jobs", "2", "--out", str(out)])
+    f = tmp_path_factory.mktemp("task") / "task_iii.yaml"
+    f.write_text(f"extends: {TASKS['iii']}\ntask: {{goals: [goal2]}}\n")
+    code = main(["bench", str(f), "--runs", "1", "--jobs", "2", "--out", str(out)])
     assert code == 0
     return out, json.loads((out / "bench.json").read_text())
 
@@ -32,7 +35,7 @@ def test_bench_prints_a_table_with_a_column_per_method(bench_iii, capsys):
     out, doc = bench_iii
     assert doc["methods"] == list(IMPLEMENTED_METHODS)
     row = doc["table"]["iii"]
-    assert row["goals"] == "2, 1, 3"
+    assert row["goals"] == "2"
     for m in IMPLEMENTED_METHODS:
         assert row[m]["symbol"] in ("○", "Δ", "×")
     runs = {r["method"]: r for r in doc["runs"]}

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import TASKS, WORKCELL
+from conftest import WORKCELL
 from tamp_tether.cable.ams import AMSPlanner
 from tamp_tether.cable.candidates import (
     BEND_MARGIN_DEG,
@@ -112,12 +112,13 @@ def wide_world(scenario):
 
 
 @pytest.fixture(scope="module")
-def master_plan():
-    """The master's plan of task iii and its samples (tms+ams, the paper preset)."""
-    from tamp_tether.solver import AMS_SAMPLE_STEP, solve
+def master_plan(solutions):
+    """The master's plan of task iii and its samples (the suite's shared tms+ams
+    solve)."""
+    from tamp_tether.solver import AMS_SAMPLE_STEP
     from tamp_tether.task.trajectory import walk
 
-    sol = solve(load_scenario(TASKS["iii"]))
+    sol = solutions["iii"]
     task = sol.task
     samples = list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
@@ -125,6 +126,7 @@ def master_plan():
 
 
 @pytest.mark.slow
+@pytest.mark.tasks("iii")
 def test_alg1_with_the_wide_preset_plans_a_master_motion(wide_world, master_plan):
     """The pick and the first transfer of task iii: Alg. 1 over the wide candidates
     finds a slider pose for every sample, and each re-checks clear."""
