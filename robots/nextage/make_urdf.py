@@ -220,26 +220,16 @@ def link_pairs(urdf: str, samples: int = ACM_SAMPLES):
     import numpy as np
     import pinocchio as pin
 
+    from tamp_tether.world.robot_model import adjacent_links  # what the world skips
+
     model = pin.buildModelFromXML(urdf)
     gm = pin.buildGeomFromUrdfString(model, urdf, pin.COLLISION)
     link_of = [model.frames[go.parentFrame].name for go in gm.geometryObjects]
     root = ET.fromstring(urdf)
     order = [el.get("name") for el in root.findall("link")]
     links = [name for name in order if name in set(link_of)]
-    parent = {j.find("child").get("link"): j.find("parent").get("link")
-              for j in root.findall("joint")}
-
-    def geometry_parent(link: str) -> str | None:
-        up = parent.get(link)
-        while up is not None and up not in link_of:
-            up = parent.get(up)
-        return up
-
-    adjacent = set()
-    for link in links:
-        up = geometry_parent(link)
-        if up is not None:
-            adjacent.add(tuple(sorted((link, up), key=order.index)))
+    adjacent = {tuple(sorted(pair, key=order.index))
+                for pair in adjacent_links(root, set(links))}
     pairs = [(a, b) for i, a in enumerate(links) for b in links[i + 1:]
              if (a, b) not in adjacent]
     index = {pair: k for k, pair in enumerate(pairs)}

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, Literal
 
 import numpy as np
@@ -224,8 +224,8 @@ class ClearanceSpec:
                                     default=0.001, unit="m", ge=0.0, le=0.1)
 
     def margins(self) -> dict[str, float]:
-        return {"robot_robot": self.robot_robot, "robot_self": self.robot_self,
-                "robot_environment": self.robot_environment}
+        """Margin [m] by pair class (the field names are the classes)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from tamp_tether.geometry import Mat4, segment_pose
 from tamp_tether.world.bounds import ball, corners
 from tamp_tether.world.kinematics import Kinematics
+from tamp_tether.world.robot_model import adjacent_links
 from tamp_tether.world.shapes import Solid
 
 N_CABLE = 2  # cable segment slots: tool -> slider, slider -> source
@@ -227,28 +228,13 @@ class CollisionWorld:
         self._pair_margin, self.home_capped = self._margins_at_home()
 
     # --- pair selection -----------------------------------------------------
-    def _adjacent_links(self) -> set[tuple[str, str]]:
-        """Link pairs joined by a joint, directly or through links without collision
-        geometry (as the SRDF generator and MoveIt's setup assistant count them)."""
-        root = ET.fromstring(self.kin.urdf)
-        parent = {j.find("child").get("link"): j.find("parent").get("link")
-                  for j in root.iter("joint")}
-        shaped = {b.name for b in self._bodies if b.kind == "robot"}
-        out = set()
-        for link in shaped:
-            up = parent.get(link)
-            while up is not None and up not in shaped:
-                up = parent.get(up)
-            if up is not None:
-                out.add(frozenset((link, up)))
-        return out
-
     def _candidate_pairs(self) -> list[tuple[int, int]]:
         """Every pair that can ever matter (static filters only)."""
         gm = self.geom_model
         n = len(gm.geometryObjects)
         bodies = [self._bodies[b] for b in self._geom_body]
-        adjacent = self._adjacent_links()
+        adjacent = adjacent_links(ET.fromstring(self.kin.urdf),
+                                  {b.name for b in self._bodies if b.kind == "robot"})
         disabled = self._srdf_disabled()
         pairs = []
         for a in range(n):
@@ -409,18 +395,16 @@ class CollisionWorld:
             if self._pair_active(ba, bb, tool_on, holders, resting, slider_on, slider_holder,
                                  n_cable, touching, probe):
                 gd.activateCollisionPair(k)
-                if self._pair_margin[k] > 0.0:
-                    # coal reports the pair colliding closer than this; the broad phase
-                    # built on this data inflates the pair's boxes to match
-                    gd.collisionRequests[k].security_margin = self._pair_margin[k]
+                m = self._pair_margin[k]  # the planner's clearance margin of the pair
                 if margin and ba.kind == bb.kind == "robot":
-                    arms, m = margin
+                    arms, m_scene = margin
                     a, b = self._arm_of[ia], self._arm_of[ib]
                     if a != b and (a in arms or b in arms):
-                        # coal reports the pair colliding closer than this; the broad
-                        # phase built on this data inflates the pair's boxes to match
-                        gd.collisionRequests[k].security_margin = max(
-                            m, gd.collisionRequests[k].security_margin)
+                        m = max(m, m_scene)
+                if m > 0.0:
+                    # coal reports the pair colliding closer than this; the broad phase
+                    # built on this data inflates the pair's boxes to match
+                    gd.collisionRequests[k].security_margin = m
         self._datas[mode] = gd
         return gd
 

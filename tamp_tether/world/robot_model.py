@@ -81,7 +81,6 @@ class RobotModel:
         ee_params: End-effector numbers from ``robot.yaml`` [m].
         accel_limits: Joint acceleration limits [rad/s^2] by joint name.
         srdf_path: The SRDF naming the link pairs never checked (None: none).
-        srdf: Its text (for Pinocchio's SRDF reader).
         disabled_pairs: Its (link1, link2, reason) entries.
     """
 
@@ -96,7 +95,6 @@ class RobotModel:
     ee_params: dict[str, float]
     accel_limits: dict[str, float]
     srdf_path: Path | None = None
-    srdf: str = ""
     disabled_pairs: tuple[tuple[str, str, str], ...] = ()
 
 
@@ -327,9 +325,26 @@ def _check_urdf(path: Path, root: ET.Element) -> tuple[set[str], dict[str, str],
     return links, joints, roots.pop()
 
 
-def _read_srdf(path: Path, links: set[str]) -> tuple[str, tuple[tuple[str, str, str], ...]]:
-    """The SRDF's text and its disabled pairs, each naming two links of the URDF."""
-    text, root = _read_urdf(path, "SRDF")  # the same XML rules; the root is <robot> too
+def adjacent_links(urdf: ET.Element, shaped: set[str]) -> set[frozenset[str]]:
+    """Pairs of the links ``shaped`` (those with collision geometry) joined by a joint of
+    the URDF ``urdf``, directly or through links without geometry (as MoveIt's setup
+    assistant counts them): the pairs never checked, whatever the SRDF says. The SRDF
+    generator (``robots/nextage/make_urdf.py``) lists the same pairs as Adjacent."""
+    parent = {j.find("child").get("link"): j.find("parent").get("link")
+              for j in urdf.iter("joint")}
+    out = set()
+    for link in shaped:
+        up = parent.get(link)
+        while up is not None and up not in shaped:
+            up = parent.get(up)
+        if up is not None:
+            out.add(frozenset((link, up)))
+    return out
+
+
+def _read_srdf(path: Path, links: set[str]) -> tuple[tuple[str, str, str], ...]:
+    """The SRDF's disabled pairs, each naming two links of the URDF."""
+    _, root = _read_urdf(path, "SRDF")  # the same XML rules; the root is <robot> too
     pairs = []
     for k, el in enumerate(root.iter("disable_collisions")):
         names = (el.get("link1"), el.get("link2"))
@@ -341,7 +356,7 @@ def _read_srdf(path: Path, links: set[str]) -> tuple[str, tuple[tuple[str, str, 
             raise _bad(path, f"disable_collisions[{k}]", "two different links",
                        f"{names[0]} twice")
         pairs.append((names[0], names[1], el.get("reason") or ""))
-    return text, tuple(pairs)
+    return tuple(pairs)
 
 
 def _srdf_path(meta: dict[str, Any], meta_file: Path, folder: Path, urdf_path: Path,
@@ -350,16 +365,25 @@ def _srdf_path(meta: dict[str, Any], meta_file: Path, folder: Path, urdf_path: P
     URDF named directly) a file beside it with the ``.srdf`` suffix; None if neither."""
     files = meta.get("srdf") or {}
     if end_effector in files and not explicit_urdf:
-        path = folder / files[end_effector]
-        if not path.resolve().is_relative_to(folder.resolve()):
-            raise _bad(meta_file, f"srdf.{end_effector}", "a file inside the model folder",
-                       str(path.resolve()))
-        if not path.is_file():
-            raise _bad(meta_file, f"srdf.{end_effector}", "an existing SRDF file",
-                       f"not found: {path}")
-        return path
+        return _listed_file(meta_file, folder, files[end_effector],
+                            f"srdf.{end_effector}", "SRDF")
     beside = urdf_path.with_suffix(".srdf")
     return beside if beside.is_file() else None
+
+
+def _listed_file(meta_file: Path, folder: Path, name: str, key: str, kind: str) -> Path:
+    """The file robot.yaml's ``key`` names, checked to be inside the model folder and
+    there."""
+    path = folder / name
+    if not path.resolve().is_relative_to(folder.resolve()):
+        raise _bad(meta_file, key, "a file inside the model folder", str(path.resolve()))
+    _require_file(meta_file, path, key, kind)
+    return path
+
+
+def _require_file(meta_file: Path, path: Path, key: str, kind: str) -> None:
+    if not path.is_file():
+        raise _bad(meta_file, key, f"an existing {kind} file", f"not found: {path}")
 
 
 def _check_names(meta: dict[str, Any], meta_file: Path, urdf_path: Path, links: set[str],
@@ -444,13 +468,10 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
         if end_effector not in files:
             raise _bad(meta_file, "urdf", f"an entry for the end effector {end_effector!r}",
                        f"only {', '.join(map(str, files))}")
-        urdf_path = folder / files[end_effector]
-        if not urdf_path.resolve().is_relative_to(folder.resolve()):
-            raise _bad(meta_file, f"urdf.{end_effector}", "a file inside the model folder",
-                       str(urdf_path.resolve()))
-    if not urdf_path.is_file():
-        raise _bad(meta_file, f"urdf.{end_effector}", "an existing URDF file",
-                   f"not found: {urdf_path}")
+        urdf_path = _listed_file(meta_file, folder, files[end_effector],
+                                 f"urdf.{end_effector}", "URDF")
+    else:
+        _require_file(meta_file, urdf_path, f"urdf.{end_effector}", "URDF")
     text, root = _read_urdf(urdf_path)
     links, joints, root_link = _check_urdf(urdf_path, root)
     _check_names(meta, meta_file, urdf_path, links, joints, root_link)
@@ -460,7 +481,7 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
                    _short(ee_params.get("jaw_max", "nothing")))
     _pinocchio_reads(text, urdf_path)
     srdf_path = _srdf_path(meta, meta_file, folder, urdf_path, end_effector, explicit_urdf)
-    srdf_text, disabled = _read_srdf(srdf_path, links) if srdf_path else ("", ())
+    disabled = _read_srdf(srdf_path, links) if srdf_path else ()
     accel = {}
     for j in root.iter("joint"):
         lim = j.find("limit")
@@ -477,6 +498,5 @@ def load_robot_model(model: str, end_effector: str) -> RobotModel:
         ee_params=ee_params,
         accel_limits=accel,
         srdf_path=srdf_path,
-        srdf=srdf_text,
         disabled_pairs=disabled,
     )
