@@ -69,6 +69,17 @@ def _job_apart(path: str, out: str):
     return job.ok, job.reason, tuple(actions)
 
 
+def _example_apart(name: str, out: str):
+    """``examples/<name> --out <out>`` in a process of its own: (exit code, stdout,
+    stderr, the output folder)."""
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, str(ROOT / "examples" / name), "--out", out],
+                         capture_output=True, text=True, timeout=900)
+    return run.returncode, run.stdout, run.stderr, Path(out)
+
+
 def _draw(root: str, suite: str):
     """Two tasks of two goals drawn from seed 7 of a random suite into ``root``."""
     from tamp_tether.suite import draw_tasks, load_suite
@@ -89,6 +100,8 @@ anchors: [[0.70, 0.0, 1.80], [0.60, 0.30, 1.80]]
 LEFT_HANDOVER = (f"extends: {WORKCELL}\nname: left\n"
                  "planner:\n  regrasp: {spots_y: [-0.4]}\ntask: {goals: [goal4]}\n")
 POWER_CORD = SCENARIOS / "pulley" / "power_cord.yaml"
+#: goal 1 alone, for the one-robot baseline CMS (``cms_goal1``)
+CMS_GOAL1 = f"extends: {WORKCELL}\nname: cms1\ntask: {{goals: [goal1]}}\n"
 #: Session fixture -> the background jobs it takes its results from, each
 #: (name, function, arguments; "{tmp}" in an argument: the session's folder for them).
 BACKGROUND = {
@@ -99,12 +112,15 @@ BACKGROUND = {
     "left_handover": [("left_handover", _solve_apart,
                        ("{tmp}/left.yaml", LEFT_HANDOVER, "tms"))],
     "power_cord": [("power_cord", _solve_apart, (str(POWER_CORD),))],
+    "cms_goal1": [("cms_goal1", _solve_apart, ("{tmp}/cms1.yaml", CMS_GOAL1, "cms"))],
+    "example_plan_in_code": [("example/plan_in_code", _example_apart,
+                              ("plan_in_code.py", "{tmp}/plan_in_code"))],
 }
 #: The order the worker takes the jobs in: task iv, much the longest, last, so that
 #: the tests of the others run while it is solved; task iii after three others (a
 #: plan must not depend on what ran before in the process).
-_ORDER = ("left_handover", "power_cord", "solve/v", "solve/ii", "solve/i", "solve/iii",
-          "paper_handover", "solve/iv")
+_ORDER = ("left_handover", "power_cord", "solve/v", "solve/ii", "cms_goal1", "solve/i",
+          "solve/iii", "example/plan_in_code", "paper_handover", "solve/iv")
 assert sorted(_ORDER) == sorted(job for jobs in BACKGROUND.values() for job, _, _ in jobs), \
     "every background job has its place in _ORDER (a job without one is never started)"
 
@@ -210,6 +226,23 @@ def left_handover(_background, tmp_path_factory):
     p.write_text(LEFT_HANDOVER)
     sol = _rebuilt(sol, p)
     return sol.scenario, sol
+
+
+@pytest.fixture(scope="session")
+def cms_goal1(_background, tmp_path_factory):
+    """The one-robot baseline CMS on goal 1 of the paper workcell: (scenario,
+    solution)."""
+    p = tmp_path_factory.mktemp("cms") / "cms1.yaml"
+    p.write_text(CMS_GOAL1)
+    sol = _rebuilt(_background["cms_goal1"].get(), p)
+    return sol.scenario, sol
+
+
+@pytest.fixture(scope="session")
+def example_plan_in_code(_background):
+    """``examples/plan_in_code.py`` run apart: (exit code, stdout, stderr, its output
+    folder)."""
+    return _background["example/plan_in_code"].get()
 
 
 @pytest.fixture(scope="session")

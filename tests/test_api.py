@@ -165,14 +165,17 @@ def _example(name: str, *args: str) -> str:
     return run.stdout
 
 
-def test_example_plan_in_code_plans_writes_and_replays(tmp_path):
-    out = _example("plan_in_code.py", "--out", str(tmp_path))
+def test_example_plan_in_code_plans_writes_and_replays(example_plan_in_code):
+    """The example run as a user runs it (its own process; the suite's background
+    worker runs it)."""
+    code, out, err, folder = example_plan_in_code
+    assert code == 0, err[-2000:]
     assert out.startswith("there_and_back: success (tms+ams, seed 0)")
-    plan = tt.Plan.read(tmp_path / "there_and_back.plan.json")
+    plan = tt.Plan.read(folder / "there_and_back.plan.json")
     assert plan.ok and [a["description"] for a in plan.actions] == [
         line.split("s  ", 1)[1] for line in out.splitlines()[1:1 + len(plan.actions)]]
     assert plan.data["assistant"] is not None
-    assert "tamp-tether-timeline" in (tmp_path / "there_and_back.html").read_text()
+    assert "tamp-tether-timeline" in (folder / "there_and_back.html").read_text()
 
 
 def test_example_sweep_prints_one_row_per_seed():

@@ -21,10 +21,9 @@ def _scenario(tmp_path, name, goals):
     return load_scenario(p)
 
 
-def test_cms_moves_the_slider_with_its_own_left_hand(tmp_path):
-    sc = _scenario(tmp_path, "cms1", ["goal1"])
-    sol = solve(sc, SolveOptions(method="cms"))
-    assert sol.status == "success"
+def test_cms_moves_the_slider_with_its_own_left_hand(cms_goal1):
+    sc, sol = cms_goal1  # solved in the suite's background worker
+    assert sol.method == "cms" and sol.status == "success"
     assert sol.assistant.grasp.arm == CMS_SLIDER_ARM and sol.assistant.free_arm is None
     assert sol.slider_holds_cable and sol.n_holds == 0
     assert not any(isinstance(a, (Handover, Regrasp)) and a.to_arm != CMS_TOOL_ARM

@@ -56,21 +56,21 @@ def _without_run(plan: dict) -> str:
 
 
 @pytest.mark.slow
-@pytest.mark.tasks("iii")
-def test_task_iii_gives_the_same_bytes_in_a_busy_fresh_process(solutions, tmp_path):
-    """The session's in-process plan of task iii (solved after three other tasks in the
+@pytest.mark.tasks("v")
+def test_task_v_gives_the_same_bytes_in_a_busy_fresh_process(solutions, tmp_path):
+    """The session's in-process plan of task v (solved after two other scenarios in the
     suite's background worker) against `tamp-tether solve` in a new process on a
     loaded machine: every core but the solve's kept busy by a spinning process (and
     the suite's own work)."""
-    sol = solutions["iii"]
+    sol = solutions["v"]
     here = json.loads(json.dumps(plan_to_dict(sol, time_plan(sol))))
     n_busy = max(1, (os.cpu_count() or 2) - 1)
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
             for _ in range(n_busy)]
-    out = tmp_path / "iii.plan.json"
+    out = tmp_path / "v.plan.json"
     try:
         done = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve",
-                               str(TASKS["iii"]), "--out", str(out)],
+                               str(TASKS["v"]), "--out", str(out)],
                               capture_output=True, text=True, timeout=900)
     finally:
         for p in busy:
