@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import TASKS, WORKCELL
@@ -61,6 +62,47 @@ def test_goal_orientation_unreachable_with_the_start_grasp_forces_a_regrasp(tmp_
     changes = [a for a in acts if isinstance(a, (Regrasp, Handover))]
     assert changes, [a.describe() for a in acts]
     assert acts[0].grasp != changes[-1].grasp
+
+
+#: Random task 7 of `bench --random 50 --seed 0 --goals 3` (its obstacle and goals): the
+#: left hand sets the tool down at goal 2 and lets go, then the right hand takes it there
+#: to goal 3, next to where the left hand let go.
+HANDS_MEET = """\
+workcell:
+  obstacles:
+  - {name: box0, shape: box, size: [0.041, 0.0499, 0.0724],
+     pose: {xyz: [0.5995, -0.4711, 0.9512], rpy: [0.0, 0.0, 0.8569]}}
+task:
+  poses:
+    start: {xyz: [0.4941, 0.3187, 0.94], rpy: [0.0, 0.0, 2.6447]}
+    goal1: {xyz: [0.6201, 0.273, 0.94], rpy: [0.0, 0.0, -2.8253]}
+    goal2: {xyz: [0.3748, -0.1441, 0.94], rpy: [0.0, 0.0, 2.1818]}
+    goal3: {xyz: [0.3153, -0.0219, 0.94], rpy: [0.0, 0.0, -2.3167]}
+  start: start
+  goals: [goal1, goal2, goal3]
+"""
+
+
+def test_the_hand_that_let_go_goes_home_before_the_other_hand_picks(tmp_path):
+    """The graph's node tests place the idle arm at home; the plan keeps it there: the
+    hand that let go at the last goal moves home before the other picks (it stayed
+    above goal 2, and every way of the right hand to goal 3 met it: no plan)."""
+    sol = solve(_scenario(tmp_path, "meet", HANDS_MEET), SolveOptions(method="tms"))
+    acts = sol.task.actions
+    assert _goal_places(acts) == ["goal1", "goal2", "goal3"]
+    k = next(k for k, a in enumerate(acts) if isinstance(a, Pick) and a.at == "goal2")
+    assert isinstance(acts[k - 1], Release) and acts[k - 1].arm == "master.larm"
+    assert acts[k].arm == "master.rarm"
+    home_move = acts[k].segments[0]
+    world = sol.world
+    idx = world.kin.arms["master.larm"].q_index
+    assert home_move.arm == "master.larm" and home_move.path[-1] == pytest.approx(
+        world.home[idx], abs=1e-9)
+    assert not np.allclose(home_move.path[0], world.home[idx])
+    for s in walk(world, acts, sol.task.q_start, sol.task.T_tool_start, sol.task.grasps,
+                  max_step=0.005):
+        scene = Scene(tool=s.T_world_tool, tool_holders=s.holders, tool_resting=s.near_table)
+        assert not world.collision.in_collision(s.q, scene), (s.index, s.action)
 
 
 def test_every_path_is_collision_free_at_fine_resolution(plan_i):

@@ -294,6 +294,21 @@ class Grounder:
                        frozenset(), edge, f"{where}: approach", node),
         ]
 
+    def _others_home(self, cur: _Cursor, node: Node, edge) -> list[Segment]:
+        """The graph's other arms back home before ``node``'s arm picks the tool where
+        it rests, each that is elsewhere: the graph's node tests put them there, and the
+        arm that let go of the tool at the last goal is still beside it (its hand
+        where this arm's is going)."""
+        out = []
+        home = self.w.home
+        for arm in self.g.arms:
+            idx = self.w.kin.arms[arm].q_index
+            if arm == node[2] or np.allclose(cur.q[idx], home[idx], rtol=0.0, atol=1e-9):
+                continue
+            out.append(self._free(cur, arm, home, self._resting(node), "free", frozenset(),
+                                  edge, f"pick at {node[0]} with {node[2]}: {arm} home"))
+        return out
+
     def _held_line(self, cur: _Cursor, node: Node, q_target: NDArray[np.float64], kind: str,
                    edge, what: str) -> Segment:
         """Straight TCP line with the tool in the hand, near the table (contact allowed)."""
@@ -353,8 +368,9 @@ class Grounder:
         edges: list[tuple[Node | None, Node]] = []
         first = steps[0].node
         if steps[0].edge != "held":
-            actions.append(Pick(first[2], first[1], first[0],
-                                segments=tuple(self.pick(cur, first, (None, first)))))
+            segs = self._others_home(cur, first, (None, first))
+            segs += self.pick(cur, first, (None, first))
+            actions.append(Pick(first[2], first[1], first[0], segments=tuple(segs)))
             edges.append((None, first))
         last = len(steps) - 1
         for k in range(1, len(steps)):
