@@ -1,5 +1,6 @@
 """The replay page renders the scene in a real (headless) browser."""
 
+import json
 import shutil
 import subprocess
 
@@ -41,6 +42,37 @@ def test_replay_renders_robots_tool_and_cable(solutions, tmp_path):
     robots = (np.abs(r - g) < 0.08) & (np.abs(g - b) < 0.1) & (r > 0.45)  # grey-ish bodies
     assert cable.sum() > 30 and tool.sum() > 30 and robots.sum() > 2000, (
         cable.sum(), tool.sum(), robots.sum())
+
+
+def _orange(shot) -> int:
+    img = image.imread(shot)[..., :3]
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    return int(((r > 0.8) & (g > 0.45) & (g < 0.75) & (b < 0.25)).sum())
+
+
+def test_links_under_their_margin_are_drawn_orange(solutions, tmp_path):
+    """The plan's own margins: no link under them, nothing orange. The same plan saying
+    it kept 5 cm between a robot's own links: the arms hang 2-5 cm beside the torso at
+    home, so the first frame draws them orange, and the caption names the closest pair."""
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        pytest.fail("chromium is not installed (the README's test command installs it)")
+    sol = solutions["iii"]
+    plan = plan_to_dict(sol, time_plan(sol))
+    wide = json.loads(json.dumps(plan))
+    wide["metrics"]["clearance_margins"]["robot_self"] = 0.05
+    counts, texts = [], []
+    for name, p in (("kept", plan), ("wide", wide)):
+        page = write_replay(sol.scenario, p, tmp_path / f"{name}.html", fps=1.0)
+        texts.append(page.read_text())
+        shot = tmp_path / f"{name}.png"
+        subprocess.run([chromium, *CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / name}",
+                        f"--screenshot={shot}", page.resolve().as_uri()],
+                       check=True, capture_output=True, timeout=120)
+        counts.append(_orange(shot))
+    assert "robot–self 3 mm" in texts[0] and "no link under its margin" in texts[0]
+    assert "robot–self 50 mm" in texts[1] and "robot–self: " in texts[1]
+    assert counts[0] < 500 < 5000 < counts[1], counts
 
 
 def test_keyframe_strip_has_a_picture_per_action(solutions, tmp_path):

@@ -6,6 +6,11 @@ at the pose the plan's samples give, the slider in its hand, the cable
 segments (green, orange under 1 cm of clearance, red when touching), the
 gadget's own shapes (where they are at the start), and a list of the actions
 and motor commands with their times beside meshcat's time slider.
+
+A robot link closer to another link, the other robot or the table than the
+margin the plan kept for that class of pair (``metrics.clearance_margins``) is
+drawn orange in the frames where it is, red where it touches; the page's
+caption gives the closest such pair of each class.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from tamp_tether.export.atomic import write_atomically
 from tamp_tether.export.planread import index_at, joint_table
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.scenario.schema import Scenario
+from tamp_tether.world.collision import Clearance, Scene
 from tamp_tether.world.world import build_world
 
 GREEN, ORANGE, RED = 0x22AA44, 0xFF9900, 0xDD2222
@@ -82,6 +88,40 @@ def _draw_gadget(vis, scenario: Scenario, world, q0) -> None:
         vis[f"scene/gadget_{k}"].set_transform(np.asarray(v.T_world_shape, float) @ R)
 
 
+#: pair classes of the robots' own margins (``metrics.clearance_margins``)
+ROBOT_CLASSES = ("robot_robot", "robot_self", "robot_environment")
+
+
+def _robot_margins(plan: dict) -> dict[str, float]:
+    """The plan's margins of the robot pair classes [m] (0 for one it does not give)."""
+    kept = plan["metrics"].get("clearance_margins") or {}
+    return {c: float(kept.get(c) or 0.0) for c in ROBOT_CLASSES}
+
+
+def _robot_tags(coll, q, margins: dict[str, float], worst: dict[str, tuple[float, str]],
+                t: float) -> dict[str, str]:
+    """Robot link -> "close" (under its pair's margin) or "hit" (touching) at ``q``
+    (the robots and the table, exact distances); records each class's closest pair
+    under its margin in ``worst`` (class -> (distance, description))."""
+    tags: dict[str, str] = {}
+    within = max(max(margins.values()), 1e-6)  # contact is distance <= 0
+    for cls, c in coll.close_pairs(q, Scene(), within):
+        m = margins.get(cls)
+        if m is None or (c.distance > 0.0 and c.distance >= m):
+            continue
+        tag = "hit" if c.distance <= 0.0 else "close"
+        for name in (c.body_a, c.body_b):
+            if name.startswith(("master/", "assistant/")) and tags.get(name) != "hit":
+                tags[name] = tag
+        if cls not in worst or c.distance < worst[cls][0]:
+            worst[cls] = (c.distance, _pair_text(c, t))
+    return tags
+
+
+def _pair_text(c: Clearance, t: float) -> str:
+    return f"{c.body_a} – {c.body_b} {c.distance * 1000:.1f} mm at {t:.1f} s"
+
+
 def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
     """The replay page for ``plan`` (a parsed plan file of ``scenario``)."""
     import meshcat
@@ -95,6 +135,17 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat announces its local server
         vis = meshcat.Visualizer()
     vis.delete()
+    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
+    duration = float(t_all[-1])
+    frames = [(f, min(f / fps, duration)) for f in range(int(duration * fps) + 1)]
+    qs = [Q[int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))] for _, t in frames]
+    # the robot links under a margin, per frame (exact distances: no planning margins)
+    margins = _robot_margins(plan)
+    exact = world.collision.exact()
+    worst: dict[str, tuple[float, str]] = {}
+    link_tags = [_robot_tags(exact, q, margins, worst, t)
+                 for q, (_, t) in zip(qs, frames, strict=True)]
+    flagged = set().union(*link_tags) if link_tags else set()
     robots = []
     for i, go in enumerate(gmodel.geometryObjects):
         name = go.name
@@ -105,7 +156,13 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
         if name.startswith(("master/", "assistant/")):
             color = 0x8899AA if name.startswith("master/") else 0xAA9988
             vis[path].set_object(shape, mg.MeshLambertMaterial(color=color, opacity=0.9))
-            robots.append((i, path, R))
+            link = model.frames[go.parentFrame].name
+            marks = []
+            if link in flagged:  # drawn over the link, a little larger, where it is close
+                for tag, mark in (("close", ORANGE), ("hit", RED)):
+                    vis[f"{path}_{tag}"].set_object(shape, mg.MeshLambertMaterial(color=mark))
+                    marks.append(tag)
+            robots.append((i, path, R, link, marks))
         elif go.parentJoint == 0 and name.split("/")[0] not in ("tool", "slider", "cable",
                                                                  "probe"):
             color = 0xB04A3A if name.startswith("obstacle/") else 0xC8B68E  # table: sand
@@ -118,7 +175,6 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             path = f"scene/tool_{k}"
             vis[path].set_object(shape, mg.MeshLambertMaterial(color=0x333333))
             tool.append((path, s.T_parent_shape @ R))
-    t_all, Q, _, _ = joint_table(plan, kin.joint_names)  # the plan's q(t)
     _draw_gadget(vis, scenario, world, Q[0])
     assistant = plan.get("assistant")
     if assistant:
@@ -140,15 +196,12 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
     hits = {h["sample"] for h in plan["cable"].get("hits", [])}
 
     anim = Animation(default_framerate=fps)
-    duration = float(t_all[-1])
     # look at the table from the robots' right side, a little above
     vis["/Cameras/default"].set_transform(pin.SE3(np.eye(3), np.array([0.5, 0.0, 0.95]))
                                           .homogeneous)
     # (the camera's frame is y-up: world offset (0.4, -2.0, 0.9) from the target)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [0.4, 0.9, 2.0])
-    for f in range(int(duration * fps) + 1):
-        t = min(f / fps, duration)
-        q = Q[int(np.clip(np.searchsorted(t_all, t), 0, len(t_all) - 1))]
+    for (f, t), q, tags in zip(frames, qs, link_tags, strict=True):
         pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
         smp = samples[index_at(s_times, t)]
@@ -161,32 +214,48 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
         # hold a straight cable there too: then the one piece)
         pieces = [(cable[0], cable[1]), (cable[2], cable[-1])] if assistant and len(cable) >= 4 \
             else [(cable[0], cable[-1])]
-        poses = [(path, gdata.oMg[i].homogeneous @ R) for i, path, R in robots]
+        poses = [(path, gdata.oMg[i].homogeneous @ R) for i, path, R, _, _ in robots]
         poses += [(path, T_tool @ T_rel) for path, T_rel in tool]
         if T_s is not None:
             poses.append(("scene/slider", T_s))
+        # the marks over the flagged links: shown by the link's state in this frame
+        marks = [(f"{path}_{m}", gdata.oMg[i].homogeneous @ R @ _GROW, tags.get(link) == m)
+                 for i, path, R, link, ms in robots for m in ms]
         if f == 0:  # also the page's initial scene
-            _draw(vis, poses, pieces, tag, live=True)
+            _draw(vis, poses, pieces, tag, marks, live=True)
         with anim.at_frame(vis, f) as frame:
-            _draw(frame, poses, pieces, tag, live=False)
+            _draw(frame, poses, pieces, tag, marks, live=False)
     vis.set_animation(anim, play=False)
     page = vis.static_html()
-    return page.replace("</body>", _timeline(plan) + "</body>", 1)
+    return page.replace("</body>", _timeline(plan, margins, worst) + "</body>", 1)
 
 
-def _draw(target, poses, pieces, tag: str, live: bool) -> None:
-    """Put the bodies and the cable of one frame on a visualizer or animation frame."""
+#: a link's mark is drawn this much larger than the link, so that it shows over it
+_GROW = np.diag([1.03, 1.03, 1.03, 1.0])
+
+
+def _show(node, shown: bool, live: bool) -> None:
+    if live:
+        node.set_property("visible", shown)
+    else:
+        node.set_property("visible", "boolean", shown)
+
+
+def _draw(target, poses, pieces, tag: str, marks, live: bool) -> None:
+    """Put the bodies, the links' marks and the cable of one frame on a visualizer or
+    animation frame."""
     for path, T in poses:
         target[path].set_transform(T)
+    for path, T, shown in marks:
+        node = target[path]
+        _show(node, shown, live)
+        node.set_transform(T)
     for j, (p0, p1) in enumerate(pieces):
         T, length = _segment_transform(p0, p1)
         for other in ("ok", "close", "hit"):
             node = target[f"scene/cable_{j}_{other}"]
             shown = other == tag
-            if live:
-                node.set_property("visible", shown)
-            else:
-                node.set_property("visible", "boolean", shown)
+            _show(node, shown, live)
             if shown:
                 S = T.copy()
                 S[:3, 1] *= length  # the unit cylinder stretched along its axis
@@ -197,7 +266,8 @@ def _draw(target, poses, pieces, tag: str, live: bool) -> None:
                     node.set_property("scale", "vector3", [1.0, float(length), 1.0])
 
 
-def _timeline(plan: dict) -> str:
+def _timeline(plan: dict, margins: dict[str, float] | None = None,
+              worst: dict[str, tuple[float, str]] | None = None) -> str:
     items = [(a.get("start_time") or 0.0, a.get("end_time") or 0.0, a["description"])
              for a in plan["actions"]]
     for e in (plan.get("gadget") or {}).get("events", []):  # the motor's commands
@@ -212,9 +282,16 @@ def _timeline(plan: dict) -> str:
     head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
             f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "
             + ("-" if clear is None else f"{clear:.4f} m"))
+    under = ""
+    if margins is not None:
+        kept = ", ".join(f"{c.replace('_', '–')} {m * 1000:g} mm" for c, m in margins.items())
+        found = "; ".join(f"{c.replace('_', '–')}: {text}"
+                          for c, (_, text) in sorted((worst or {}).items()))
+        under = (f"<br>robot margins {html.escape(kept)} · orange under, red touching: "
+                 + html.escape(found or "no link under its margin"))
     return ("<div id='tamp-tether-timeline' style='position:fixed;left:8px;bottom:8px;"
             "max-height:35%;overflow:auto;background:rgba(255,255,255,0.8);font:11px "
-            "monospace;padding:4px;z-index:10'><b>" + head + "</b><table>" + rows
+            "monospace;padding:4px;z-index:10'><b>" + head + "</b>" + under + "<table>" + rows
             + "</table></div>")
 
 
