@@ -193,6 +193,9 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
                      for c in coll.MARGIN_CLASSES)
     capped = f"; {len(coll.home_capped)} pairs closer at home kept less" \
         if coll.home_capped else ""
+    if sol.assistant is not None:
+        c = sol.scenario.planner.clearance.cable
+        kept += f", cable {c * 1000:g} mm" + ("" if c else " (none kept)")
     print(f"clearance margins: {kept}{capped}")
     if sol.commands:
         moved = sum(c.command.length for c in sol.commands)
@@ -273,7 +276,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         print(f"clearance (smallest distance per class of checked pairs, at the same "
               f"samples; measured below {report.clearance_within * 1000:.0f} mm):")
         for cls, c in report.clearances.items():
-            print(f"  {cls}: {c.describe(report.clearance_within)}")
+            past = " (beyond its first 6 cm from the tool)" if cls == "cable" else ""
+            print(f"  {cls}: {c.describe(report.clearance_within)}{past}")
         for line in report.below_margin():
             print(f"warning: {line}")
     if report.certified is not None:

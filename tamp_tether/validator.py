@@ -29,7 +29,10 @@ With ``clearance`` it also measures, at the same steps, the smallest distance pe
 class of checked pairs (robot–robot, a robot's own links, robot–environment, the
 tool or slider, the cable; :data:`tamp_tether.world.collision.CLEARANCE_CLASSES`)
 with the pair and the time, exactly for the pairs closer than
-:data:`CLEARANCE_WITHIN` (the others are only known to be further). With ``certify``
+:data:`CLEARANCE_WITHIN` (the others are only known to be further). The cable's
+clearance leaves out its first ``MARGIN_EXIT`` (6 cm) from the tool, where it
+leaves the tool (as the planner's cable margin does); contact is checked along all
+of it. With ``certify``
 it bounds the smallest distance per class over every instant between the steps too
 (:mod:`tamp_tether.certify`).
 """
@@ -38,14 +41,14 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
-from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
+from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
 from tamp_tether.certify import Certified, Certifier, Movers, Probe
 from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
@@ -342,6 +345,10 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
                 out.append(Violation(t, "collision", str(c)))
         if clearance:
             close = coll.close_pairs(q, scene, CLEARANCE_WITHIN)
+            if scene.cable and any(cls == "cable" for cls, _ in close):
+                close = [x for x in close if x[0] != "cable"] + [
+                    x for x in coll.close_pairs(q, _past_exit(scene), CLEARANCE_WITHIN)
+                    if x[0] == "cable"]
             for cls, c in close:
                 best = closest.get(cls)
                 if best is None or c.distance < best.distance:  # (the first, at a tie)
@@ -363,9 +370,22 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     clearances = None
     if clearance:
         clearances = {c: closest.get(c, ClassClearance(None)) for c in CLEARANCE_CLASSES}
+    margins = dict(world.collision.margins)
+    if assistant and scenario.planner.clearance.cable > 0:  # the slider's poses keep it
+        margins["cable"] = scenario.planner.clearance.cable
     return Report(tuple(out), len(tl.times()), float(tl.t[-1]), clearances,
-                  certified=None if cert is None else cert.out,
-                  margins=dict(world.collision.margins))
+                  certified=None if cert is None else cert.out, margins=margins)
+
+
+def _past_exit(scene: Scene) -> Scene:
+    """``scene`` with its first cable segment starting ``MARGIN_EXIT`` from the tool's
+    attach point instead of ``TRIM_TOOL`` (a segment all inside that: its end alone)."""
+    p0, p1 = scene.cable[0]
+    d = p1 - p0
+    length = float(np.linalg.norm(d))
+    skip = MARGIN_EXIT - TRIM_TOOL
+    start = p1.copy() if length <= skip else p0 + d * (skip / length)
+    return replace(scene, cable=((start, p1), *scene.cable[1:]))
 
 
 def _limits(tl: _Timeline, kin) -> list[Violation]:

@@ -148,9 +148,11 @@ def test_the_planning_margins_count_a_close_pair_as_a_collision(scenario):
 
 def test_the_shipped_default_margins(world):
     """The workcell plans with the default margins: the robots 10 mm apart, a robot's
-    own links 3 mm, a robot and the table or an obstacle 1 mm."""
+    own links 3 mm, a robot and the table or an obstacle 1 mm (the collision world's),
+    the cable 5 mm from anything at every slider pose (Alg. 1's)."""
     assert world.collision.margins == {"robot_robot": 0.010, "robot_self": 0.003,
                                        "robot_environment": 0.001}
+    assert world.scenario.planner.clearance.cable == 0.005
     assert world.collision.exact().margins == {}
 
 

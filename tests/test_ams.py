@@ -138,6 +138,27 @@ def test_stuck_grasp_restarts_with_the_next_slider_grasp(world, scenario):
     assert plan.grasp.index != ams.checks.stuck and plan.grasps_tried >= 2
 
 
+def test_a_kept_pose_keeps_the_cable_margin(ams, world, scenario):
+    """isReusable asks the scenario's cable margin of the pose it keeps: the pose the
+    plan kept passes with a margin just under its cable's clearance (beyond the tool
+    exit) and is refused with one just over it."""
+    ck = ams.checks
+    assert ck.cable_margin == scenario.planner.clearance.cable == 0.005
+    samples = _resting_samples(world, scenario, 2)
+    plan = ams.plan(samples, world.home)
+    g, st = plan.grasp, plan.steps[-1]
+    q = ck.q_from(st, samples[1], g)
+    idx = world.kin.arms[g.arm].q_index
+    scene = ck.scene(samples[1], g, st.cable)
+    seg2 = world.collision.segment_clearance(q, scene, *scene.cable[1]).distance
+    room = min(seg2, ck._exit_clearance(q, scene))
+    assert room >= 0.005
+    for m, ok in ((room - 0.001, True), (room + 0.001, False)):
+        ck.cable_margin = m
+        c = ck.check(st.slider, samples[1], g, q, q_arm=q[idx])
+        assert c.ok == ok and (ok or c.why == "cable clearance below the margin"), (m, c.why)
+
+
 class _AllStuck(CableChecks):
     def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
         if sample.index >= 1:

@@ -69,6 +69,8 @@ class CableChecks:
         # a little inside the limit: the motion between two checked samples stays within it
         self.max_bend = sc.cable.max_bend - math.radians(BEND_MARGIN_DEG)
         self.b = sc.cable.slider.offset
+        #: cable clearance every slider pose keeps [m] (``planner.clearance.cable``)
+        self.cable_margin = sc.planner.clearance.cable
         self._tcp_box: dict[int, Mat4] = {}
         self._shoulders: dict[str, NDArray[np.float64]] = {}
 
@@ -143,7 +145,8 @@ class CableChecks:
         off the candidate sphere). ``first``: the first pose of a sequence (the
         assistant gets there by a free move): IK with restarts, no joint-jump limit.
         ``coarse``: only the geometric tests (height, distance, bends), no IK.
-        ``margin``: require the clearance margin of a newly chosen candidate.
+        ``margin``: require the clearance margin of a newly chosen candidate (every
+        pose keeps the scenario's cable margin, ``planner.clearance.cable``).
         ``jump``: limit the slider arm's joint change from ``q_warm``. ``yaw``: the
         azimuth [rad] of the hand's approach axis (None: free about the vertical)."""
         w = self.w
@@ -201,12 +204,13 @@ class CableChecks:
         if jump and not first and q_arm is None and self.sweep_collides(q_warm, q, arm, scene):
             return Check(False, "slider arm sweep collides")
         clearance = None
-        if margin and q_arm is None and not first and self.opt.margin > 0:
-            c1, c2 = (self.w.collision.segment_clearance(q, scene, p0, p1).distance
-                      for p0, p1 in scene.cable)
-            clearance = min(c1, c2)
-            if c2 < self.opt.margin or (c1 < self.opt.margin
-                                         and self._exit_clearance(q, scene) < self.opt.margin):
+        # every pose keeps the cable margin; a newly chosen candidate Alg. 1's larger one
+        need = self.cable_margin
+        if margin and q_arm is None and not first:
+            need = max(need, self.opt.margin)
+        if need > 0:
+            clearance = self.clearance(q, scene)
+            if clearance < need:
                 return Check(False, "cable clearance below the margin")
         return Check(True, q=q, cable=pts, clearance=clearance)
 
@@ -217,10 +221,14 @@ class CableChecks:
         return self.clearance(c.q, self.scene(sample, g, c.cable, touching))
 
     def clearance(self, q, scene: Scene) -> float:
-        c = float("inf")
-        for p0, p1 in scene.cable:
-            c = min(c, self.w.collision.segment_clearance(q, scene, p0, p1).distance)
-        return c
+        """The cable's clearance [m] beyond its first ``MARGIN_EXIT`` from the tool
+        (where it leaves the tool): the slider -> source segment's and the rest of the
+        tool -> slider segment's, against everything the scene checks them against."""
+        c1, c2 = (self.w.collision.segment_clearance(q, scene, p0, p1).distance
+                  for p0, p1 in scene.cable)
+        if c1 >= c2:  # the part beyond the exit is at least as far as all of segment 1
+            return c2
+        return min(c2, self._exit_clearance(q, scene))
 
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
         """The move from the previous step ``q_from`` to ``q_to`` (the slider arm, and

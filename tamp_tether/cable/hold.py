@@ -42,9 +42,10 @@ from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
 #: Where on the slider -> source segment the hand grabs (fraction of its length).
 HOLD_FRACTIONS = (0.3, 0.45, 0.6, 0.75, 0.9, 0.2, 0.1)
 PRE_HOLD = 0.06  # back-off along the approach [m]
-#: Distance the free hand's arm keeps from the cable in its free moves to and from the
-#: cable [m]: the timed move rounds the corners of the checked path (mid_spot task ii
-#: once grazed the slider -> source segment by a hand's move home).
+#: Least distance the free hand's arm keeps from the cable in its free moves to and from
+#: the cable [m], whatever the scenario's cable margin (``planner.clearance.cable``, the
+#: distance it keeps when larger): the timed move rounds the corners of the checked
+#: path (mid_spot task ii once grazed the slider -> source segment by a hand's move home).
 FREE_CABLE_MARGIN = 0.005
 _X = np.array([1.0, 0.0, 0.0])
 
@@ -373,5 +374,7 @@ def merge_holds(actions: Sequence[Action], holds: Sequence[HoldMotion]) -> list[
 
 
 def _clear_of_cable(checks: CableChecks, scene, arm: str):
-    """Path constraint of a free move of ``arm``: :data:`FREE_CABLE_MARGIN` from the cable."""
-    return lambda q: not checks.arm_near_cable(q, scene, arm, FREE_CABLE_MARGIN)
+    """Path constraint of a free move of ``arm``: the scenario's cable margin from the
+    cable, at least :data:`FREE_CABLE_MARGIN`."""
+    margin = max(checks.cable_margin, FREE_CABLE_MARGIN)
+    return lambda q: not checks.arm_near_cable(q, scene, arm, margin)

@@ -94,9 +94,10 @@ class AMSOptions:
     step: Largest slider move between two checked steps [m].
     lookahead: Samples ahead at which a candidate, kept still, must also pass; one
         that does not is taken only when nothing else (not even reuse) works.
-    margin: Cable clearance a newly chosen candidate must have [m] (a reused pose
-        only needs to be collision-free): the slider then changes side while
-        there is still room to move, before a hand closes in on the cable.
+    margin: Cable clearance a newly chosen candidate must have [m] (a reused pose,
+        a transition step or a first pose keeps the scenario's smaller cable margin,
+        ``planner.clearance.cable``): the slider then changes side while there is
+        still room to move, before a hand closes in on the cable.
     max_joint_step: Largest joint change of the slider arm between steps [rad].
     sweep_step: Resolution [rad] of the check of the slider arm's move between steps.
     min_height: Lowest slider bottom above the table top [m].

@@ -198,6 +198,8 @@ _METRICS = {
                 "robot_robot": {"type": "number", "minimum": 0},
                 "robot_self": {"type": "number", "minimum": 0},
                 "robot_environment": {"type": "number", "minimum": 0},
+                # optional: files written before the cable margin have none
+                "cable": {"type": "number", "minimum": 0},
                 "capped_at_home": {"type": "array", "items": {"type": "array"}},
             },
             "required": ["robot_robot", "robot_self", "robot_environment", "capped_at_home"],

@@ -233,15 +233,19 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "nodes_evaluated": sol.task.nodes_evaluated,
             "assistant_samples_evaluated": sol.assistant_samples,
             "motion_repairs": sol.task.repairs,
-            "clearance_margins": _margins(sol.world.collision),
+            "clearance_margins": _margins(sol.world.collision,
+                                          sol.scenario.planner.clearance.cable
+                                          if sol.assistant is not None else 0.0),
         },
     }
 
 
-def _margins(coll) -> dict:
+def _margins(coll, cable: float) -> dict:
     """The clearance margins the planner kept [m] by pair class (0: none, the plan
-    says so), and the pairs whose margin the robots' home capped."""
+    says so; ``cable``: the slider's poses', 0 for a plan without a slider), and the
+    pairs whose margin the robots' home capped."""
     return {**{c: _r(coll.margins.get(c, 0.0)) for c in coll.MARGIN_CLASSES},
+            "cable": _r(cable),
             "capped_at_home": [[a, b, _r(m)] for a, b, m in coll.home_capped]}
 
 

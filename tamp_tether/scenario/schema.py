@@ -222,10 +222,17 @@ class ClearanceSpec:
                              default=0.003, unit="m", ge=0.0, le=0.1)
     robot_environment: float = spec("between a robot and the table or an obstacle",
                                     default=0.001, unit="m", ge=0.0, le=0.1)
+    cable: float = spec("between the cable and anything it may not touch, at every slider "
+                        "pose (its first 6 cm from the tool left out: it leaves the tool "
+                        "there)", default=0.005, unit="m", ge=0.0, le=0.1)
 
     def margins(self) -> dict[str, float]:
         """Margin [m] by pair class (the field names are the classes)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def robot_margins(self) -> dict[str, float]:
+        """The margins of the classes of pairs of robot links (all but the cable's)."""
+        return {c: m for c, m in self.margins().items() if c != "cable"}
 
 
 @dataclass(frozen=True)

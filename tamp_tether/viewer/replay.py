@@ -3,7 +3,8 @@
 Reads the scenario and the plan file only (never the planner): both robots'
 collision shapes moved by the plan's timed trajectories, the table, the tool
 at the pose the plan's samples give, the slider in its hand, the cable
-segments (green, orange under 1 cm of clearance, red when touching), the
+segments (green, orange under the plan's cable margin, 1 cm for a plan without one,
+red when touching), the
 gadget's own shapes (where they are at the start), and a list of the actions
 and motor commands with their times beside meshcat's time slider.
 
@@ -194,6 +195,8 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
             if not st["transition"]:
                 clear[st["master_sample"]] = st["clearance"]
     hits = {h["sample"] for h in plan["cable"].get("hits", [])}
+    # orange under the cable margin the plan kept (a plan without one: under 1 cm)
+    close = float((plan["metrics"].get("clearance_margins") or {}).get("cable") or CLOSE)
 
     anim = Animation(default_framerate=fps)
     # look at the table from the robots' right side, a little above
@@ -208,7 +211,7 @@ def replay_html(scenario: Scenario, plan: dict, fps: float = 10.0) -> str:
         T_tool = np.asarray(smp["T_world_tool"], float)
         cable = np.asarray(smp["cable"], float)
         c = clear.get(smp["index"], math.inf)
-        tag = "hit" if smp["index"] in hits or c <= 0 else ("close" if c < CLOSE else "ok")
+        tag = "hit" if smp["index"] in hits or c <= 0 else ("close" if c < close else "ok")
         T_s = kin.tcp_pose(q, assistant["slider_arm"]) if assistant else None
         # with a slider: attach, slider bottom, slider top, source (a plan file may
         # hold a straight cable there too: then the one piece)

@@ -193,7 +193,7 @@ def build_world(sc: Scenario) -> World:
         for i, s in enumerate(sc.workcell.obstacles)]
     tool = build_tool(sc)
     collision = CollisionWorld(kin, env, list(tool.solids), sc.cable.slider.size,
-                               sc.cable.radius, sc.planner.clearance.margins())
+                               sc.cable.radius, sc.planner.clearance.robot_margins())
     static = collision.static_contacts()
     if static:
         raise WorldError(f"{sc.source}: fixed bodies intersect: "
