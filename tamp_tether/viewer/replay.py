@@ -282,9 +282,11 @@ def _timeline(plan: dict, margins: dict[str, float] | None = None,
                    for b, e, d in items)
     m = plan["metrics"]
     clear = m.get("min_cable_clearance")
+    cable_margin = (m.get("clearance_margins") or {}).get("cable")
     head = (f"{html.escape(plan['scenario']['name'])} · {plan['method']} · {plan['status']} · "
             f"{m.get('execution_duration') or 0:.1f} s · min cable clearance "
-            + ("-" if clear is None else f"{clear:.4f} m"))
+            + ("-" if clear is None else f"{clear:.4f} m")
+            + (f" (margin {cable_margin * 1000:g} mm, orange under it)" if cable_margin else ""))
     under = ""
     if margins is not None:
         kept = ", ".join(f"{c.replace('_', '–')} {m * 1000:g} mm" for c, m in margins.items())
