@@ -14,8 +14,10 @@ smallest distance with its pair and time, and the verdict against the margins th
 plan says it kept (``metrics.clearance_margins``): no contact, and every class at
 least its margin less 1 mm (the safety issue's target).
 
-Not replayed yet: the tool, the slider and the cable (their poses are in the plan's
-samples; their own pair rules are still to write).
+The tool is replayed too, at the pose of the plan's sample at each step, against the
+robots' links (the hands holding it left out; no margin, contact only). Not
+replayed yet: the tool against the table (it rests there), the slider and the
+cable (a capsule of changing length).
 """
 
 from __future__ import annotations
@@ -88,20 +90,42 @@ def _environment(pb, sc):
     out.append((pb.createMultiBody(0, shape, basePosition=[t.center[0], t.center[1],
                                                              t.top - half[2]]), "table"))
     for i, o in enumerate(sc.workcell.obstacles):
-        if o.shape == "box":
-            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in o.size])
-        elif o.shape == "sphere":
-            shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=o.radius)
-        elif o.shape in ("cylinder", "capsule"):
-            kind = pb.GEOM_CYLINDER if o.shape == "cylinder" else pb.GEOM_CAPSULE
-            shape = pb.createCollisionShape(kind, radius=o.radius, height=o.length)
-        else:
+        shape = _shape(pb, o)
+        if shape is None:
             print(f"note: obstacle {o.name or i} ({o.shape}) not replayed", file=sys.stderr)
             continue
         body = pb.createMultiBody(0, shape, basePosition=o.pose.xyz,
                                   baseOrientation=pb.getQuaternionFromEuler(o.pose.rpy))
         out.append((body, f"obstacle/{o.name or i}"))
     return out
+
+
+def _shape(pb, o):
+    """A PyBullet collision shape of a scenario shape (None: a kind not replayed)."""
+    if o.shape == "box":
+        return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[s / 2 for s in o.size])
+    if o.shape == "sphere":
+        return pb.createCollisionShape(pb.GEOM_SPHERE, radius=o.radius)
+    if o.shape in ("cylinder", "capsule"):
+        kind = pb.GEOM_CYLINDER if o.shape == "cylinder" else pb.GEOM_CAPSULE
+        return pb.createCollisionShape(kind, radius=o.radius, height=o.length)
+    return None
+
+
+def _pose(pb, xyz, rpy) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = np.array(pb.getMatrixFromQuaternion(pb.getQuaternionFromEuler(rpy))).reshape(3, 3)
+    T[:3, 3] = xyz
+    return T
+
+
+def _quat(pb, R: np.ndarray):
+    """A rotation matrix as PyBullet's quaternion (x, y, z, w)."""
+    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
+    return (x, y, z, w)
 
 
 def _interpolator(tr):
@@ -150,7 +174,20 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
             for ia, na in la.items():
                 for ib, nb in lb.items():
                     pairs.append(("robot_robot", ba, ia, bb, ib, f"{ra}/{na} – {rb}/{nb}"))
-    best = {c: (math.inf, "", 0.0) for c in CLASSES}
+    # the tool: one body per shape, placed at every step by the plan's samples
+    tool = []
+    for o in sc.tool.shapes:
+        shape = _shape(pb, o)
+        if shape is None:
+            print(f"note: tool shape {o.name or o.shape} not replayed", file=sys.stderr)
+            continue
+        tool.append((pb.createMultiBody(0, shape), _pose(pb, o.pose.xyz, o.pose.rpy)))
+    samples = plan["samples"]
+    s_times = np.array([smp["time"] for smp in samples], dtype=float)
+    tool_pairs = [(role, tb, body, ia, f"tool – {role}/{na}")
+                  for tb, _ in tool for role, (body, _, la, _) in robots.items()
+                  for ia, na in la.items()]
+    best = {c: (math.inf, "", 0.0) for c in (*CLASSES, "tool")}
     contacts = 0
     n = math.floor(duration / step) + 1
     t0 = time.perf_counter()
@@ -169,7 +206,18 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
                 boxes[key] = (np.array(lo), np.array(hi))
             return boxes[key]
 
-        for cls, ba, ia, bb, ib, what in pairs:
+        smp = samples[max(0, int(np.searchsorted(s_times, t, side="right")) - 1)]
+        T_tool = np.asarray(smp["T_world_tool"], dtype=float)
+        for tb, T_shape in tool:
+            T = T_tool @ T_shape
+            pb.resetBasePositionAndOrientation(tb, T[:3, 3].tolist(), _quat(pb, T[:3, :3]))
+        # the hands holding the tool touch it: their links are left out
+        held = {(role, f"{arm}_hand") for role, arm in
+                (h.split(".") for h in smp["holders"])}
+        checks = [*pairs, *(("tool", tb, -1, body, ia, what)
+                            for role, tb, body, ia, what in tool_pairs
+                            if (role, what.rsplit("/", 1)[1]) not in held)]
+        for cls, ba, ia, bb, ib, what in checks:
             (lo_a, hi_a), (lo_b, hi_b) = box(ba, ia), box(bb, ib)
             gap = np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))
             if float(np.linalg.norm(gap)) >= within:
@@ -186,15 +234,16 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
     print(f"replayed {n} steps of {step * 1000:g} ms over {duration:.1f} s in PyBullet "
           f"({len(pairs)} link pairs, {wall:.1f} s)")
     ok = contacts == 0
-    for cls in CLASSES:
+    for cls in (*CLASSES, "tool"):
         d, what, t = best[cls]
-        need = margins[cls] - SLACK
+        need = margins.get(cls, 0.0) - SLACK
         if math.isinf(d):
             line = f"≥ {within * 1000:g} mm"
         else:
             line = f"{d * 1000:.2f} mm, {what} at t = {t:.3f} s"
-            ok = ok and d >= need
-        print(f"  {cls}: {line} (margin {margins[cls] * 1000:g} mm)")
+            ok = ok and (d >= need if cls in margins else d > 0.0)
+        kept = f"margin {margins[cls] * 1000:g} mm" if cls in margins else "no margin"
+        print(f"  {cls}: {line} ({kept})")
     print(f"contacts: {contacts}; {'PASS' if ok else 'FAIL'}: no contact and every class "
           f"at least its margin less {SLACK * 1000:g} mm")
     return 0 if ok else 1
