@@ -140,8 +140,7 @@ def _interpolator(tr):
 
 
 def replay(scenario_path: str, plan_path: str, step: float, within: float) -> int:
-    with _quiet():  # it announces its build time
-        import pybullet as pb
+    import pybullet as pb
 
     sc = load_scenario(scenario_path)
     plan = json.loads(Path(plan_path).read_text())
@@ -184,7 +183,7 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
         tool.append((pb.createMultiBody(0, shape), _pose(pb, o.pose.xyz, o.pose.rpy)))
     samples = plan["samples"]
     s_times = np.array([smp["time"] for smp in samples], dtype=float)
-    tool_pairs = [(role, tb, body, ia, f"tool – {role}/{na}")
+    tool_pairs = [(role, tb, body, ia, na, f"tool – {role}/{na}")
                   for tb, _ in tool for role, (body, _, la, _) in robots.items()
                   for ia, na in la.items()]
     best = {c: (math.inf, "", 0.0) for c in (*CLASSES, "tool")}
@@ -215,8 +214,8 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
         held = {(role, f"{arm}_hand") for role, arm in
                 (h.split(".") for h in smp["holders"])}
         checks = [*pairs, *(("tool", tb, -1, body, ia, what)
-                            for role, tb, body, ia, what in tool_pairs
-                            if (role, what.rsplit("/", 1)[1]) not in held)]
+                            for role, tb, body, ia, link, what in tool_pairs
+                            if (role, link) not in held)]
         for cls, ba, ia, bb, ib, what in checks:
             (lo_a, hi_a), (lo_b, hi_b) = box(ba, ia), box(bb, ib)
             gap = np.maximum(0.0, np.maximum(lo_a - hi_b, lo_b - hi_a))

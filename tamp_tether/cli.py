@@ -187,15 +187,12 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
         print("waits: " + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s"
                                     for k, v in (timed.waits or {}).items()))
     print(f"cable: {sol.cable.summary()}")
-    coll = sol.world.collision
-    kept = ", ".join(f"{c.replace('_', '-')} {coll.margins.get(c, 0.0) * 1000:g} mm"
-                     + ("" if coll.margins.get(c, 0.0) else " (none kept)")
-                     for c in coll.MARGIN_CLASSES)
-    capped = f"; {len(coll.home_capped)} pairs closer at home kept less" \
-        if coll.home_capped else ""
-    if sol.assistant is not None:
-        c = sol.scenario.planner.clearance.cable
-        kept += f", cable {c * 1000:g} mm" + ("" if c else " (none kept)")
+    margins = job.data["metrics"]["clearance_margins"]  # what the plan file says
+    classes = [*sol.world.collision.MARGIN_CLASSES, *(["cable"] if sol.assistant else [])]
+    kept = ", ".join(f"{c.replace('_', '-')} {margins[c] * 1000:g} mm"
+                     + ("" if margins[c] else " (none kept)") for c in classes)
+    capped = f"; {len(margins['capped_at_home'])} pairs closer at home kept less" \
+        if margins["capped_at_home"] else ""
     print(f"clearance margins: {kept}{capped}")
     if sol.commands:
         moved = sum(c.command.length for c in sol.commands)

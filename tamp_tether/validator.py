@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
-from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
+from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK, past_exit
 from tamp_tether.certify import Certified, Certifier, Movers, Probe
 from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
@@ -381,11 +381,9 @@ def _past_exit(scene: Scene) -> Scene:
     """``scene`` with its first cable segment starting ``MARGIN_EXIT`` from the tool's
     attach point instead of ``TRIM_TOOL`` (a segment all inside that: its end alone)."""
     p0, p1 = scene.cable[0]
-    d = p1 - p0
-    length = float(np.linalg.norm(d))
-    skip = MARGIN_EXIT - TRIM_TOOL
-    start = p1.copy() if length <= skip else p0 + d * (skip / length)
-    return replace(scene, cable=((start, p1), *scene.cable[1:]))
+    start = past_exit(p0, p1)
+    return replace(scene, cable=((p1.copy() if start is None else start, p1),
+                                 *scene.cable[1:]))
 
 
 def _limits(tl: _Timeline, kin) -> list[Violation]:

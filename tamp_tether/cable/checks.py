@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.cable.candidates import BEND_MARGIN_DEG
-from tamp_tether.cable.ends import MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK
+from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK, past_exit
 from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp
 from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
@@ -246,12 +246,10 @@ class CableChecks:
         """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):
         the clearance margin is not asked of the cable where it leaves the tool."""
         p0, p1 = scene.cable[0]
-        d = p1 - p0
-        length = float(np.linalg.norm(d))
-        skip = MARGIN_EXIT - TRIM_TOOL
-        if length <= skip + 1e-3:
+        start = past_exit(p0, p1)
+        if start is None:
             return float("inf")
-        return self.w.collision.segment_clearance(q, scene, p0 + d * (skip / length), p1).distance
+        return self.w.collision.segment_clearance(q, scene, start, p1).distance
 
     def arm_near_cable(self, q, scene: Scene, arm: str, margin: float) -> bool:
         """A link or the hand of ``arm`` comes closer than ``margin`` [m] to a cable

@@ -30,7 +30,7 @@ from tamp_tether.export.atomic import write_atomically
 from tamp_tether.export.planread import index_at, joint_table
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.scenario.schema import Scenario
-from tamp_tether.world.collision import Clearance, Scene
+from tamp_tether.world.collision import Clearance, CollisionWorld, Scene
 from tamp_tether.world.world import build_world
 
 GREEN, ORANGE, RED = 0x22AA44, 0xFF9900, 0xDD2222
@@ -89,14 +89,10 @@ def _draw_gadget(vis, scenario: Scenario, world, q0) -> None:
         vis[f"scene/gadget_{k}"].set_transform(np.asarray(v.T_world_shape, float) @ R)
 
 
-#: pair classes of the robots' own margins (``metrics.clearance_margins``)
-ROBOT_CLASSES = ("robot_robot", "robot_self", "robot_environment")
-
-
 def _robot_margins(plan: dict) -> dict[str, float]:
     """The plan's margins of the robot pair classes [m] (0 for one it does not give)."""
     kept = plan["metrics"].get("clearance_margins") or {}
-    return {c: float(kept.get(c) or 0.0) for c in ROBOT_CLASSES}
+    return {c: float(kept.get(c) or 0.0) for c in CollisionWorld.MARGIN_CLASSES}
 
 
 def _robot_tags(coll, q, margins: dict[str, float], worst: dict[str, tuple[float, str]],
