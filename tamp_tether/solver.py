@@ -26,6 +26,7 @@ from tamp_tether.cable.hold import (
 from tamp_tether.cable.judge import CableVerdict, judge_straight_cable
 from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.slider import AMSOptions, AssistantPlan
+from tamp_tether.cable.smooth import smooth_slider
 from tamp_tether.cable.winding import StepCommand, plan_commands
 from tamp_tether.errors import PlanningFailed, PlanningTimeout, ScenarioError
 from tamp_tether.gadgets.api import Gadget
@@ -262,6 +263,7 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
         try:
             plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
             plan = blend_transitions(ams.checks, plan, samples, held)
+            plan = smooth_slider(ams.checks, plan, samples, held)
         except AssistantFailed:
             if hold_failure is not None:
                 raise hold_failure from None

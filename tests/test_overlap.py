@@ -43,17 +43,12 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     assert not tie._free(h.lead, detour)
 
 
-@pytest.mark.tasks("iii")
-def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
-    """On one master plan: Alg. 1's slider plan, and the same with its transitions
-    spread over the samples before them. The blended one has fewer transition steps,
-    the master stops less often and the plan (master and slider) is shorter; every
-    blended step is re-checked like the planner's own (tests/test_four_arm.py)."""
-    from dataclasses import replace
-
-    from tamp_tether.cable.blend import blend_transitions
+@pytest.fixture(scope="module")
+def raw_iii(solutions):
+    """Task iii's master plan with Alg. 1's own slider plan (no transitions handed
+    over, no smoothing) and what the checks need: (solution, checks, samples, held,
+    raw plan)."""
     from tamp_tether.cable.hold import HoldTest, held_flags, hold_windows
-    from tamp_tether.timing.schedule import time_plan
 
     sol = solutions["iii"]
     w, sc, task = sol.world, sol.scenario, sol.task
@@ -65,10 +60,108 @@ def test_transitions_handed_to_earlier_samples_shorten_the_plan(solutions):
     held = held_flags(samples, windows)
     test = HoldTest(ams.checks).use(samples, windows)
     raw = ams.plan(samples, task.q_start, held, hold_ok=test)
-    blended = blend_transitions(ams.checks, raw, samples, held)
+    return sol, ams.checks, samples, held, raw
+
+
+def _alone(sol, plan):
+    """The master and the slider timed alone (no holds), through ``plan``."""
+    from dataclasses import replace
+
+    from tamp_tether.timing.schedule import time_plan
+
+    return time_plan(replace(sol, assistant=plan, holds=(), actions=sol.task.actions))
+
+
+def _slider_path(plan) -> float:
+    """Length of the slider arm's joint path over the plan's steps [rad]: the largest
+    joint change of each step, summed."""
+    q = np.array([st.q_arm for st in plan.steps])
+    return float(np.sum(np.max(np.abs(np.diff(q, axis=0)), axis=1)))
+
+
+@pytest.mark.tasks("iii")
+def test_transitions_handed_to_earlier_samples_shorten_the_plan(raw_iii):
+    """On one master plan: Alg. 1's slider plan, and the same with its transitions
+    spread over the samples before them. The blended one has fewer transition steps,
+    the master stops less often and the plan (master and slider) is shorter; every
+    blended step is re-checked like the planner's own (tests/test_four_arm.py)."""
+    from tamp_tether.cable.blend import blend_transitions
+
+    sol, checks, samples, held, raw = raw_iii
+    blended = blend_transitions(checks, raw, samples, held)
     n_trans = [sum(st.transition for st in p.steps) for p in (raw, blended)]
     assert n_trans[1] < n_trans[0]
     # the master and the slider alone (no holds): the same master plan in both
-    t_raw, t_blend = (time_plan(replace(sol, assistant=p, holds=(), actions=task.actions))
-                      for p in (raw, blended))
+    t_raw, t_blend = (_alone(sol, p) for p in (raw, blended))
     assert t_blend.moves < t_raw.moves and t_blend.duration < t_raw.duration
+
+
+@pytest.mark.tasks("iii")
+def test_the_smoothed_slider_path_is_shorter_and_passes_every_check(raw_iii):
+    """The slider arm's path shortcut between its anchors: a shorter joint path, a
+    shorter plan; the anchors (the first and last samples, the tension holds and the
+    sample before each, the transitions and the sample before each) keep Alg. 1's
+    steps; every changed step passes the checks of a reused pose again, with the
+    arm's sweep from the step before it."""
+    from tamp_tether.cable.blend import blend_transitions
+    from tamp_tether.cable.smooth import UPRIGHT, smooth_slider
+
+    sol, checks, samples, held, raw = raw_iii
+    blended = blend_transitions(checks, raw, samples, held)
+    smooth = smooth_slider(checks, blended, samples, held)
+    assert len(smooth.steps) == len(blended.steps)
+    changed = [(a, b) for a, b in zip(blended.steps, smooth.steps, strict=True) if a is not b]
+    assert len(changed) > len(smooth.steps) // 4
+    assert _slider_path(smooth) < 0.6 * _slider_path(blended)
+    assert _alone(sol, smooth).duration < 0.8 * _alone(sol, blended).duration
+    n = len(samples)
+    trans = {st.sample for st in blended.steps if st.transition}
+    anchors = {0, n - 1} | {k for k in range(n) if held[k] or (k + 1 < n and held[k + 1])} \
+        | trans | {k - 1 for k in trans}
+    g = smooth.grasp
+    arm = checks.w.kin.arms[g.arm]
+    by = smooth.by_sample()
+    for old, new in changed:
+        assert new.sample not in anchors and not new.transition and not old.transition
+        s = samples[new.sample]
+        prev = checks.q_from(by[new.sample - 1][-1], samples[new.sample - 1], g)
+        q = checks.q_from(new, s, g)
+        assert abs(checks.w.kin.tcp_pose(q, g.arm)[2, 0]) >= UPRIGHT
+        c = checks.check(checks.slider_point(q, g), s, g, prev, q_arm=new.q_arm, margin=False)
+        assert c.ok, (new.sample, c.why)
+        assert not checks.sweep_collides(prev, q, arm, checks.scene(s, g, c.cable))
+        assert c.clearance >= checks.cable_margin
+
+
+class _Refusing(CableChecks):
+    """The checks of a world in which the slider may not be anywhere new at some
+    samples (as if something stood there)."""
+
+    refuse: frozenset[int] = frozenset()
+
+    def check(self, s_pt, sample, g, q_warm, q_arm=None, **kw):
+        from tamp_tether.cable.checks import Check
+
+        if q_arm is not None and sample.index in self.refuse:
+            return Check(False, "refused by the test")
+        return super().check(s_pt, sample, g, q_warm, q_arm=q_arm, **kw)
+
+
+@pytest.mark.tasks("iii")
+def test_a_shortcut_through_a_refused_sample_is_not_taken(raw_iii):
+    """Where the check refuses a new slider pose, smoothing keeps Alg. 1's step, and
+    shortcuts still go round it (before and after it)."""
+    from tamp_tether.cable.smooth import smooth_slider
+
+    _, checks, samples, held, raw = raw_iii
+    free_run = smooth_slider(checks, raw, samples, held)
+    moved = [b.sample for a, b in zip(raw.steps, free_run.steps, strict=True) if a is not b]
+    refused = frozenset(moved[len(moved) // 3: len(moved) // 3 + 5])
+    strict = _Refusing(checks.w, checks.gadget, np.random.default_rng(0), checks.opt)
+    strict.refuse = refused
+    out = smooth_slider(strict, raw, samples, held)
+    by_raw, by_out = raw.by_sample(), out.by_sample()
+    for k in refused:
+        assert by_out[k] == by_raw[k]
+    still = [b.sample for a, b in zip(raw.steps, out.steps, strict=True) if a is not b]
+    assert still and not refused & set(still)
