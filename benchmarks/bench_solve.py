@@ -22,7 +22,8 @@ TASKS = ("i", "ii", "iii", "iv", "v")
 
 PHASES = {
     "tms": ("world", "grasps_placements", "tms_search", "tms_motion", "cable_judge"),
-    "tms+ams": ("world", "grasps_placements", "tms_search", "tms_motion", "ams", "holds"),
+    "tms+ams": ("world", "grasps_placements", "tms_search", "tms_motion", "ams", "smoothing",
+                "holds"),
 }
 
 

@@ -184,7 +184,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     ams = AMSPlanner(checks)
     hold_test = HoldTest(checks)  # one for all replans: it keeps its answers by content
     by_free_hand = slider_arms is None
-    timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "holds": 0.0})
+    timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "smoothing": 0.0,
+                    "holds": 0.0})
     last: PlanningFailed | None = None
     grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
     failed: dict[tuple, PlanningFailed] = {}  # master plan (its edges) -> where it failed
@@ -263,13 +264,15 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
         try:
             plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
             plan = blend_transitions(ams.checks, plan, samples, held)
-            plan = smooth_slider(ams.checks, plan, samples, held)
         except AssistantFailed:
             if hold_failure is not None:
                 raise hold_failure from None
             raise
         finally:
             timings["ams"] += time.perf_counter() - t
+        t = time.perf_counter()
+        plan = smooth_slider(ams.checks, plan, samples, held)
+        timings["smoothing"] += time.perf_counter() - t
         t = time.perf_counter()
         try:
             return plan, plan_holds(ams.checks, plan, samples, task.actions, windows,

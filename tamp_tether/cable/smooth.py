@@ -27,6 +27,7 @@ the slider was). Everything is deterministic: no IK, no random numbers.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -39,12 +40,16 @@ from tamp_tether.cable.slider import AssistantPlan, AssistantSample
 from tamp_tether.geometry import joint_arclength
 from tamp_tether.task.trajectory import Sample
 
+log = logging.getLogger(__name__)
+
 #: The slider stays this upright on a shortcut (cosine of the tilt of the hand's x
 #: axis from the vertical), as on a spread transition.
 UPRIGHT = 0.999
 #: A stretch of the path whose joint length is within this share of its chord is
 #: straight already and left as it is.
 STRAIGHT_ENOUGH = 1.02
+#: Shortcuts fully checked from one anchor before the path is left as it is there.
+FULL_TRIES = 6
 
 
 def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
@@ -72,6 +77,8 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
         else:
             i = end
     out = tuple(st for k in range(n) for st in sm.steps_at[k])
+    log.info("slider smoothing: %d shortcuts over %d samples, %d full checks, %d geometric",
+             sm.taken, sm.changed, sm.full_checks, sm.geometric_checks)
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
@@ -91,67 +98,102 @@ class _Shortcuts:
         master[self.arm.q_index] = False
         pace = np.max(np.abs(np.diff(Q[:, master], axis=0)) / vmax[master], axis=1)
         self.progress = np.concatenate([[0.0], np.cumsum(pace)])
+        #: work done: shortcuts taken, samples they changed, checks made
+        self.taken = self.changed = self.full_checks = self.geometric_checks = 0
 
     def farthest(self, i: int, end: int) -> int:
-        """Shortcut from anchor ``i`` to the farthest sample up to ``end`` that it can
-        reach (doubling, then halving the gap); applies it; returns where it ends."""
-        good, good_steps, bad = i + 1, None, None
-        gap = 2
+        """Shortcut from anchor ``i`` to the farthest sample up to ``end`` it can reach;
+        applies it; returns where it ends. The reach is searched with the cheap
+        geometric tests (doubling, then halving the gap); the full checks then run once
+        on that shortcut, and where a sample fails them, on the shortcut that ends at
+        that sample instead (at most :data:`FULL_TRIES` times)."""
+        good, bad, gap = i + 1, None, 2
         while True:
             j = min(i + gap, end)
-            r = self._try(i, j)
-            if r is None:
+            if not self._geometric(i, j):
                 bad = j
                 break
-            good, good_steps = j, r
+            good = j
             if j == end:
                 break
             gap *= 2
         while bad is not None and bad - good > 1:
             j = (good + bad) // 2
-            r = self._try(i, j)
-            if r is None:
-                bad = j
+            if self._geometric(i, j):
+                good = j
             else:
-                good, good_steps = j, r
-        for st in good_steps or ():
-            self.steps_at[st.sample] = [st]
-            self.path[st.sample] = st.q_arm
-        return good
+                bad = j
+        j = good
+        for _ in range(FULL_TRIES):
+            if j - i < 2:
+                break
+            steps, failed_at = self._full(i, j)
+            if steps is not None:
+                for st in steps:
+                    self.steps_at[st.sample] = [st]
+                    self.path[st.sample] = st.q_arm
+                self.taken += bool(steps)
+                self.changed += len(steps)
+                return j
+            j = failed_at if failed_at < j else j - 1
+            while j - i >= 2 and not self._geometric(i, j):
+                j -= 1
+        return i + 1
 
-    def _try(self, i: int, j: int) -> list[AssistantSample] | None:
-        """The slider steps for samples i+1 .. j-1 on the straight line from i to j
-        ([] when the path there is straight already; None when one fails)."""
+    def _straight(self, i: int, j: int) -> bool:
+        """The path from i to j is straight already."""
         seg = self.path[i:j + 1]
         chord = float(np.max(np.abs(seg[-1] - seg[0])))
-        if joint_arclength(seg)[-1] <= STRAIGHT_ENOUGH * chord + 1e-9:
-            return []
+        return bool(joint_arclength(seg)[-1] <= STRAIGHT_ENOUGH * chord + 1e-9)
+
+    def _rows(self, i: int, j: int) -> NDArray[np.float64]:
+        """The slider arm at samples i+1 .. j-1 on the straight joint line from i to j,
+        its share of the line at each the master's share of the way."""
+        a, b = self.path[i], self.path[j]
         p = self.progress[i:j + 1] - self.progress[i]
         u = p / p[-1] if p[-1] > 1e-12 else np.linspace(0.0, 1.0, j - i + 1)
-        rows = seg[0] + u[1:-1, None] * (seg[-1] - seg[0])
+        return a + u[1:-1, None] * (b - a)
+
+    def _geometric(self, i: int, j: int) -> bool:
+        """The shortcut from i to j keeps the slider upright, its height, the
+        tool-slider distance and the bends at every sample in between (no collision
+        checks)."""
+        if self._straight(i, j):
+            return True
         checks, g, samples = self.checks, self.plan.grasp, self.samples
         kin = checks.w.kin
-        configs = []
-        for k, q_arm in zip(range(i + 1, j), rows, strict=True):
+        for k, q_arm in zip(range(i + 1, j), self._rows(i, j), strict=True):
             q = samples[k].q.copy()
             q[self.arm.q_index] = q_arm
+            self.geometric_checks += 1
             if abs(kin.tcp_pose(q, g.arm)[2, 0]) < UPRIGHT:
-                return None
-            s_pt = checks.slider_point(q, g)
-            if not checks.check(s_pt, samples[k], g, q, coarse=True).ok:
-                return None
-            configs.append((k, q_arm, s_pt))
+                return False
+            if not checks.check(checks.slider_point(q, g), samples[k], g, q, coarse=True).ok:
+                return False
+        return True
+
+    def _full(self, i: int, j: int) -> tuple[list[AssistantSample] | None, int]:
+        """The slider steps for samples i+1 .. j-1 on the shortcut from i to j, every one
+        checked as a reused pose with the sweep from the step before ([] when the path
+        is straight already), or None and the first sample that fails."""
+        if self._straight(i, j):
+            return [], j
+        checks, g, samples = self.checks, self.plan.grasp, self.samples
         free = self.plan.free_arm
         q_prev = checks.q_from(self.steps_at[i][-1], samples[i], g)
         cable_prev = self.steps_at[i][-1].cable
         out = []
-        for k, q_arm, s_pt in configs:
+        for k, q_arm in zip(range(i + 1, j), self._rows(i, j), strict=True):
             s = samples[k]
             touching = frozenset({free}) if self.held[k] and free else frozenset()
+            q = s.q.copy()
+            q[self.arm.q_index] = q_arm
+            s_pt = checks.slider_point(q, g)
+            self.full_checks += 1
             c = checks.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
             if not c.ok or checks.cable_jump(cable_prev, c.cable) or checks.sweep_collides(
                     q_prev, c.q, self.arm, checks.scene(s, g, c.cable, touching)):
-                return None
+                return None, k
             out.append(AssistantSample(k, False, q_arm, s_pt, c.cable, -1,
                                        checks.clearance_of(c, s, g, touching)))
             q_prev, cable_prev = c.q, c.cable
@@ -160,5 +202,5 @@ class _Shortcuts:
         touching = frozenset({free}) if self.held[j] and free else frozenset()
         if checks.cable_jump(cable_prev, last.cable) or checks.sweep_collides(
                 q_prev, q_to, self.arm, checks.scene(samples[j], g, last.cable, touching)):
-            return None
-        return out
+            return None, j
+        return out, j
