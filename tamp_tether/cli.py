@@ -22,6 +22,7 @@ from tamp_tether.scenario.schema import METHODS as METHOD_NAMES  # light: no pla
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 SEED_LIMIT = 2**32  # OMPL's and numpy's seeds: 0 <= seed < 2^32
 PROFILE_LINES = 15  # functions `solve --profile` prints
+LONGEST_WAITS = 3  # the master's longest waits `solve` prints
 
 
 class _Parser(argparse.ArgumentParser):
@@ -186,6 +187,12 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
               f"{timed.moves} rest-to-rest moves")
         print("waits: " + ", ".join(f"{k.replace('_', ' ')} {v:.1f} s"
                                     for k, v in (timed.waits or {}).items()))
+        longest = sorted(timed.stops, key=lambda w: (w.start - w.end, w.start))[:LONGEST_WAITS]
+        if longest:
+            print(f"longest of the master's {len(timed.stops)} waits:")
+        for w in longest:
+            where = f" at sample {w.sample}" if w.sample is not None else ""
+            print(f"  {w.end - w.start:.1f} s from {w.start:.1f} s{where}: {w.why}")
     print(f"cable: {sol.cable.summary()}")
     margins = job.data["metrics"]["clearance_margins"]  # what the plan file says
     classes = [*sol.world.collision.MARGIN_CLASSES, *(["cable"] if sol.assistant else [])]

@@ -246,3 +246,35 @@ def test_the_carry_limits_look_at_the_hand_the_tube_leaves(stack):
     T_off = T_over.copy()
     T_off[1, 3] = 0.58  # 2 cm inside the table's edge, the margin is 10 cm
     assert why(w.home, T_off, "master.larm") == "tool off the table"
+
+
+def test_a_transition_at_the_start_becomes_the_slider_first_pose(stack):
+    """Alg. 1 moves the slider on its own right after the stack's start; the assistant
+    may as well start where that move ends (it gets to its first pose before the plan
+    begins): the blended plan has no transition there, the slider holds that pose from
+    sample 0 on, and every such step passes the checks of a kept pose again."""
+    from tamp_tether.cable.ams import AMSPlanner
+    from tamp_tether.cable.blend import blend_transitions
+    from tamp_tether.cable.checks import CableChecks
+    from tamp_tether.gadgets.registry import scenario_gadget
+
+    sc, sol, _ = stack
+    checks = CableChecks(sol.world, scenario_gadget(sc), np.random.default_rng(0))
+    samples = _samples(sol)
+    held = [False] * len(samples)
+    raw = AMSPlanner(checks).plan(samples, sol.task.q_start, held)
+    k = min(st.sample for st in raw.steps if st.transition)
+    assert k <= 1
+    blended = blend_transitions(checks, raw, samples, held)
+    assert not any(st.transition for st in blended.steps if st.sample <= k)
+    final = next(st for st in raw.steps if st.sample == k and not st.transition)
+    g = raw.grasp
+    for st in blended.steps[:k + 1]:
+        assert np.array_equal(st.q_arm, final.q_arm)
+        s = samples[st.sample]
+        q = checks.q_from(st, s, g)
+        c = checks.check(st.slider, s, g, q, q_arm=st.q_arm, first=True, margin=False)
+        assert c.ok, c.why
+    # the transitions the blend keeps say why the master waits for them
+    kept = [st for st in blended.steps if st.transition and st.wait_why]
+    assert len(kept) == len({st.sample for st in blended.steps if st.transition})

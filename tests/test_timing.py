@@ -86,6 +86,15 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
              if a.kind in ("cable_hold", "cable_release")
              for seg, (b, e) in zip(a.segments, st, strict=True) if seg.kind != "free"]
     assert w["cable_grabs"] == pytest.approx(sum(e - b for b, e in grabs), abs=1e-6)
+    # every wait is listed, with where and why: they add up to their causes' totals
+    for cause in WAIT_CAUSES[:-1]:
+        listed = [x for x in tp.stops if x.cause == cause]
+        assert sum(x.end - x.start for x in listed) == pytest.approx(w[cause], abs=1e-6)
+        assert all(x.why and x.end > x.start for x in listed)
+    trans_at = {st.sample for st in sol.assistant.steps if st.transition}
+    assert {x.sample for x in tp.stops if x.cause == "slider_transitions"} == trans_at
+    starts = [x.start for x in tp.stops]
+    assert starts == sorted(starts)
 
 
 def _tied(sol, seg) -> bool:
@@ -116,3 +125,21 @@ def test_free_hand_moves_while_the_master_carries(solutions):
                 rows = (h.hold.segments[0] if on is h.lead else h.release.segments[-1]).path
                 assert len(rows) == len(on)
     assert tied > 0
+
+
+@pytest.mark.tasks("iii")
+def test_the_plan_keeps_the_limits_at_1_ms(solutions):
+    """Timed at 1 ms, the four-arm plan keeps every joint's velocity and acceleration
+    limits (1 % allowance), and its velocities are its positions' rate of change (a
+    controller that differentiates the positions sees the same limits kept)."""
+    sol = solutions["iii"]
+    tp = time_plan(sol, dt=0.001)
+    kin = sol.world.kin
+    v, a = np.asarray(kin.velocity_limits), np.asarray(kin.acceleration_limits)
+    dt = np.diff(tp.t)
+    assert np.max(dt) <= 0.001 + 1e-9 and len(tp.t) > tp.duration / 0.001
+    assert np.max(np.abs(tp.qd) / v) <= LIMIT and np.max(np.abs(tp.qdd) / a) <= LIMIT
+    rate = np.diff(tp.q, axis=0) / dt[:, None]
+    assert np.max(np.abs(rate) / v) <= LIMIT
+    mean_v = 0.5 * (tp.qd[1:] + tp.qd[:-1])
+    assert np.max(np.abs(rate - mean_v)) < 0.01 * np.max(v)

@@ -25,7 +25,7 @@ over the samples available stays as it was.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,48 +45,133 @@ UPRIGHT = 0.999
 def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
                       held: Sequence[bool]) -> AssistantPlan:
     """The plan with as many transitions as possible spread over the samples before
-    them (``held``: per sample, the cable is held there, so the slider stays)."""
+    them (``held``: per sample, the cable is held there, so the slider stays). A
+    transition whose samples before it are taken by an earlier one is spread together
+    with it: the slider's path from before the earlier one's samples through both
+    (Alg. 1's own steps in between) over all the samples up to the later one."""
     steps_at = plan.by_sample()
+    original = plan.by_sample()
     n = len(samples)
     keep = [bool(held[k]) or (k + 1 < n and bool(held[k + 1])) or k == 0 for k in range(n)]
     busy_until = 0  # samples before this one were changed or are a transition
+    chain_from = 0  # the sample the last transition's samples to move along came after
     for k in range(n):
         steps = steps_at[k]
         if not any(st.transition for st in steps):
             continue
-        new = _hand_over(checks, plan, samples, steps_at, keep, held, k, busy_until)
+        w = _window(keep, k, busy_until)
+        new, why = _hand_over(checks, plan, samples, steps_at, held, k, w)
+        if new is None and w.cut_by_earlier and chain_from >= 1 and \
+                not any(keep[chain_from + 1:k]):
+            # the earlier transition and this one as one move over all their samples
+            path = np.vstack([steps_at[chain_from][-1].q_arm,
+                              *(st.q_arm for j in range(chain_from + 1, k + 1)
+                                for st in original[j])])
+            merged, _ = _spread(checks, plan, samples, steps_at, held, chain_from + 1, k, path)
+            if merged is not None:  # it covers every sample from chain_from + 1 to k - 1
+                new = merged
+        else:
+            chain_from = w.start - 1
+        if new is None and w.start <= 1 and not any(held[:k + 1]):
+            # near the plan's start: the slider may start where the transition ends
+            new = _start_there(checks, plan, samples, k)
         if new is not None:
             for st in new:
                 steps_at[st.sample] = [st]
             steps_at[k] = [steps[-1]]
+        else:  # the master waits here: say why
+            steps_at[k] = [replace(steps[0], wait_why=why), *steps[1:]]
         busy_until = k + 1
     out = tuple(st for k in range(n) for st in steps_at[k])
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
-def _hand_over(checks: CableChecks, plan: AssistantPlan, samples, steps_at, keep, held, k: int,
-               busy_until: int) -> list[AssistantSample] | None:
-    """Slider steps for the samples before k that do the transition at k while the
-    master moves (None when no such spread passes the checks)."""
-    g = plan.grasp
-    kin = checks.w.kin
-    arm = kin.arms[g.arm]
-    steps = steps_at[k]
+@dataclass(frozen=True)
+class _Window:
+    """The samples ``start .. k - 1`` before a transition at k that the slider may move
+    along (none kept, none taken by an earlier transition); ``cut_by_earlier``: an
+    earlier transition's samples end it, not a hold or the plan's start."""
+
+    start: int
+    cut_by_earlier: bool
+    why_short: str
+
+
+def _window(keep, k: int, busy_until: int) -> _Window:
     lo_limit = max(busy_until, 1)
     avail = 0
     while k - avail - 1 >= lo_limit and not keep[k - avail - 1]:
         avail += 1
-    prev = steps_at[k - avail - 1][-1].q_arm if avail else None
-    if avail < 2 or prev is None:
-        return None
-    path = np.vstack([prev, *(st.q_arm for st in steps)])  # from before to the final pose
+    before = k - avail - 1
+    cut = before >= 1 and before < busy_until and not keep[before]
+    if before < 1:
+        what = "the plan's start"
+    elif cut or before < busy_until:
+        what = "an earlier transition"
+    else:
+        what = "a tension hold"
+    return _Window(k - avail, cut, f"{avail} master samples before it to move along "
+                                   f"({what} before them)")
+
+
+def _hand_over(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, k: int,
+               w: _Window) -> tuple[list[AssistantSample] | None, str]:
+    """Slider steps for the samples of window ``w`` before k that do the transition at k
+    while the master moves, or None and why no such spread passes the checks."""
+    avail = k - w.start
+    if avail < 2:
+        return None, w.why_short
+    prev = steps_at[w.start - 1][-1].q_arm
+    path = np.vstack([prev, *(st.q_arm for st in steps_at[k])])  # to the final pose
     need = int(np.ceil(joint_arclength(path)[-1] / BLEND_STEP))
     m = min(avail, max(need - 1, 1))
     lo = k - m
+    # the slider leaves from where it is at lo - 1 (not where it was before the window)
+    path[0] = steps_at[lo - 1][-1].q_arm
+    return _spread(checks, plan, samples, steps_at, held, lo, k, path)
+
+
+def _start_there(checks: CableChecks, plan: AssistantPlan, samples, k: int
+                 ) -> list[AssistantSample] | None:
+    """The slider at the final pose of the transition at k from the plan's start on
+    (samples 0 .. k - 1), each re-checked as a kept pose with the master's move to it;
+    None when one fails. The plan begins with the slider at its first pose, wherever
+    that is (the assistant gets there before the plan starts)."""
+    g = plan.grasp
+    arm = checks.w.kin.arms[g.arm]
+    final = next(st for st in plan.steps if st.sample == k and not st.transition)
+    out: list[AssistantSample] = []
+    q_prev = None
+    for i in range(k + 1):
+        s = samples[i]
+        q = checks.q_from(final, s, g)
+        if i < k:
+            c = checks.check(final.slider, s, g, q, q_arm=final.q_arm, first=i == 0,
+                             margin=False)
+            if not c.ok:
+                return None
+        else:
+            c = None
+        if q_prev is not None and checks.sweep_collides(
+                q_prev, q, arm, checks.scene(s, g, c.cable if c else final.cable)):
+            return None
+        if c is not None:
+            out.append(AssistantSample(i, False, final.q_arm, final.slider, c.cable, -1,
+                                       checks.clearance_of(c, s, g, frozenset())))
+        q_prev = q
+    return out
+
+
+def _spread(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, lo: int, k: int,
+            path) -> tuple[list[AssistantSample] | None, str]:
+    """The slider's joint ``path`` (from its pose at lo - 1 to its final pose at k)
+    spread over the samples lo .. k - 1, each re-checked; or None and why not."""
+    g = plan.grasp
+    kin = checks.w.kin
+    arm = kin.arms[g.arm]
+    m = k - lo
     q_prev = samples[lo - 1].q.copy()
     q_prev[arm.q_index] = steps_at[lo - 1][-1].q_arm
-    # the slider leaves from where it is at lo - 1 (not where it was before the window)
-    path[0] = q_prev[arm.q_index]
     free = plan.free_arm
     out: list[AssistantSample] = []
     cable_prev = steps_at[lo - 1][-1].cable
@@ -97,23 +182,29 @@ def _hand_over(checks: CableChecks, plan: AssistantPlan, samples, steps_at, keep
         q = s.q.copy()
         q[arm.q_index] = q_arm
         if abs(kin.tcp_pose(q, g.arm)[2, 0]) < UPRIGHT:
-            return None
+            return None, f"moving along, the slider would tilt at sample {i}"
         s_pt = checks.slider_point(q, g)
         touching = frozenset({free}) if held[i] and free else frozenset()
         c = checks.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
-        if not c.ok or checks.sweep_collides(q_prev, c.q, arm,
-                                             checks.scene(s, g, c.cable, touching)):
-            return None
+        if not c.ok:
+            why = c.why
+            if why == "collision":  # name the pair
+                pts = checks.cable_shape(checks.attach(s)[0], s_pt, checks.source(q)).points
+                why = checks.why_collision(q, s, g, pts, touching)
+            return None, f"moving along, at sample {i}: {why}"
+        if checks.sweep_collides(q_prev, c.q, arm, checks.scene(s, g, c.cable, touching)):
+            return None, f"moving along, the slider arm's sweep to sample {i} collides"
         if checks.cable_jump(cable_prev, c.cable):  # a motor command would be needed mid-step
-            return None
+            return None, f"moving along, the wound cable's length would jump at sample {i}"
         cable_prev = c.cable
         out.append(AssistantSample(i, False, q_arm, s_pt, c.cable, -1,
                                    checks.clearance_of(c, s, g, touching)))
         q_prev = c.q
-    final = steps[-1]
+    final = steps_at[k][-1]
     q_to = samples[k].q.copy()
     q_to[arm.q_index] = final.q_arm
-    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, final.cable)) or \
-            checks.cable_jump(cable_prev, final.cable):
-        return None
-    return out
+    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, final.cable)):
+        return None, f"moving along, the slider arm's sweep to sample {k} collides"
+    if checks.cable_jump(cable_prev, final.cable):
+        return None, f"moving along, the wound cable's length would jump at sample {k}"
+    return out, ""

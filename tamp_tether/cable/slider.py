@@ -55,6 +55,8 @@ class AssistantSample:
         cable_before: On the first transition step of a sample: the cable when the
             master has arrived there and the slider has not moved yet (checked as the
             kept pose: where the slider was, with the tool at this sample); else None.
+        wait_why: On the first transition step of a sample the master waits at: why the
+            slider could not make that move while the master moved (``""`` elsewhere).
     """
 
     sample: int
@@ -65,6 +67,7 @@ class AssistantSample:
     candidate: int
     clearance: float
     cable_before: NDArray[np.float64] | None = None
+    wait_why: str = ""
 
 
 @dataclass(frozen=True)

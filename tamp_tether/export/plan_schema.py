@@ -183,6 +183,15 @@ _METRICS = {
                   "assistant by cause [s] (timing.schedule.WAIT_CAUSES)",
                   "additionalProperties": {"type": "number"}},
         "min_cable_clearance": _CLEARANCE,
+        # optional: files written before it have none
+        "master_waits": {"type": ["array", "null"], "description": "every time the master "
+                         "stands still for the assistant or the gadget, and why",
+                         "items": _obj({"cause": {"enum": ["slider_transitions",
+                                                           "free_hand_moves", "cable_grabs",
+                                                           "motor"]},
+                                        "start_time": _TIME, "duration": _TIME,
+                                        "sample": {"type": ["integer", "null"], "minimum": 0},
+                                        "why": {"type": "string"}})},
         "handovers": _COUNT,
         "regrasps": _COUNT,
         "holds": _COUNT,

@@ -225,6 +225,9 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "master_only_duration": None if timed is None else _r(timed.master_only),
             "waits": None if timed is None or timed.waits is None else {
                 k: _r(v) for k, v in timed.waits.items()},
+            "master_waits": None if timed is None else [
+                {"cause": w.cause, "start_time": _r(w.start), "duration": _r(w.end - w.start),
+                 "sample": w.sample, "why": w.why} for w in timed.stops],
             "handovers": sol.n_handovers,
             "holds": sol.n_holds,
             "min_cable_clearance": _finite(v.min_clearance),

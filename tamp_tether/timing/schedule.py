@@ -62,6 +62,8 @@ class TimedPlan:
         where a transition follows, else equal).
     step_times: When the slider reaches each step of ``Solution.assistant.steps``
         (its transitions and the samples' own poses) [s].
+    stops: Every time the master stands still for the assistant or the gadget, in
+        time order (:class:`Wait`).
     """
 
     joint_names: tuple[str, ...]
@@ -79,7 +81,36 @@ class TimedPlan:
     waits: dict[str, float] | None = None
     arrival_times: NDArray[np.float64] | None = None
     step_times: NDArray[np.float64] | None = None
+    stops: tuple[Wait, ...] = ()
 
+
+@dataclass(frozen=True)
+class Wait:
+    """The master standing still for the assistant or the gadget.
+
+    Attributes:
+        cause: One of :data:`WAIT_CAUSES` but the last.
+        start, end: When [s].
+        sample: The master sample it waits at (None for the free hand's moves, which
+            happen between the master's actions).
+        why: Why it waits there rather than move meanwhile.
+    """
+
+    cause: str
+    start: float
+    end: float
+    sample: int | None
+    why: str
+
+
+#: Why the master waits while the free hand moves on its own (by cause).
+_FREE_WHY = {
+    "free_hand_moves": "{what}: the free hand's move between its home and the cable could "
+                       "not be tied to the master's samples (a dense re-check with them "
+                       "failed, or too few of them)",
+    "cable_grabs": "{what}: the free hand closes on the cable or opens from it while the "
+                   "others stand still",
+}
 
 #: The causes of the master's waits, as ``TimedPlan.waits`` and the plan's metrics name
 #: them: the slider arm moving alone between two samples (a transition); the free
@@ -106,6 +137,12 @@ class _Clock:
         self.moves = 0
         #: time spent per cause (``master``, or one of :data:`WAIT_CAUSES`) [s]
         self.spent: dict[str, float] = defaultdict(float)
+        self.stops: list[Wait] = []
+
+    def note(self, cause: str, start: float, sample: int | None, why: str) -> None:
+        """Record that the master stood still from ``start`` until now."""
+        if self.t_now > start:
+            self.stops.append(Wait(cause, start, self.t_now, sample, why))
 
     def wait(self, duration: float, cause: str) -> tuple[float, float]:
         """Stand still for ``duration`` seconds (``cause``: why); returns (start, end)."""
@@ -208,8 +245,9 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                     c = clock.q.copy()
                     c[idx] = row
                     configs.append(c)
-                clock.move([clock.q.copy(), *configs],
-                           "free_hand_moves" if seg.kind == "free" else "cable_grabs")
+                cause = "free_hand_moves" if seg.kind == "free" else "cable_grabs"
+                clock.move([clock.q.copy(), *configs], cause)
+                clock.note(cause, ts, None, _FREE_WHY[cause].format(what=a.describe()))
                 st.append((ts, clock.t_now))
         else:
             st = _master_action(clock, a, by_action[ti], steps_at, slider_idx, kin,
@@ -237,7 +275,7 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
                      clock.t_now, master_only, clock.moves, waits.times(), spent,
-                     arrival_times, step_times)
+                     arrival_times, step_times, tuple(clock.stops))
 
 
 def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
@@ -292,7 +330,12 @@ class _Waits:
         k = self.at.get(id(step))
         if k is None:
             return False
-        self.done[k] = clock.wait(self.commands[k].command.duration, "motor")
+        c = self.commands[k]
+        t0 = clock.t_now
+        self.done[k] = clock.wait(c.command.duration, "motor")
+        clock.note("motor", t0, c.sample, f"the gadget's motor: {c.command.kind} "
+                   f"{c.command.length * 100:.1f} cm of cable at {c.command.speed:g} m/s, the "
+                   "robots stand still meanwhile")
         return True
 
     def __contains__(self, step) -> bool:
@@ -332,16 +375,18 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin, wh
                 _flush(clock, configs, pending, (sample_times, arrival_times))
                 slider = [clock.q.copy()]
                 moving: list = []  # the steps in ``slider`` (after its first entry)
+                why = (s.index, "the slider moves on its own: "
+                       + (trans[0].wait_why or "Alg. 1's transition to its next pose"))
                 for st in [*trans, steps[-1]]:
                     cs = slider[-1].copy()
                     cs[slider_idx] = st.q_arm
                     slider.append(cs)
                     moving.append(st)
                     if st in waits:  # the gadget's motor runs at this step
-                        _slide(clock, slider, moving, reached_step)
+                        _slide(clock, slider, moving, reached_step, why)
                         waits.after(clock, st)
                         slider = [clock.q.copy()]
-                _slide(clock, slider, moving, reached_step)
+                _slide(clock, slider, moving, reached_step, why)
                 # the sample holds (its cable is the cable) once the slider is there
                 sample_times[s.index] = reached_step[id(steps[-1])]
                 configs = [clock.q.copy()]
@@ -369,10 +414,13 @@ def _flush(clock: _Clock, configs, pending: list[int], times) -> None:
     pending.clear()
 
 
-def _slide(clock: _Clock, configs, steps: list, reached_step: dict[int, float]) -> None:
-    """Time the slider's move (the master waiting) through ``configs``; note when it
-    reaches each of ``steps`` (by id)."""
+def _slide(clock: _Clock, configs, steps: list, reached_step: dict[int, float],
+           why: tuple[int, str]) -> None:
+    """Time the slider's move (the master waiting at sample ``why[0]`` because of
+    ``why[1]``) through ``configs``; note when it reaches each of ``steps`` (by id)."""
+    t0 = clock.t_now
     reached = clock.move(configs, "slider_transitions")
+    clock.note("slider_transitions", t0, *why)
     for j, st in enumerate(steps):
         reached_step[id(st)] = float(reached[j + 1])
     steps.clear()
