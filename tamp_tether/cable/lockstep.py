@@ -8,7 +8,10 @@ where it is collision-free, to the master's samples around the window: the
 grab's free move to the last samples before it (the hand arrives when the master
 does), the let-go's move home to the first samples after it. The master, the
 slider and the free hand then move together, and the plan is shorter by about
-the duration of those moves.
+the duration of those moves. A move is tied to as many samples as the master
+takes at least ``FREE_PACE`` times as long over as the hand's move would alone
+(both at their velocity limits), the hand's share of its path at each sample the
+master's share of its way, so that the hand does not slow the master down.
 
 A tied move is checked over everything that moves meanwhile: the master's
 samples, the slider's steps (the transitions too, during which the master and
@@ -37,9 +40,10 @@ from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Scene
 
-#: Largest joint step [rad] of the free hand per master sample when tied to them
-#: (the master's own step between samples, so the hand does not slow it down).
-FREE_STEP = 0.02
+#: A tied free move is spread over samples the master takes this many times as long
+#: over as the free hand's move alone would take (both at their velocity limits), so
+#: that the hand does not slow the master down.
+FREE_PACE = 1.2
 #: Resolution [rad] of the check of a tied move (largest joint change of any arm).
 CHECK_STEP = 0.01
 #: Largest joint step [rad] of the free hand per sample a move may be tied with
@@ -94,22 +98,65 @@ class _Tie:
         self.free_idx = kin.arms[plan.free_arm].q_index
         self.slider_idx = kin.arms[plan.grasp.arm].q_index
         self.steps = plan.by_sample()
+        vmax = np.asarray(kin.velocity_limits, dtype=float)
+        self.vmax_free = vmax[self.free_idx]
+        # the master's time between samples, roughly: its largest joint change relative
+        # to the joint's velocity limit (the free arm and the slider arm left out)
+        Q = np.array([s.q for s in samples])
+        master = np.ones(Q.shape[1], bool)
+        master[self.free_idx] = master[self.slider_idx] = False
+        pace = np.max(np.abs(np.diff(Q[:, master], axis=0)) / vmax[master], axis=1) \
+            if len(samples) > 1 else np.zeros(0)
+        self.progress = np.concatenate([[0.0], np.cumsum(pace)])
 
     def fit(self, path: NDArray[np.float64], window: range, where: str
             ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
         """The samples (from the window's end for a lead, its start for a trail) a
         path is tied to, and the path resampled to one row per sample; () when it
-        cannot be tied."""
+        cannot be tied. As many samples as the master needs to take at least as long as
+        the free hand's move (each arm's largest joint change over its velocity limit),
+        the hand's share of its path at each sample the master's share of its way;
+        where that does not pass, half as many."""
         length = float(joint_arclength(path)[-1])
-        m = min(len(window), math.ceil(length / FREE_STEP) + 1)
+        own = float(np.sum(np.max(np.abs(np.diff(path, axis=0)) / self.vmax_free, axis=1))) \
+            if len(path) > 1 else 0.0
+        m = min(len(window), self._samples_for(own * FREE_PACE, window, where))
         fewest = max(MIN_SAMPLES, math.ceil(length / MAX_FREE_STEP) + 1)
         while m >= fewest:
             idx = tuple(window[-m:]) if where == "lead" else tuple(window[:m])
-            rows = along_joint_path(path, np.linspace(0.0, 1.0, m))
+            rows = self._paced(path, idx)
             if self._free(idx, rows):
                 return idx, rows
             m //= 2
         return (), path
+
+    def _samples_for(self, duration: float, window: range, where: str) -> int:
+        """The fewest samples at the window's end (lead) or start (trail) over which the
+        master takes about ``duration`` [s] (all of them when it takes less)."""
+        p = self.progress
+        if where == "lead":
+            end = window[-1]
+            for m in range(2, len(window) + 1):
+                if p[end] - p[end - m + 1] >= duration:
+                    return m
+        else:
+            start = window[0]
+            for m in range(2, len(window) + 1):
+                if p[start + m - 1] - p[start] >= duration:
+                    return m
+        return len(window)
+
+    def _paced(self, path: NDArray[np.float64], idx: Sequence[int]) -> NDArray[np.float64]:
+        """The path at one row per sample of ``idx``, its share at each the master's
+        share of its way over them (evenly where the master stands still, or where that
+        would move the hand more than ``MAX_FREE_STEP`` between two samples)."""
+        p = self.progress[list(idx)] - self.progress[idx[0]]
+        even = np.linspace(0.0, 1.0, len(idx))
+        if p[-1] > 1e-12:
+            rows = along_joint_path(path, p / p[-1])
+            if np.max(np.abs(np.diff(rows, axis=0))) <= MAX_FREE_STEP:
+                return rows
+        return along_joint_path(path, even)
 
     def _states(self, idx: Sequence[int], rows: NDArray[np.float64]):
         """(configuration, scene) of everything, in the order it happens over the
