@@ -110,3 +110,46 @@ def test_the_motor_commands_are_counted_as_waits(pulley_plan):
     ev = [e for e in plan["gadget"]["events"] if e["kind"] in ("wind", "unwind")]
     assert ev and plan["metrics"]["waits"]["motor"] == pytest.approx(
         sum(e["duration"] for e in ev), abs=1e-4 * len(ev))
+
+
+def test_transitions_in_a_row_are_spread_as_one_move(power_cord):
+    """Where Alg. 1 moves the slider on its own at two samples close together, the
+    blend spreads both as one move over all the samples up to the later one: neither
+    stays a transition, the earlier one's sample gets a pose on that move (not Alg. 1's
+    own), and every step of it passes the checks of a reused pose again, with the
+    sweep from the step before and no cable length jump (the cable is wound)."""
+    from tamp_tether.cable.ams import AMSPlanner
+    from tamp_tether.cable.blend import blend_transitions
+    from tamp_tether.cable.checks import CableChecks
+    from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.solver import AMS_SAMPLE_STEP
+    from tamp_tether.task.trajectory import walk
+
+    sol = power_cord
+    checks = CableChecks(sol.world, scenario_gadget(sol.scenario), np.random.default_rng(0))
+    task = sol.task
+    samples = list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    held = [False] * len(samples)
+    raw = AMSPlanner(checks).plan(samples, task.q_start, held)
+    out = blend_transitions(checks, raw, samples, held)
+    raw_at, out_at = raw.by_sample(), out.by_sample()
+    trans = sorted(k for k, st in raw_at.items() if any(x.transition for x in st))
+    moving = {k for k, st in out_at.items() if any(x.transition for x in st)}
+    merged = [(a, b) for a, b in itertools.pairwise(trans)
+              if a not in moving and b not in moving and out_at[a][0] is not raw_at[a][-1]]
+    assert merged
+    g = raw.grasp
+    arm = sol.world.kin.arms[g.arm]
+    for a, b in merged:
+        lo = a
+        while lo > 1 and lo - 1 not in moving and out_at[lo - 1][0] is not raw_at[lo - 1][-1]:
+            lo -= 1  # the move's first sample
+        for j in range(lo, b + 1):
+            step, before = out_at[j][-1], out_at[j - 1][-1]
+            prev = checks.q_from(before, samples[j - 1], g)
+            q = checks.q_from(step, samples[j], g)
+            c = checks.check(step.slider, samples[j], g, prev, q_arm=step.q_arm, margin=False)
+            assert c.ok, (j, c.why)
+            assert not checks.sweep_collides(prev, q, arm, checks.scene(samples[j], g, c.cable))
+            assert not checks.cable_jump(before.cable, step.cable)

@@ -203,6 +203,8 @@ def _spread(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, l
     final = steps_at[k][-1]
     q_to = samples[k].q.copy()
     q_to[arm.q_index] = final.q_arm
+    if np.max(np.abs(final.q_arm - q_prev[arm.q_index])) > checks.opt.max_joint_step:
+        return None, f"moving along, the slider arm would jump to its pose at sample {k}"
     if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, final.cable)):
         return None, f"moving along, the slider arm's sweep to sample {k} collides"
     if checks.cable_jump(cable_prev, final.cable):
