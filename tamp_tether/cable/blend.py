@@ -61,15 +61,17 @@ def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequenc
             continue
         w = _window(keep, k, busy_until)
         new, why = _hand_over(checks, plan, samples, steps_at, held, k, w)
-        if new is None and w.cut_by_earlier and chain_from >= 1 and \
-                not any(keep[chain_from + 1:k]):
+        if new is None and w.cut_by_earlier and not any(keep[chain_from + 1:k]):
             # the earlier transition and this one as one move over all their samples
             path = np.vstack([steps_at[chain_from][-1].q_arm,
                               *(st.q_arm for j in range(chain_from + 1, k + 1)
                                 for st in original[j])])
-            merged, _ = _spread(checks, plan, samples, steps_at, held, chain_from + 1, k, path)
+            merged, why_not = _spread(checks, plan, samples, steps_at, held, chain_from + 1, k,
+                                      path)
             if merged is not None:  # it covers every sample from chain_from + 1 to k - 1
                 new = merged
+            else:
+                why = f"{why}; with it, over {k - chain_from - 1} samples: {why_not}"
         else:
             chain_from = w.start - 1
         if new is None and w.start <= 1 and not any(held[:k + 1]):
