@@ -278,3 +278,55 @@ def test_a_transition_at_the_start_becomes_the_slider_first_pose(stack):
     # the transitions the blend keeps say why the master waits for them
     kept = [st for st in blended.steps if st.transition and st.wait_why]
     assert len(kept) == len({st.sample for st in blended.steps if st.transition})
+
+
+def test_a_transition_the_joint_line_cannot_spread_moves_with_the_tool(stack, monkeypatch):
+    """Where the slider's transition cannot be spread along its joint path (the line
+    leaves the tool-slider distance or tilts the slider), it is moved with the tool:
+    its offset from the cable exit turned from the one pose's to the other's, the
+    arm by IK. The stack's blend makes such moves, and each of their steps is upright,
+    at omega +- tolerance from the exit, and passes the checks of a reused pose with
+    the sweep from the step before."""
+    from tamp_tether.cable import blend
+    from tamp_tether.cable.ams import AMSPlanner
+    from tamp_tether.cable.checks import CableChecks
+    from tamp_tether.gadgets.registry import scenario_gadget
+
+    sc, sol, _ = stack
+    checks = CableChecks(sol.world, scenario_gadget(sc), np.random.default_rng(0))
+    samples = _samples(sol)
+    held = [False] * len(samples)
+    raw = AMSPlanner(checks).plan(samples, sol.task.q_start, held)
+    followed = []
+    follow = blend._follow
+
+    def spy(checks, plan, samples, steps_at, held, lo, k):
+        out, why = follow(checks, plan, samples, steps_at, held, lo, k)
+        if out is not None:
+            followed.append((lo, k, out, steps_at[lo - 1][-1], steps_at[k][-1]))
+        return out, why
+
+    monkeypatch.setattr(blend, "_follow", spy)
+    result = blend.blend_transitions(checks, raw, samples, held)
+    assert followed
+    g = raw.grasp
+    arm = sol.world.kin.arms[g.arm]
+    by = result.by_sample()
+    for lo, k, out, first, last in followed:
+        assert [st.sample for st in out] == list(range(lo, k))
+        prev = checks.q_from(first, samples[lo - 1], g)
+        for st in out:
+            s = samples[st.sample]
+            q = checks.q_from(st, s, g)
+            assert abs(sol.world.kin.tcp_pose(q, g.arm)[2, 0]) >= blend.UPRIGHT
+            t = checks.attach(s)[0]
+            assert abs(np.linalg.norm(st.slider - t) - checks.omega) <= checks.tol
+            c = checks.check(st.slider, s, g, prev, q_arm=st.q_arm, margin=False)
+            assert c.ok, c.why
+            assert not checks.sweep_collides(prev, q, arm, checks.scene(s, g, c.cable))
+            prev = q
+        end = checks.q_from(last, samples[k], g)
+        assert not checks.sweep_collides(prev, end, arm, checks.scene(samples[k], g, last.cable))
+    # the last such move is in the plan, and no transition is left where it was
+    lo, k, out, _, _ = followed[-1]
+    assert all(by[st.sample] == [st] for st in out) and not any(x.transition for x in by[k])

@@ -66,8 +66,8 @@ def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequenc
             path = np.vstack([steps_at[chain_from][-1].q_arm,
                               *(st.q_arm for j in range(chain_from + 1, k + 1)
                                 for st in original[j])])
-            merged, why_not = _spread(checks, plan, samples, steps_at, held, chain_from + 1, k,
-                                      path)
+            merged, why_not = _moved_along(checks, plan, samples, steps_at, held,
+                                           chain_from + 1, k, path)
             if merged is not None:  # it covers every sample from chain_from + 1 to k - 1
                 new = merged
             else:
@@ -130,7 +130,73 @@ def _hand_over(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held
     lo = k - m
     # the slider leaves from where it is at lo - 1 (not where it was before the window)
     path[0] = steps_at[lo - 1][-1].q_arm
-    return _spread(checks, plan, samples, steps_at, held, lo, k, path)
+    return _moved_along(checks, plan, samples, steps_at, held, lo, k, path)
+
+
+def _moved_along(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, lo: int,
+                 k: int, path) -> tuple[list[AssistantSample] | None, str]:
+    """The slider's move from its pose at lo - 1 to its final pose at k made over the
+    samples lo .. k - 1: along its joint ``path`` (:func:`_spread`), else with the tool
+    (:func:`_follow`); or None and why neither passes."""
+    out, why = _spread(checks, plan, samples, steps_at, held, lo, k, path)
+    if out is not None:
+        return out, why
+    out, why_follow = _follow(checks, plan, samples, steps_at, held, lo, k)
+    if out is not None:
+        return out, why_follow
+    return None, f"{why}; {why_follow}"
+
+
+def _follow(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, lo: int, k: int
+            ) -> tuple[list[AssistantSample] | None, str]:
+    """The slider from its pose at lo - 1 to its final pose at k moved with the tool:
+    at each sample between, its offset from the cable exit turned (slerp) and
+    stretched from the one to the other, the hand's turn about the vertical in between,
+    the arm by IK from the step before (no restarts: no random numbers); each step
+    checked as a reused pose with the sweep from the step before; or None and why
+    not."""
+    g = plan.grasp
+    arm = checks.w.kin.arms[g.arm]
+    a, b = steps_at[lo - 1][-1], steps_at[k][-1]
+    oa = a.slider - checks.attach(samples[lo - 1])[0]
+    ob = b.slider - checks.attach(samples[k])[0]
+    la, lb = float(np.linalg.norm(oa)), float(np.linalg.norm(ob))
+    da, db = oa / la, ob / lb
+    ang = float(np.arccos(np.clip(da @ db, -1.0, 1.0)))
+    q_prev = checks.q_from(a, samples[lo - 1], g)
+    q_to = checks.q_from(b, samples[k], g)
+    ya = checks.hand_yaw(q_prev, g)
+    dy = (checks.hand_yaw(q_to, g) - ya + np.pi) % (2 * np.pi) - np.pi
+    free = plan.free_arm
+    cable_prev = a.cable
+    out: list[AssistantSample] = []
+    m = k - lo
+    for j in range(m):
+        i = lo + j
+        f = (j + 1) / (m + 1)
+        d = da if ang < 1e-9 else (np.sin((1 - f) * ang) * da + np.sin(f * ang) * db) / np.sin(ang)
+        s = samples[i]
+        s_pt = checks.attach(s)[0] + d * ((1 - f) * la + f * lb)
+        touching = frozenset({free}) if held[i] and free else frozenset()
+        try:
+            c = checks.check(s_pt, s, g, q_prev, touching=touching, margin=False,
+                             yaw=float(ya + f * dy))
+        except RuntimeError:  # the IK's step is not a number from this warm start
+            return None, f"moving with the tool, at sample {i}: no IK for the slider hand"
+        if not c.ok:
+            return None, f"moving with the tool, at sample {i}: {c.why}"
+        if checks.cable_jump(cable_prev, c.cable):
+            return None, f"moving with the tool, the wound cable's length would jump at {i}"
+        out.append(AssistantSample(i, False, c.q[arm.q_index].copy(), s_pt, c.cable, -1,
+                                   checks.clearance_of(c, s, g, touching)))
+        q_prev, cable_prev = c.q, c.cable
+    if np.max(np.abs(b.q_arm - q_prev[arm.q_index])) > checks.opt.max_joint_step:
+        return None, f"moving with the tool, the slider arm would jump to its pose at {k}"
+    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, b.cable)):
+        return None, f"moving with the tool, the slider arm's sweep to sample {k} collides"
+    if checks.cable_jump(cable_prev, b.cable):
+        return None, f"moving with the tool, the wound cable's length would jump at {k}"
+    return out, ""
 
 
 def _start_there(checks: CableChecks, plan: AssistantPlan, samples, k: int
