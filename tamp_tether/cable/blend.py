@@ -190,13 +190,8 @@ def _follow(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, l
         out.append(AssistantSample(i, False, c.q[arm.q_index].copy(), s_pt, c.cable, -1,
                                    checks.clearance_of(c, s, g, touching)))
         q_prev, cable_prev = c.q, c.cable
-    if np.max(np.abs(b.q_arm - q_prev[arm.q_index])) > checks.opt.max_joint_step:
-        return None, f"moving with the tool, the slider arm would jump to its pose at {k}"
-    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, b.cable)):
-        return None, f"moving with the tool, the slider arm's sweep to sample {k} collides"
-    if checks.cable_jump(cable_prev, b.cable):
-        return None, f"moving with the tool, the wound cable's length would jump at {k}"
-    return out, ""
+    why = _last_step(checks, plan, samples[k], b, q_prev, cable_prev)
+    return (None, f"moving with the tool, {why}") if why else (out, "")
 
 
 def _start_there(checks: CableChecks, plan: AssistantPlan, samples, k: int
@@ -268,13 +263,22 @@ def _spread(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, l
         out.append(AssistantSample(i, False, q_arm, s_pt, c.cable, -1,
                                    checks.clearance_of(c, s, g, touching)))
         q_prev = c.q
-    final = steps_at[k][-1]
-    q_to = samples[k].q.copy()
-    q_to[arm.q_index] = final.q_arm
+    why = _last_step(checks, plan, samples[k], steps_at[k][-1], q_prev, cable_prev)
+    return (None, f"moving along, {why}") if why else (out, "")
+
+
+def _last_step(checks: CableChecks, plan: AssistantPlan, sample: Sample,
+               final: AssistantSample, q_prev, cable_prev) -> str:
+    """Why the slider arm's step from ``q_prev`` (the cable then ``cable_prev``) to its
+    ``final`` pose at ``sample`` fails: a joint jump, a sweep into something, a wound
+    cable's length jump; ``""`` when it passes."""
+    g = plan.grasp
+    arm = checks.w.kin.arms[g.arm]
+    q_to = checks.q_from(final, sample, g)
     if np.max(np.abs(final.q_arm - q_prev[arm.q_index])) > checks.opt.max_joint_step:
-        return None, f"moving along, the slider arm would jump to its pose at sample {k}"
-    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(samples[k], g, final.cable)):
-        return None, f"moving along, the slider arm's sweep to sample {k} collides"
+        return f"the slider arm would jump to its pose at sample {sample.index}"
+    if checks.sweep_collides(q_prev, q_to, arm, checks.scene(sample, g, final.cable)):
+        return f"the slider arm's sweep to sample {sample.index} collides"
     if checks.cable_jump(cable_prev, final.cable):
-        return None, f"moving along, the wound cable's length would jump at sample {k}"
-    return out, ""
+        return f"the wound cable's length would jump at sample {sample.index}"
+    return ""
