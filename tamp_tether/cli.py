@@ -189,7 +189,9 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
                                     for k, v in (timed.waits or {}).items()))
         longest = sorted(timed.stops, key=lambda w: (w.start - w.end, w.start))[:LONGEST_WAITS]
         if longest:
-            print(f"longest of the master's {len(timed.stops)} waits:")
+            n = len(timed.stops)
+            print(f"the master waits {n} time{'s' if n > 1 else ''}"
+                  + (f"; the {len(longest)} longest:" if n > len(longest) else ":"))
         for w in longest:
             where = f" at sample {w.sample}" if w.sample is not None else ""
             print(f"  {w.end - w.start:.1f} s from {w.start:.1f} s{where}: {w.why}")
