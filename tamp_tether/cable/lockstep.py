@@ -37,7 +37,7 @@ from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import HoldMotion
 from tamp_tether.cable.slider import AssistantPlan
 from tamp_tether.geometry import along_joint_path, joint_arclength
-from tamp_tether.task.trajectory import Sample
+from tamp_tether.task.trajectory import Sample, master_progress, shares
 from tamp_tether.world.collision import Scene
 
 #: A tied free move is spread over samples the master takes this many times as long
@@ -100,14 +100,7 @@ class _Tie:
         self.steps = plan.by_sample()
         vmax = np.asarray(kin.velocity_limits, dtype=float)
         self.vmax_free = vmax[self.free_idx]
-        # the master's time between samples, roughly: its largest joint change relative
-        # to the joint's velocity limit (the free arm and the slider arm left out)
-        Q = np.array([s.q for s in samples])
-        master = np.ones(Q.shape[1], bool)
-        master[self.free_idx] = master[self.slider_idx] = False
-        pace = np.max(np.abs(np.diff(Q[:, master], axis=0)) / vmax[master], axis=1) \
-            if len(samples) > 1 else np.zeros(0)
-        self.progress = np.concatenate([[0.0], np.cumsum(pace)])
+        self.progress = master_progress(samples, vmax, [self.free_idx, self.slider_idx])
 
     def fit(self, path: NDArray[np.float64], window: range, where: str
             ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
@@ -150,13 +143,10 @@ class _Tie:
         """The path at one row per sample of ``idx``, its share at each the master's
         share of its way over them (evenly where the master stands still, or where that
         would move the hand more than ``MAX_FREE_STEP`` between two samples)."""
-        p = self.progress[list(idx)] - self.progress[idx[0]]
-        even = np.linspace(0.0, 1.0, len(idx))
-        if p[-1] > 1e-12:
-            rows = along_joint_path(path, p / p[-1])
-            if np.max(np.abs(np.diff(rows, axis=0))) <= MAX_FREE_STEP:
-                return rows
-        return along_joint_path(path, even)
+        rows = along_joint_path(path, shares(self.progress, idx[0], idx[-1]))
+        if np.max(np.abs(np.diff(rows, axis=0))) <= MAX_FREE_STEP:
+            return rows
+        return along_joint_path(path, np.linspace(0.0, 1.0, len(idx)))
 
     def _states(self, idx: Sequence[int], rows: NDArray[np.float64]):
         """(configuration, scene) of everything, in the order it happens over the

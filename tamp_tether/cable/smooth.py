@@ -38,7 +38,7 @@ from tamp_tether import deadline
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.slider import AssistantPlan, AssistantSample
 from tamp_tether.geometry import joint_arclength
-from tamp_tether.task.trajectory import Sample
+from tamp_tether.task.trajectory import Sample, master_progress, shares
 
 log = logging.getLogger(__name__)
 
@@ -92,12 +92,8 @@ class _Shortcuts:
         self.path = path
         kin = checks.w.kin
         self.arm = kin.arms[plan.grasp.arm]
-        Q = np.array([s.q for s in samples])
-        vmax = np.asarray(kin.velocity_limits, dtype=float)
-        master = np.ones(Q.shape[1], bool)
-        master[self.arm.q_index] = False
-        pace = np.max(np.abs(np.diff(Q[:, master], axis=0)) / vmax[master], axis=1)
-        self.progress = np.concatenate([[0.0], np.cumsum(pace)])
+        self.progress = master_progress(samples, np.asarray(kin.velocity_limits, dtype=float),
+                                        [self.arm.q_index])
         #: work done: shortcuts taken, samples they changed, checks made
         self.taken = self.changed = self.full_checks = self.geometric_checks = 0
 
@@ -150,8 +146,7 @@ class _Shortcuts:
         """The slider arm at samples i+1 .. j-1 on the straight joint line from i to j,
         its share of the line at each the master's share of the way."""
         a, b = self.path[i], self.path[j]
-        p = self.progress[i:j + 1] - self.progress[i]
-        u = p / p[-1] if p[-1] > 1e-12 else np.linspace(0.0, 1.0, j - i + 1)
+        u = shares(self.progress, i, j)
         return a + u[1:-1, None] * (b - a)
 
     def _geometric(self, i: int, j: int) -> bool:

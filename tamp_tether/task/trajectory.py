@@ -68,3 +68,27 @@ def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_too
                     T_tool = world.kin.tcp_pose(q, arm) @ inv(grasps[grasp_of[arm]].T_tool_tcp)
                 yield Sample(n, ai, si, q, T_tool, seg.holding, seg.kind)
                 n += 1
+
+
+def master_progress(samples: Sequence[Sample], vmax: NDArray[np.float64],
+                    leave_out: Sequence[NDArray[np.int64]] = ()) -> NDArray[np.float64]:
+    """The master's way along the samples, roughly its time [s]: per step between two
+    samples the largest joint change relative to that joint's velocity limit, summed
+    (the joints of ``leave_out``, e.g. the assistant's arms, not counted); one value
+    per sample, 0 at the first."""
+    if len(samples) < 2:
+        return np.zeros(len(samples))
+    Q = np.array([s.q for s in samples])
+    counted = np.ones(Q.shape[1], bool)
+    for idx in leave_out:
+        counted[idx] = False
+    pace = np.max(np.abs(np.diff(Q[:, counted], axis=0)) / vmax[counted], axis=1)
+    return np.concatenate([[0.0], np.cumsum(pace)])
+
+
+def shares(progress: NDArray[np.float64], first: int, last: int) -> NDArray[np.float64]:
+    """The master's share of its way from sample ``first`` to ``last`` at each of them
+    (0 .. 1; evenly spaced where it stands still all the way)."""
+    p = progress[first:last + 1] - progress[first]
+    return p / p[-1] if p[-1] > 1e-12 else np.linspace(0.0, 1.0, last - first + 1)
+
