@@ -210,6 +210,14 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
               f"{sum(c.command.kind == 'unwind' for c in sol.commands)} unwind, "
               f"{moved:.3f} m of cable moved, "
               f"{sum(c.command.duration for c in sol.commands):.1f} s)")
+    if timed.motor:
+        runs = timed.motor
+        wound = sum(r.length for r in runs if r.kind == "wind")
+        paid = sum(r.length for r in runs if r.kind == "unwind")
+        print(f"gadget: the motor runs while the robots move ({len(runs)} runs, {wound:.3f} m "
+              f"wound in, {paid:.3f} m paid out, at most {max(r.speed for r in runs):.3f} "
+              f"m/s; the cable paid out within {timed.motor_gap * 1000:.1f} mm of the "
+              "cable's length at the slider steps)")
     if sol.assistant is not None:
         a = sol.assistant
         who = f"free hand {a.free_arm}: {sol.n_holds} cable holds" if a.free_arm else \

@@ -39,6 +39,7 @@ it bounds the smallest distance per class over every instant between the steps t
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
 from dataclasses import dataclass, field, replace
@@ -406,25 +407,37 @@ def _limits(tl: _Timeline, kin) -> list[Violation]:
 
 
 class _Motor:
-    """The gadget's state over time, replayed from the plan's motor commands."""
+    """The gadget's state over time, replayed from the plan's motor commands (one
+    after the other; with ``concurrent_winding`` a few hundred runs while the robots
+    move)."""
 
     def __init__(self, gadget, block: dict) -> None:
         self.gadget = gadget
         self.state0 = block.get("initial_state")
         self.cmds = sorted((e for e in block.get("events", []) if e["kind"] in ("wind", "unwind")
                             and e.get("time") is not None), key=lambda e: e["time"])
-
-    def state_at(self, t: float):
+        self.starts = [float(e["time"]) for e in self.cmds]
+        self.before = []  # the state when each command starts
         state = self.state0
         for e in self.cmds:
-            cmd = GadgetCommand(e["kind"], float(e["length"]), float(e["speed"]))
-            if t >= e["time"] + e["duration"]:
-                state = self.gadget.apply(state, cmd)
-            else:
-                if t > e["time"]:
-                    state = self.gadget.apply(state, cmd, (t - e["time"]) / e["duration"])
-                break
-        return state
+            self.before.append(state)
+            if state is not None:
+                state = gadget.apply(state, self._command(e))
+        self.last = state
+
+    @staticmethod
+    def _command(e: dict) -> GadgetCommand:
+        return GadgetCommand(e["kind"], float(e["length"]), float(e["speed"]))
+
+    def state_at(self, t: float):
+        k = bisect.bisect_right(self.starts, t) - 1  # the last command started by t
+        if k < 0:
+            return self.state0
+        e = self.cmds[k]
+        if t >= e["time"] + e["duration"]:
+            return self.before[k + 1] if k + 1 < len(self.cmds) else self.last
+        return self.gadget.apply(self.before[k], self._command(e),
+                                 (t - e["time"]) / e["duration"])
 
 
 def _timeline(plan: dict, free_arm: str | None) -> list[tuple[dict, dict]]:

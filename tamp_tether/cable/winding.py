@@ -6,6 +6,10 @@ included), is given to :meth:`Gadget.command` with the state so far; a command i
 returns runs at that step before the motion continues (the master and the
 slider wait; the timing stage inserts the wait). The state at the start comes
 from :meth:`Gadget.initial_state` with the cable at the first step.
+
+With the ``concurrent_winding`` policy there are no commands at the steps: the
+motor runs while the robots move, and the timing stage derives its profile
+(:mod:`tamp_tether.timing.motor`); only the state at the start is made here.
 """
 
 from __future__ import annotations
@@ -44,6 +48,8 @@ def plan_commands(gadget: Gadget, plan: AssistantPlan) -> tuple[Any, tuple[StepC
         return gadget.initial_state(None), ()
     # each step carries the cable the slider planner predicted there
     initial = state = gadget.initial_state(CableShape(plan.steps[0].cable))
+    if "concurrent_winding" in gadget.policies:
+        return initial, ()
     out: list[StepCommand] = []
     for k, st in enumerate(plan.steps):
         shape = CableShape(st.cable)

@@ -162,7 +162,8 @@ _MOTOR_EVENT = _obj({"kind": {"enum": ["wind", "unwind"]}, "time": _TIME,
                      "master_sample": _INDEX, "state": {},
                      "cable_length": _NUM},
                     required=["kind", "time", "duration", "length", "speed", "state"],
-                    description="a motor command")
+                    description="a motor command (with concurrent winding: a run of the "
+                                "motor while the robots move)")
 _EVENT = {
     "type": "object",
     "description": "a gadget event",

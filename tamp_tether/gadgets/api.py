@@ -24,11 +24,18 @@ group ``tamp_tether.gadgets`` with its scenario name, and implements:
   planned slider step the core asks for a command (the ``over_extension``
   policy: the master and the slider wait while it runs), replays the commands
   to know the state at any time, and lets the validator check the state
-  against the cable.
+  against the cable;
+- :meth:`Gadget.motor_limits` (optional, with the ``concurrent_winding``
+  policy): the motor's top cable speed and how far the cable paid out may be
+  from the cable's length; the core then runs the motor while the robots move
+  (a speed profile it derives from the timed motion) instead of asking for
+  commands at the steps.
 
 Version 2 added ``holding_arm``, ``command``, ``apply``, ``check_state``,
 ``GadgetCommand`` and the ``over_extension`` policy, and ``initial_state``
-now receives the cable at the start.
+now receives the cable at the start. ``motor_limits``, ``MotorLimits`` and the
+``concurrent_winding`` policy were added later within version 2: optional, a
+plugin without them works as before.
 
 The core never imports a plugin by name; it only calls these methods.
 """
@@ -55,6 +62,10 @@ POLICIES = {
     "over_extension": "the gadget pays cable out and winds it in on command: when it asks "
                       "(the cable's length and the length paid out differ too much), the "
                       "master and the slider wait while the command runs",
+    "concurrent_winding": "with over_extension: the gadget's motor runs while the robots "
+                          "move, at a speed profile matched to the cable's length rate "
+                          "within Gadget.motor_limits(); moves the motor cannot keep up "
+                          "with are slowed down, no one waits for a command",
 }
 
 
@@ -86,6 +97,21 @@ class GadgetCommand:
     @property
     def duration(self) -> float:
         return self.length / self.speed
+
+
+@dataclass(frozen=True)
+class MotorLimits:
+    """What the core needs to run a gadget's motor while the robots move
+    (``concurrent_winding``).
+
+    Attributes:
+        speed: The motor's top cable speed [m/s] (> 0).
+        slack: The most the cable paid out may differ from the cable's geometric
+            length [m] (> 0): the bound :meth:`Gadget.check_state` allows.
+    """
+
+    speed: float
+    slack: float
 
 
 @dataclass(frozen=True)
@@ -176,6 +202,12 @@ class Gadget(ABC):
         the cable there: the state after this step and the command to run before
         the motion continues (None: nothing to do)."""
         return state, None
+
+    def motor_limits(self) -> MotorLimits | None:
+        """The motor's limits, for a gadget with the ``concurrent_winding`` policy
+        (None: the gadget has no motor to run while the robots move). The state
+        after running the motor is :meth:`apply` of ``wind`` / ``unwind`` commands."""
+        return None
 
     def apply(self, state: Any, command: GadgetCommand, fraction: float = 1.0) -> Any:
         """The state once ``fraction`` of ``command`` has run."""

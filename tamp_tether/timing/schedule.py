@@ -13,7 +13,10 @@ plan's actions:
   planner tied to the master's samples (``HoldMotion.lead`` / ``trail``): those
   run with the master's segments, one path row per sample.
 - a gadget's motor command (``Solution.commands``: the pulley winds or pays
-  out) runs at its slider step while both robots stand still.
+  out) runs at its slider step while both robots stand still; with the
+  ``concurrent_winding`` policy there are no such commands: the motor runs with
+  the moves (:mod:`tamp_tether.timing.motor`), and the moves it cannot keep up
+  with are timed again, slowed down.
 
 Every move is timed by :func:`tamp_tether.timing.parametrize.time_move` under
 the joint velocity and acceleration limits of the URDF. The master-only
@@ -34,9 +37,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
+from tamp_tether.gadgets.api import CableShape
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
 from tamp_tether.task.trajectory import walk
+from tamp_tether.timing.motor import MotorRun, Spans, wind_while_moving
 from tamp_tether.timing.parametrize import TimedMove, time_move
+
+#: The cable's acceleration allowed in a move slowed for the motor [m/s^2]: high, the
+#: motor's own acceleration is not modelled (as with stop-and-wind).
+CABLE_ACCELERATION = 10.0
 
 
 @dataclass(frozen=True)
@@ -64,6 +74,11 @@ class TimedPlan:
         (its transitions and the samples' own poses) [s].
     stops: Every time the master stands still for the assistant or the gadget, in
         time order (:class:`Wait`).
+    spans: The moves, in time order (:class:`tamp_tether.timing.motor.Spans`).
+    motor: With ``concurrent_winding``: the motor's runs while the robots move
+        (:class:`tamp_tether.timing.motor.MotorRun`), in time order.
+    motor_gap: With ``concurrent_winding``: the largest difference between the cable
+        paid out and the cable's length at a slider step [m].
     """
 
     joint_names: tuple[str, ...]
@@ -82,6 +97,9 @@ class TimedPlan:
     arrival_times: NDArray[np.float64] | None = None
     step_times: NDArray[np.float64] | None = None
     stops: tuple[Wait, ...] = ()
+    spans: Spans | None = None
+    motor: tuple[MotorRun, ...] = ()
+    motor_gap: float | None = None
 
 
 @dataclass(frozen=True)
@@ -118,6 +136,8 @@ _FREE_WHY = {
 #: while the others stand still; the gadget's motor; and the master's own moves taking
 #: longer with the assistant (the slower arm, the slider's or a tied free hand's, sets
 #: the pace, and the master stops where a transition or a motor command is due).
+#: With ``concurrent_winding``, ``motor`` is the time the moves were slowed down so
+#: that the motor keeps up.
 WAIT_CAUSES = ("slider_transitions", "free_hand_moves", "cable_grabs", "motor",
                "master_slowed_by_the_assistant")
 
@@ -125,8 +145,19 @@ WAIT_CAUSES = ("slider_transitions", "free_hand_moves", "cable_grabs", "motor",
 class _Clock:
     """Appends timed moves of some joints to one trajectory over all joints."""
 
-    def __init__(self, q0: NDArray[np.float64], vmax, amax, lower, upper, dt: float) -> None:
+    def __init__(self, q0: NDArray[np.float64], vmax, amax, lower, upper, dt: float,
+                 slowed: dict[int, float] | None = None, cable=None, motor_speed: float = 0.0,
+                 tool: NDArray[np.float64] | None = None) -> None:
         self.q = np.array(q0, dtype=float, copy=True)
+        #: move index -> k: the move is slowed down so that the cable's length changes
+        #: at most at ``motor_speed / k`` (``cable(q, T_world_tool)``: the length)
+        self.slowed = slowed or {}
+        self.cable, self.motor_speed = cable, motor_speed
+        #: where the tool is (for the cable's length), and at each master sample
+        self.tool = tool
+        self.tool_of: dict[int, NDArray[np.float64]] = {}
+        #: every move's (start, end, whether it moves the cable)
+        self.spans: list[tuple[float, float, bool]] = []
         self.vmax, self.amax, self.dt = vmax, amax, dt
         self.lower, self.upper = lower, upper
         self.t_now = 0.0
@@ -156,16 +187,34 @@ class _Clock:
             self.t_now += duration
         return t0, self.t_now
 
-    def move(self, configs: list[NDArray[np.float64]], cause: str) -> NDArray[np.float64]:
+    def move(self, configs: list[NDArray[np.float64]], cause: str,
+             tools: list[NDArray[np.float64]] | None = None) -> NDArray[np.float64]:
         """Move through full configurations (the first is where we are; ``cause``:
-        ``master`` for the master's moves, else why the master waits); returns the
-        time at which each of them is reached."""
+        ``master`` for the master's moves, else why the master waits; ``tools``: the
+        tool's pose at each, default where it is); returns the time at which each of
+        them is reached."""
         Q = np.array(configs)
         moving = np.flatnonzero(np.max(np.abs(Q - Q[0]), axis=0) > 1e-9)
+        if tools is not None:
+            self.tool = tools[-1]
         if len(moving) == 0:
             return np.full(len(configs), self.t_now)
-        m: TimedMove = time_move(Q[:, moving], self.vmax[moving], self.amax[moving], self.dt,
-                                 self.lower[moving], self.upper[moving])
+        path, vmax, amax = Q[:, moving], self.vmax[moving], self.amax[moving]
+        lower, upper = self.lower[moving], self.upper[moving]
+        k = self.slowed.get(self.moves)
+        if k is not None and self.cable is not None:
+            # the cable's length as one more coordinate of the path, limited to the
+            # motor's speed: the move goes slower only where the cable changes fast
+            at = tools if tools is not None else [self.tool] * len(configs)
+            lengths = [self.cable(q, T) for q, T in zip(configs, at, strict=True)]
+            path = np.column_stack([path, lengths])
+            vmax = np.append(vmax, self.motor_speed / k)
+            amax = np.append(amax, CABLE_ACCELERATION)
+            lower, upper = np.append(lower, -np.inf), np.append(upper, np.inf)
+        m: TimedMove = time_move(path, vmax, amax, self.dt, lower, upper)
+        if m.q.shape[1] > len(moving):
+            m = TimedMove(m.t, m.q[:, :len(moving)], m.qd[:, :len(moving)],
+                          m.qdd[:, :len(moving)], m.method, m.waypoint_times)
         # the last waypoint is reached when the move ends (t_now after it), exactly:
         # its own time may differ in the last bits, and a sample timed by the next
         # move would come 4e-15 s before the one timed by this move
@@ -182,6 +231,8 @@ class _Clock:
         self.qs.append(q)
         self.qds.append(qd)
         self.qdds.append(qdd)
+        self.spans.append((self.t_now, self.t_now + m.duration,
+                           cause in ("master", "slider_transitions")))
         self.t_now += m.duration
         self.spent[cause] += m.duration
         self.q = q[-1].copy()
@@ -192,7 +243,44 @@ class _Clock:
 
 def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
     """Time a four-arm (or master-only) plan; samples every ``dt`` seconds within
-    each move (and at each move's end)."""
+    each move (and at each move's end). With a gadget of the ``concurrent_winding``
+    policy, also the motor's profile (``TimedPlan.motor``)."""
+    timed = _time_plan(sol, dt, {})
+    plan = sol.assistant
+    gadget = scenario_gadget(sol.scenario)
+    limits = gadget.motor_limits() if "concurrent_winding" in gadget.policies else None
+    if plan is None or limits is None or not plan.steps:
+        return timed
+    cable = _cable_length(sol, gadget)
+    return wind_while_moving(timed, lambda slowed: _time_plan(sol, dt, slowed, cable,
+                                                              limits.speed),
+                             [CableShape(st.cable).length for st in plan.steps],
+                             [st.sample for st in plan.steps], gadget, limits,
+                             sol.gadget_state)
+
+
+def _cable_length(sol: Solution, gadget):
+    """The cable's length [m] at a configuration of both robots, the tool at a pose
+    (the slider upright in its hand, as the validator sees it)."""
+    w, plan = sol.world, sol.assistant
+    kin, arm, b = w.kin, plan.grasp.arm, plan.grasp.b
+    up = np.array([0.0, 0.0, b])
+    assistant = w.arms_of("assistant")
+
+    def length(q, T_world_tool) -> float:
+        t = w.attach_frame(q, T_world_tool)[:3, 3]
+        h = gadget.source({a: kin.tcp_pose(q, a) for a in assistant})
+        s = kin.tcp_pose(q, arm)[:3, 3] - up / 2
+        return gadget.predict(t, (s, s + up), h).length
+
+    return length
+
+
+def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
+               motor_speed: float = 0.0) -> TimedPlan:
+    """The plan timed; the moves in ``slowed`` (move index -> k) slowed down where
+    the cable's length (``cable(q, T_world_tool)``) changes faster than
+    ``motor_speed / k``."""
     w = sol.world
     kin = w.kin
     vmax = np.asarray(kin.velocity_limits, dtype=float)
@@ -206,12 +294,13 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
         slider_idx = kin.arms[plan.grasp.arm].q_index
         steps_at = plan.by_sample()  # transitions first, then the sample's own
         q0[slider_idx] = steps_at[0][-1].q_arm
-    clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
-                   dt)
-    free_at, tied = _tied_moves(sol, kin)
-    waits = _Waits(sol)
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
+    clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
+                   dt, slowed, cable, motor_speed, samples[0].T_world_tool)
+    clock.tool_of = {s.index: s.T_world_tool for s in samples}
+    free_at, tied = _tied_moves(sol, kin)
+    waits = _Waits(sol)
     master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt)
     by_action: dict[int, list] = defaultdict(list)
     for s in samples:
@@ -275,7 +364,12 @@ def time_plan(sol: Solution, dt: float = 0.02) -> TimedPlan:
                      np.vstack(clock.qds), np.vstack(clock.qdds), tuple(times), tuple(seg_times),
                      sample_times,
                      clock.t_now, master_only, clock.moves, waits.times(), spent,
-                     arrival_times, step_times, tuple(clock.stops))
+                     arrival_times, step_times, tuple(clock.stops), _spans(clock.spans))
+
+
+def _spans(spans: list[tuple[float, float, bool]]) -> Spans:
+    a = np.array(spans, dtype=float).reshape(-1, 3)
+    return Spans(a[:, 0], a[:, 1], a[:, 2] > 0.5)
 
 
 def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
@@ -407,7 +501,10 @@ def _master_action(clock: _Clock, action, samples, steps_at, slider_idx, kin, wh
 def _flush(clock: _Clock, configs, pending: list[int], times) -> None:
     """Time the move through ``configs``; note when its samples are reached (in each
     array of ``times``)."""
-    reached = clock.move(configs, "master")
+    tools = None
+    if clock.cable is not None:
+        tools = [clock.tool, *(clock.tool_of[k] for k in pending)]
+    reached = clock.move(configs, "master", tools)
     for j, k in enumerate(pending):
         for arr in times:
             arr[k] = reached[j + 1]

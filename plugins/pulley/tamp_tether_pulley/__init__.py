@@ -7,13 +7,18 @@ pulley does not pull: the cable stays straight because the planner winds it in
 or pays it out. Its state is the cable paid out [m]; when the geometric length
 of the cable (outlet -> slider -> tool) differs from it by ``threshold`` or
 more, it asks for a ``wind`` or ``unwind`` command at ``speed`` that makes them
-equal again (the ``over_extension`` policy: the robots wait meanwhile). The
-cable budget: at most ``cable_length - min_on_reel`` may be paid out.
+equal again (the ``over_extension`` policy: the robots wait meanwhile; the
+paper's stop-and-wind, ``winding: stop``). With ``winding: concurrent`` the
+motor runs while the robots move instead (the ``concurrent_winding`` policy):
+the core derives its speed profile from the timed motion, at most ``speed``,
+with the cable paid out within ``threshold`` of the cable's length, and slows
+the moves the motor cannot keep up with. The cable budget: at most
+``cable_length - min_on_reel`` may be paid out.
 
 Scenario keys (``gadget:``): ``hand`` (the assistant arm holding it,
 ``assistant.larm`` or ``assistant.rarm``), ``outlet`` [m] (the cable outlet in
 that hand's TCP frame), ``threshold`` [m], ``speed`` [m/s], ``cable_length``
-[m], ``min_on_reel`` [m].
+[m], ``min_on_reel`` [m], ``winding`` (``stop``, the default, or ``concurrent``).
 """
 
 from __future__ import annotations
@@ -26,11 +31,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.errors import ScenarioError
-from tamp_tether.gadgets.api import CableShape, Gadget, GadgetCommand, ViewerShape, check_keys
+from tamp_tether.gadgets.api import (
+    CableShape,
+    Gadget,
+    GadgetCommand,
+    MotorLimits,
+    ViewerShape,
+    check_keys,
+)
 
 __version__ = "0.1.0"
 
 HANDS = ("assistant.larm", "assistant.rarm")
+#: ``gadget.winding``: stop and wind (the paper's), or wind while the robots move
+WINDINGS = ("stop", "concurrent")
 
 
 def _number(params: Mapping[str, Any], key: str, file: str, default: float, lo: float,
@@ -50,7 +64,9 @@ class Pulley(Gadget):
     api_version: ClassVar[int] = 2
     policies: ClassVar[frozenset[str]] = frozenset({"over_extension"})
     KEYS: ClassVar[tuple[str, ...]] = ("hand", "outlet", "threshold", "speed", "cable_length",
-                                       "min_on_reel")
+                                       "min_on_reel", "winding")
+    #: ``stop`` or ``concurrent``
+    winding: ClassVar[str] = "stop"
 
     def __init__(self, hand: str, outlet: NDArray[np.float64], threshold: float, speed: float,
                  cable_length: float, min_on_reel: float) -> None:
@@ -88,7 +104,12 @@ class Pulley(Gadget):
             raise ScenarioError(file, "gadget.min_on_reel",
                                 f"a length [m] >= 0 and below gadget.cable_length ({length:g})",
                                 repr(keep))
-        return cls(hand, np.array(outlet, dtype=float), threshold, speed, length, float(keep))
+        winding = params.get("winding", "stop")
+        if winding not in WINDINGS:
+            raise ScenarioError(file, "gadget.winding", f"one of {', '.join(WINDINGS)}",
+                                repr(winding))
+        kind = ConcurrentPulley if winding == "concurrent" else Pulley
+        return kind(hand, np.array(outlet, dtype=float), threshold, speed, length, float(keep))
 
     def source(self, T_world_hands: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         T = np.asarray(T_world_hands[self.hand], dtype=float)
@@ -136,3 +157,13 @@ class Pulley(Gadget):
         Tc[:3, :3] = R @ np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
         Tc[:3, 3] = T[:3, 3] + R @ (self.outlet * 0.5)
         return [ViewerShape("cylinder", (0.04, 0.05), Tc, (0.8, 0.4, 0.1))]
+
+
+class ConcurrentPulley(Pulley):
+    """The pulley with ``winding: concurrent``: its motor runs while the robots move."""
+
+    policies: ClassVar[frozenset[str]] = frozenset({"over_extension", "concurrent_winding"})
+    winding: ClassVar[str] = "concurrent"
+
+    def motor_limits(self) -> MotorLimits:
+        return MotorLimits(self.speed, self.threshold)

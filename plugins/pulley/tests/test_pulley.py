@@ -68,3 +68,17 @@ def test_bad_parameters_name_the_key(key, value):
     with pytest.raises(ScenarioError) as err:
         Pulley.from_params({**GOOD, key: value}, "s.yaml")
     assert err.value.key == f"gadget.{key}"
+
+
+def test_concurrent_winding_is_a_policy_with_the_motor_limits():
+    from tamp_tether_pulley import ConcurrentPulley
+
+    g = check_gadget_contract(Pulley, {**GOOD, "winding": "concurrent"},
+                              {"gadget.winding": {**GOOD, "winding": "moving"}})
+    assert isinstance(g, ConcurrentPulley)
+    assert {"over_extension", "concurrent_winding"} <= g.policies
+    lim = g.motor_limits()
+    assert (lim.speed, lim.slack) == (GOOD["speed"], GOOD["threshold"])
+    # stop-and-wind stays the default: the paper's, no motor running with the moves
+    stop = Pulley.from_params(GOOD, "s.yaml")
+    assert "concurrent_winding" not in stop.policies and stop.motor_limits() is None
