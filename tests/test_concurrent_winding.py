@@ -148,3 +148,38 @@ def test_no_profile_where_the_cable_changes_too_fast_until_its_move_is_slowed():
     # motor's speed by the share the interval lacks
     again = motor._slow_down(L, iv, lim, slowed)
     assert set(again) == {1} and again[1] > 1.5
+
+
+def _unexplained_stops(sol, timed):
+    """Times the master stands still inside the plan that are neither a segment's
+    start or end (a grasp, a release, a handover contact, a corner of the checked
+    path: a move ends at rest there) nor inside one of the plan's listed waits."""
+    kin = sol.world.kin
+    idx = np.concatenate([kin.arms[a].q_index for a in sol.world.arms_of("master")])
+    still = np.all(np.abs(timed.qd[:, idx]) < 1e-9, axis=1)
+    ends = np.array(sorted({t for segs in timed.segment_times for seg in segs for t in seg}))
+    out = []
+    for t in timed.t[still]:
+        if t <= 1e-9 or t >= timed.duration - 1e-9:
+            continue
+        if np.min(np.abs(ends - t)) < 1e-6:
+            continue
+        if any(w.start - 1e-6 <= t <= w.end + 1e-6 for w in timed.stops):
+            continue
+        out.append(float(t))
+    return out
+
+
+@pytest.mark.slow
+def test_the_master_stops_only_at_contacts_corners_and_listed_waits(concurrent, power_cord):
+    """Zero-velocity instants of the master against the plan's events: with
+    stop-and-wind, every motor command is a listed wait; with concurrent winding there
+    is none, and no other stop either."""
+    sol, timed, _ = concurrent
+    assert _unexplained_stops(sol, timed) == []
+    stop = time_plan(power_cord)
+    assert _unexplained_stops(power_cord, stop) == []
+    motor_stops = [w for w in stop.stops if w.cause == "motor"]
+    assert len(motor_stops) == len(power_cord.commands) > 0
+    assert not [w for w in timed.stops if w.cause == "motor"]
+    assert len(timed.stops) == len(stop.stops) - len(motor_stops)

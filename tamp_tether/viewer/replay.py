@@ -269,10 +269,7 @@ def _timeline(plan: dict, margins: dict[str, float] | None = None,
               worst: dict[str, tuple[float, str]] | None = None) -> str:
     items = [(a.get("start_time") or 0.0, a.get("end_time") or 0.0, a["description"])
              for a in plan["actions"]]
-    for e in (plan.get("gadget") or {}).get("events", []):  # the motor's commands
-        if e["kind"] in ("wind", "unwind") and e.get("time") is not None:
-            items.append((e["time"], e["time"] + e["duration"],
-                          f"pulley: {e['kind']} {e['length'] * 1000:.0f} mm"))
+    items += _motor_rows(plan.get("gadget") or {})
     items.sort(key=lambda x: x[0])
     rows = "".join(f"<tr><td>{b:6.1f}–{e:.1f} s</td><td>{html.escape(d)}</td></tr>"
                    for b, e, d in items)
@@ -294,6 +291,29 @@ def _timeline(plan: dict, margins: dict[str, float] | None = None,
             "max-height:35%;overflow:auto;background:rgba(255,255,255,0.8);font:11px "
             "monospace;padding:4px;z-index:10'><b>" + head + "</b>" + under + "<table>" + rows
             + "</table></div>")
+
+
+#: With the motor running while the robots move, its runs in one direction less than
+#: this apart are one row of the timeline [s].
+RUN_GAP = 0.5
+
+
+def _motor_rows(gadget: dict) -> list[tuple[float, float, str]]:
+    """The motor's commands as timeline rows; with ``winding: concurrent``, its runs
+    in one direction, one after the other, as one row."""
+    runs = sorted((e for e in gadget.get("events", []) if e["kind"] in ("wind", "unwind")
+                   and e.get("time") is not None), key=lambda e: e["time"])
+    moving = (gadget.get("params") or {}).get("winding") == "concurrent"
+    rows: list[list] = []  # [start, end, kind, length, runs]
+    for e in runs:
+        last = rows[-1] if rows else None
+        if moving and last and last[2] == e["kind"] and e["time"] - last[1] <= RUN_GAP:
+            last[1], last[3], last[4] = e["time"] + e["duration"], last[3] + e["length"], \
+                last[4] + 1
+        else:
+            rows.append([e["time"], e["time"] + e["duration"], e["kind"], e["length"], 1])
+    return [(b, f, f"pulley: {k} {n * 1000:.0f} mm" + (" while moving" if moving else ""))
+            for b, f, k, n, _ in rows]
 
 
 def write_replay(scenario: Scenario, plan: dict, path: str | Path, fps: float = 10.0) -> Path:
