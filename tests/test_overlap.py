@@ -1,6 +1,8 @@
 """The assistant moving while the master does: tied free-hand moves and handed-over
 slider transitions are checked, not assumed."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -131,6 +133,59 @@ def test_the_smoothed_slider_path_is_shorter_and_passes_every_check(raw_iii):
         assert c.ok, (new.sample, c.why)
         assert not checks.sweep_collides(prev, q, arm, checks.scene(s, g, c.cable))
         assert c.clearance >= checks.cable_margin
+
+
+@pytest.mark.tasks("iii")
+def test_the_slider_path_corners_are_rounded(raw_iii, monkeypatch):
+    """Where two shortcuts meet the slider arm's path turns sharply and a timed move
+    slows down through the turn. Rounded (a Gaussian over the master's way between the
+    master's stops; every rounded step is re-checked in the test above), the master
+    and the slider alone take less time."""
+    from tamp_tether.cable import smooth
+    from tamp_tether.cable.blend import blend_transitions
+
+    sol, checks, samples, held, raw = raw_iii
+    blended = blend_transitions(checks, raw, samples, held)
+    rounded = smooth.smooth_slider(checks, blended, samples, held)
+    monkeypatch.setattr(smooth, "ROUNDING", ())
+    sharp = smooth.smooth_slider(checks, blended, samples, held)
+
+    by_r, by_s = rounded.by_sample(), sharp.by_sample()
+    changed = [k for k in range(1, len(samples) - 1) if by_r[k][-1] is not by_s[k][-1]]
+    assert len(changed) > 50
+    t_rounded, t_sharp = _alone(sol, rounded).duration, _alone(sol, sharp).duration
+    assert t_rounded < t_sharp - 0.5
+
+
+@pytest.mark.tasks("iii")
+def test_between_two_holds_the_free_hand_goes_straight_on(solutions):
+    """A let-go and the next grab close together: the free hand does not go home in
+    between but on one straight joint line from where it lets go to where it grabs,
+    tied to the master's samples and checked over them, where it waits half-way too."""
+    sol = solutions["iii"]
+    w, sc, task = sol.world, sol.scenario, sol.task
+    free = w.kin.arms[sol.assistant.free_arm]
+    home = task.q_start[free.q_index]
+    pairs = [(a, b) for a, b in itertools.pairwise(sol.holds) if a.trail and b.lead
+             and np.max(np.abs(a.release.segments[-1].path[-1] - home)) > 0.05]
+    assert pairs
+    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
+    checks = CableChecks(w, gadget, np.random.default_rng(0))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    tie = _Tie(checks, sol.assistant, samples)
+    for a, b in pairs:
+        back, out = a.release.segments[-1].path, b.hold.segments[0].path
+        np.testing.assert_allclose(back[-1], out[0])  # on from where it stopped
+        line = np.vstack([back, out])
+        d = line[-1] - line[0]
+        along = (line - line[0]) @ d / (d @ d)
+        np.testing.assert_allclose(line, line[0] + along[:, None] * d, atol=1e-9)
+        assert np.all(np.diff(along) >= -1e-12) and along[0] == 0 and along[-1] == 1
+        assert tie._free(a.trail, back) and tie._free(b.lead, out)
+        wait = tuple(range(a.trail[-1] + 1, b.lead[0]))
+        if wait:
+            assert tie._free(wait, np.repeat(back[-1][None, :], len(wait), axis=0))
 
 
 class _Refusing(CableChecks):

@@ -22,6 +22,12 @@ each state; the free hand's arm keeps ``ROBOT_MARGIN`` from the robots and
 on the cable only in the grab's approach, which is not tied). Where the check
 fails the move is tied to fewer samples (halved, while the hand moves at most
 ``MAX_FREE_STEP`` per sample), else it stays a move on its own.
+
+Between a let-go and the next grab the hand does not go home when it need not:
+the let-go's move home and the grab's move out become one straight joint line
+from where the hand lets go to where it grabs next, its first half tied after
+the let-go and its second half before the grab (both checked as above); where
+either half cannot be tied, the hand goes home as planned.
 """
 
 from __future__ import annotations
@@ -69,17 +75,28 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
     tie = _Tie(checks, plan, samples)
     out: list[HoldMotion] = []
     lo = 0  # first sample at which the free hand is at home and may leave
+    direct: tuple[tuple[int, ...], NDArray[np.float64]] | None = None  # the next lead
     for k, h in enumerate(holds):
-        lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
+        if direct is not None:  # coming straight from the last let-go, not from home
+            (lead, go), direct = direct, None
+        else:
+            lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
         hold = h.hold
         if lead:
             hold = replace(hold, segments=(replace(hold.segments[0], path=go),
                                            *hold.segments[1:]))
         release, trail = h.release, ()
         if release is not None:
-            nxt = holds[k + 1].start if k + 1 < len(holds) else len(samples) - 1
-            hi = h.end + max(0, (nxt - h.end) // 2)
-            trail, back = tie.fit(release.segments[-1].path, range(h.end, hi + 1), "trail")
+            nxt = holds[k + 1] if k + 1 < len(holds) else None
+            if nxt is not None:
+                trail, back, direct = tie.straight_on(release.segments[-1].path,
+                                                      nxt.hold.segments[0].path, h.end,
+                                                      nxt.start)
+            if not trail:
+                hi = (h.end + max(0, (nxt.start - h.end) // 2) if nxt is not None
+                      else len(samples) - 1)
+                trail, back = tie.fit(release.segments[-1].path, range(h.end, hi + 1),
+                                      "trail")
             if trail:
                 release = replace(release, segments=(
                     *release.segments[:-1], replace(release.segments[-1], path=back)))
@@ -122,6 +139,32 @@ class _Tie:
                 return idx, rows
             m //= 2
         return (), path
+
+    def straight_on(self, home: NDArray[np.float64], out: NDArray[np.float64], end: int,
+                    start: int) -> tuple[tuple[int, ...], NDArray[np.float64], tuple | None]:
+        """A let-go's move home (``home``, after sample ``end``) and the next grab's move
+        out (``out``, up to sample ``start``) as one straight joint line from where the
+        let-go leaves the hand to where the grab wants it, without going home: its
+        first half tied as the let-go's trail, its second half as the grab's lead, each
+        as :meth:`fit` ties a move, the hand checked where it waits between them.
+        Returns the trail and its rows, and (lead, rows) for
+        the grab; ((), home, None) where either half cannot be tied."""
+        a, b = np.asarray(home[0], dtype=float), np.asarray(out[-1], dtype=float)
+        mid = (a + b) / 2
+        if start - end < 2 * MIN_SAMPLES:
+            return (), home, None
+        half = end + (start - end) // 2
+        trail, back = self.fit(np.array([a, mid]), range(end, half + 1), "trail")
+        if not trail:
+            return (), home, None
+        lead, go = self.fit(np.array([mid, b]), range(trail[-1] + 1, start + 1), "lead")
+        if not lead:
+            return (), home, None
+        # between the two the hand waits half-way, not at home: checked there too
+        wait = tuple(range(trail[-1] + 1, lead[0]))
+        if wait and not self._free(wait, np.repeat(mid[None, :], len(wait), axis=0)):
+            return (), home, None
+        return trail, back, (lead, go)
 
     def _samples_for(self, duration: float, window: range, where: str) -> int:
         """The fewest samples at the window's end (lead) or start (trail) over which the

@@ -22,7 +22,17 @@ the anchor to that sample, so that neither arm waits for the other.
 Samples whose slider step stays are the first and the last, the samples of a
 tension hold and the one before it (the free hand holds the cable there), and
 the samples of a transition and the one before it (a transition starts where
-the slider was). Everything is deterministic: no IK, no random numbers.
+the slider was).
+
+Then the corners are rounded: where two shortcuts meet, the slider arm's joint
+path turns sharply, and a timed move through a sharp turn must slow down there
+(both robots with it). Between two samples where the timed plan stops anyway
+(the first and last samples of the master's segments, the stays above), the path
+is averaged with a Gaussian over the master's way (:data:`ROUNDING`, widest first),
+reflected about both ends so that they stay where they are; the rounded samples
+pass the same checks as a shortcut's, else a narrower Gaussian is tried, and where
+one sample fails, the stretches before and after it are rounded on their own.
+Everything is deterministic: no IK, no random numbers.
 """
 
 from __future__ import annotations
@@ -50,6 +60,13 @@ UPRIGHT = 0.999
 STRAIGHT_ENOUGH = 1.02
 #: Shortcuts fully checked from one anchor before the path is left as it is there.
 FULL_TRIES = 6
+#: Widths of the Gaussian that rounds the slider arm's corners, tried in turn, in the
+#: master's way (its joint change over the velocity limit, roughly seconds).
+ROUNDING = (0.08, 0.04, 0.02)
+#: Roundings checked between two stops before the rest of that stretch is left as it is.
+ROUND_TRIES = 12
+#: A rounding that moves no joint by more than this is not worth checking [rad].
+ROUND_MIN = 1e-3
 
 
 def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
@@ -76,9 +93,24 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
             i = j
         else:
             i = end
+    # the master stops at its segments' ends: a corner there costs nothing
+    ends = [k in (0, n - 1) or (samples[k].action, samples[k].segment)
+            != (samples[k + 1].action, samples[k + 1].segment)
+            or (samples[k].action, samples[k].segment)
+            != (samples[k - 1].action, samples[k - 1].segment) for k in range(n)]
+    i = 0
+    while i < n - 1:
+        deadline.check(f"the slider's corners at sample {i}")
+        end = i + 1
+        while not (anchor[end] or ends[end]):
+            end += 1
+        if end - i >= 3:
+            sm.round(i, end)
+        i = end
     out = tuple(st for k in range(n) for st in sm.steps_at[k])
-    log.info("slider smoothing: %d shortcuts over %d samples, %d full checks, %d geometric",
-             sm.taken, sm.changed, sm.full_checks, sm.geometric_checks)
+    log.info("slider smoothing: %d shortcuts over %d samples, %d stretches rounded over %d "
+             "samples, %d full checks, %d geometric", sm.taken, sm.changed, sm.rounded,
+             sm.rounded_samples, sm.full_checks, sm.geometric_checks)
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
@@ -96,6 +128,7 @@ class _Shortcuts:
                                         [self.arm.q_index])
         #: work done: shortcuts taken, samples they changed, checks made
         self.taken = self.changed = self.full_checks = self.geometric_checks = 0
+        self.rounded = self.rounded_samples = 0
 
     def farthest(self, i: int, end: int) -> int:
         """Shortcut from anchor ``i`` to the farthest sample up to ``end`` it can reach;
@@ -125,9 +158,7 @@ class _Shortcuts:
                 break
             steps, failed_at = self._full(i, j)
             if steps is not None:
-                for st in steps:
-                    self.steps_at[st.sample] = [st]
-                    self.path[st.sample] = st.q_arm
+                self._apply(steps)
                 self.taken += bool(steps)
                 self.changed += len(steps)
                 return j
@@ -135,6 +166,44 @@ class _Shortcuts:
             while j - i >= 2 and not self._geometric(i, j):
                 j -= 1
         return i + 1
+
+    def _apply(self, steps: list[AssistantSample]) -> None:
+        for st in steps:
+            self.steps_at[st.sample] = [st]
+            self.path[st.sample] = st.q_arm
+
+    def round(self, i: int, j: int) -> None:
+        """Round the path's corners between the stops i and j (see the module)."""
+        todo = [(i, j, 0)]
+        tries = 0
+        while todo and tries < ROUND_TRIES:
+            a, b, w = todo.pop()
+            if b - a < 3 or w >= len(ROUNDING):
+                continue
+            rows = self._rounded(a, b, ROUNDING[w])
+            if np.max(np.abs(rows - self.path[a + 1:b])) <= ROUND_MIN:
+                continue
+            tries += 1
+            steps, failed_at = self._checked(a, b, rows)
+            if steps is not None:
+                self._apply(steps)
+                self.rounded += 1
+                self.rounded_samples += len(steps)
+            elif a < failed_at < b:  # round either side of it on their own
+                todo += [(failed_at, b, w), (a, failed_at, w)]
+            else:
+                todo.append((a, b, w + 1))
+
+    def _rounded(self, i: int, j: int, width: float) -> NDArray[np.float64]:
+        """The path at samples i+1 .. j-1 averaged with a Gaussian of ``width`` over the
+        master's way, the path reflected about both ends (point reflection: they stay
+        where they are, straight stretches stay straight)."""
+        u = self.progress[i:j + 1]
+        q = self.path[i:j + 1]
+        U = np.concatenate([u, 2 * u[0] - u[1:], 2 * u[-1] - u[:-1]])
+        Q = np.vstack([q, 2 * q[0] - q[1:], 2 * q[-1] - q[:-1]])
+        W = np.exp(-0.5 * ((U[None, :] - u[1:-1, None]) / width) ** 2)
+        return (W @ Q) / W.sum(axis=1)[:, None]
 
     def _straight(self, i: int, j: int) -> bool:
         """The path from i to j is straight already."""
@@ -173,16 +242,26 @@ class _Shortcuts:
         is straight already), or None and the first sample that fails."""
         if self._straight(i, j):
             return [], j
+        return self._checked(i, j, self._rows(i, j))
+
+    def _checked(self, i: int, j: int, rows: NDArray[np.float64]
+                 ) -> tuple[list[AssistantSample] | None, int]:
+        """The slider steps for samples i+1 .. j-1 with the slider arm at ``rows``, every
+        one checked as a reused pose (upright, with the sweep from the step before), or
+        None and the first sample that fails."""
         checks, g, samples = self.checks, self.plan.grasp, self.samples
+        kin = checks.w.kin
         free = self.plan.free_arm
         q_prev = checks.q_from(self.steps_at[i][-1], samples[i], g)
         cable_prev = self.steps_at[i][-1].cable
         out = []
-        for k, q_arm in zip(range(i + 1, j), self._rows(i, j), strict=True):
+        for k, q_arm in zip(range(i + 1, j), rows, strict=True):
             s = samples[k]
             touching = frozenset({free}) if self.held[k] and free else frozenset()
             q = s.q.copy()
             q[self.arm.q_index] = q_arm
+            if abs(kin.tcp_pose(q, g.arm)[2, 0]) < UPRIGHT:
+                return None, k
             s_pt = checks.slider_point(q, g)
             self.full_checks += 1
             c = checks.check(s_pt, s, g, q_prev, q_arm=q_arm, touching=touching, margin=False)
