@@ -138,9 +138,11 @@ def test_the_smoothed_slider_path_is_shorter_and_passes_every_check(raw_iii):
 @pytest.mark.tasks("iii")
 def test_the_slider_path_corners_are_rounded(raw_iii, monkeypatch):
     """Where two shortcuts meet the slider arm's path turns sharply and a timed move
-    slows down through the turn. Rounded (a Gaussian over the master's way between the
-    master's stops; every rounded step is re-checked in the test above), the master
-    and the slider alone take less time."""
+    slows down through the turn; where the slider moves fast while the master moves
+    slowly and back, the move goes at the slower of the two. Re-paced (the slider's
+    share of its path at each sample the master's share of its way) and rounded (a
+    Gaussian over the master's way between the master's stops; every changed step is
+    re-checked in the test above), the master and the slider alone take less time."""
     from tamp_tether.cable import smooth
     from tamp_tether.cable.blend import blend_transitions
 
@@ -148,12 +150,24 @@ def test_the_slider_path_corners_are_rounded(raw_iii, monkeypatch):
     blended = blend_transitions(checks, raw, samples, held)
     rounded = smooth.smooth_slider(checks, blended, samples, held)
     monkeypatch.setattr(smooth, "ROUNDING", ())
+    monkeypatch.setattr(smooth._Shortcuts, "repace", lambda self, i, j: None)
     sharp = smooth.smooth_slider(checks, blended, samples, held)
 
     by_r, by_s = rounded.by_sample(), sharp.by_sample()
     changed = [k for k in range(1, len(samples) - 1) if by_r[k][-1] is not by_s[k][-1]]
     assert len(changed) > 50
     t_rounded, t_sharp = _alone(sol, rounded).duration, _alone(sol, sharp).duration
+    # re-paced rows lie on the slider's own path, at the master's share of its way
+    sm = smooth._Shortcuts(checks, sharp, samples, held, sharp.by_sample(),
+                           np.array([by_s[k][-1].q_arm for k in range(len(samples))]))
+    i, j = max(((a, b) for a, b in itertools.pairwise(range(0, len(samples), 60))),
+               key=lambda ab: np.ptp(sm.path[ab[0]:ab[1] + 1], axis=0).max())
+    rows = sm._repaced(i, j)
+    q = np.vstack([sm.path[i], rows, sm.path[j]])
+    own = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(q, axis=0)) / sm.vmax,
+                                                  axis=1))])
+    master = sm.progress[i:j + 1] - sm.progress[i]
+    np.testing.assert_allclose(own / own[-1], master / master[-1], atol=0.02)
     assert t_rounded < t_sharp - 0.5
 
 
@@ -186,6 +200,37 @@ def test_between_two_holds_the_free_hand_goes_straight_on(solutions):
         wait = tuple(range(a.trail[-1] + 1, b.lead[0]))
         if wait:
             assert tie._free(wait, np.repeat(back[-1][None, :], len(wait), axis=0))
+
+
+@pytest.mark.tasks("iii")
+def test_a_transition_near_the_start_is_kept_only_where_it_cannot_be_the_first_pose(raw_iii):
+    """Near the plan's start (no hold before it) the slider may start where a
+    transition ends, earlier transitions included: a transition the blend keeps there
+    is one whose final pose fails the kept-pose checks somewhere before it, and where
+    the blend moved the first pose, the slider holds it from sample 0 on and every
+    such step passes the checks of a kept pose."""
+    from tamp_tether.cable.blend import START_SAMPLES, _start_there, blend_transitions
+
+    _, checks, samples, held, raw = raw_iii
+    blended = blend_transitions(checks, raw, samples, held)
+    first_hold = next((k for k in range(len(samples)) if held[k]), len(samples))
+    near = [k for k in sorted({st.sample for st in raw.steps if st.transition})
+            if k <= min(START_SAMPLES, first_hold - 1)]
+    kept = {st.sample for st in blended.steps if st.transition}
+    for k in near:
+        if k in kept:
+            assert _start_there(checks, raw, samples, k) is None
+    g = raw.grasp
+    start = blended.steps[0]
+    if not np.array_equal(start.q_arm, raw.steps[0].q_arm):
+        for st in blended.steps:
+            if not np.array_equal(st.q_arm, start.q_arm):
+                break
+            s = samples[st.sample]
+            q = checks.q_from(st, s, g)
+            c = checks.check(st.slider, s, g, q, q_arm=st.q_arm, first=st.sample == 0,
+                             margin=False)
+            assert c.ok, (st.sample, c.why)
 
 
 class _Refusing(CableChecks):

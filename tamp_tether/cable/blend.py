@@ -37,6 +37,10 @@ from tamp_tether.task.trajectory import Sample
 #: Largest joint change [rad] of the slider arm per master sample in a handed-over
 #: transition (about the master's own step, so neither arm waits for the other).
 BLEND_STEP = 0.03
+#: A transition this close to the plan's start (in master samples, no hold before it)
+#: may become the slider's first pose even where earlier transitions took the
+#: samples before it (they go with it when that pose passes from the start on).
+START_SAMPLES = 200
 #: The slider stays this upright at the in-between configurations (cosine of the
 #: tilt of the hand's x axis from the vertical).
 UPRIGHT = 0.999
@@ -74,8 +78,10 @@ def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequenc
                 why = f"{why}; with it, over {k - chain_from - 1} samples: {why_not}"
         else:
             chain_from = w.start - 1
-        if new is None and w.start <= 1 and not any(held[:k + 1]):
-            # near the plan's start: the slider may start where the transition ends
+        if new is None and (w.start <= 1 or k <= START_SAMPLES) and not any(held[:k + 1]):
+            # near the plan's start (no hold before it, the samples before it free or
+            # taken by earlier transitions only): the slider may start where this
+            # transition ends, if that pose passes from the start on
             new = _start_there(checks, plan, samples, k)
         if new is not None:
             for st in new:

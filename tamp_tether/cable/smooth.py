@@ -24,7 +24,15 @@ tension hold and the one before it (the free hand holds the cable there), and
 the samples of a transition and the one before it (a transition starts where
 the slider was).
 
-Then the corners are rounded: where two shortcuts meet, the slider arm's joint
+Then, between two samples where the timed plan stops anyway (the first and last
+samples of the master's segments, the stays above), the slider arm keeps pace
+with the master on its own path: the same joint path, but its share of the way at
+each sample the master's share (Alg. 1's steps and spread transitions move the
+slider fast where the master moves slowly and back, and a timed move then goes at
+the slower of the two everywhere). The re-paced samples pass the shortcut's
+checks; where one fails, the stretches either side of it are re-paced on their own.
+
+And the corners are rounded: where two shortcuts meet, the slider arm's joint
 path turns sharply, and a timed move through a sharp turn must slow down there
 (both robots with it). Between two samples where the timed plan stops anyway
 (the first and last samples of the master's segments, the stays above), the path
@@ -105,12 +113,13 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
         while not (anchor[end] or ends[end]):
             end += 1
         if end - i >= 3:
+            sm.repace(i, end)
             sm.round(i, end)
         i = end
     out = tuple(st for k in range(n) for st in sm.steps_at[k])
-    log.info("slider smoothing: %d shortcuts over %d samples, %d stretches rounded over %d "
-             "samples, %d full checks, %d geometric", sm.taken, sm.changed, sm.rounded,
-             sm.rounded_samples, sm.full_checks, sm.geometric_checks)
+    log.info("slider smoothing: %d shortcuts over %d samples, %d stretches re-paced and %d "
+             "rounded (%d samples), %d full checks, %d geometric", sm.taken, sm.changed,
+             sm.repaced, sm.rounded, sm.rounded_samples, sm.full_checks, sm.geometric_checks)
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
@@ -128,7 +137,8 @@ class _Shortcuts:
                                         [self.arm.q_index])
         #: work done: shortcuts taken, samples they changed, checks made
         self.taken = self.changed = self.full_checks = self.geometric_checks = 0
-        self.rounded = self.rounded_samples = 0
+        self.rounded = self.repaced = self.rounded_samples = 0
+        self.vmax = np.asarray(kin.velocity_limits, dtype=float)[self.arm.q_index]
 
     def farthest(self, i: int, end: int) -> int:
         """Shortcut from anchor ``i`` to the farthest sample up to ``end`` it can reach;
@@ -174,25 +184,52 @@ class _Shortcuts:
 
     def round(self, i: int, j: int) -> None:
         """Round the path's corners between the stops i and j (see the module)."""
+        self.rounded += self._improve(
+            i, j, [lambda a, b, w=w: self._rounded(a, b, w) for w in ROUNDING])
+
+    def repace(self, i: int, j: int) -> None:
+        """Keep pace with the master between the stops i and j (see the module)."""
+        self.repaced += self._improve(i, j, [self._repaced])
+
+    def _improve(self, i: int, j: int, makers) -> int:
+        """Replace the path between the stops i and j by the rows the first of
+        ``makers`` (a, b -> rows of samples a+1 .. b-1) gives that pass the checks; where
+        a sample fails, the stretches either side of it on their own, where the last
+        sample fails, the next maker. Returns the stretches replaced."""
         todo = [(i, j, 0)]
-        tries = 0
+        tries = done = 0
         while todo and tries < ROUND_TRIES:
             a, b, w = todo.pop()
-            if b - a < 3 or w >= len(ROUNDING):
+            if b - a < 3 or w >= len(makers):
                 continue
-            rows = self._rounded(a, b, ROUNDING[w])
-            if np.max(np.abs(rows - self.path[a + 1:b])) <= ROUND_MIN:
+            rows = makers[w](a, b)
+            if rows is None or np.max(np.abs(rows - self.path[a + 1:b])) <= ROUND_MIN:
                 continue
             tries += 1
             steps, failed_at = self._checked(a, b, rows)
+            log.debug("samples %d-%d, way %d of %d: %s", a, b, w + 1, len(makers),
+                      "passes" if steps is not None else f"fails at sample {failed_at}")
             if steps is not None:
                 self._apply(steps)
-                self.rounded += 1
+                done += 1
                 self.rounded_samples += len(steps)
-            elif a < failed_at < b:  # round either side of it on their own
+            elif a < failed_at < b:  # either side of it on their own
                 todo += [(failed_at, b, w), (a, failed_at, w)]
             else:
                 todo.append((a, b, w + 1))
+        return done
+
+    def _repaced(self, i: int, j: int) -> NDArray[np.float64] | None:
+        """The slider arm at samples i+1 .. j-1 on its own path from i to j, but with its
+        share of the way (its largest joint change over the velocity limit, summed) at
+        each sample the master's share of its way: neither waits for the other."""
+        q = self.path[i:j + 1]
+        own = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(q, axis=0))
+                                                      / self.vmax, axis=1))])
+        if own[-1] < 1e-9:
+            return None
+        at = shares(self.progress, i, j)[1:-1] * own[-1]
+        return np.column_stack([np.interp(at, own, q[:, d]) for d in range(q.shape[1])])
 
     def _rounded(self, i: int, j: int, width: float) -> NDArray[np.float64]:
         """The path at samples i+1 .. j-1 averaged with a Gaussian of ``width`` over the

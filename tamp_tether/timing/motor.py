@@ -225,7 +225,8 @@ def wind_while_moving(timed, retime: Callable[[dict[int, float]], Any], lengths,
     slowed: dict[int, float] = {}
     p = None
     for _ in range(ROUNDS):
-        times = np.maximum.accumulate(np.asarray(timed.step_times, dtype=float))
+        # in time order (a step never reached, NaN, at the time of the one before)
+        times = np.fmax.accumulate(np.asarray(timed.step_times, dtype=float))
         intervals = _Intervals(times, timed.spans)
         p = _profile(L, intervals.motor_time({}), limits)
         if p is not None:
