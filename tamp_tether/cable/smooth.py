@@ -71,10 +71,12 @@ FULL_TRIES = 6
 #: Widths of the Gaussian that rounds the slider arm's corners, tried in turn, in the
 #: master's way (its joint change over the velocity limit, roughly seconds).
 ROUNDING = (0.08, 0.04, 0.02)
-#: Roundings checked between two stops before the rest of that stretch is left as it is.
-ROUND_TRIES = 12
-#: A rounding that moves no joint by more than this is not worth checking [rad].
-ROUND_MIN = 1e-3
+#: Re-pacings (or roundings) checked between two stops before the rest of that
+#: stretch is left as it is.
+RESHAPE_TRIES = 12
+#: A re-pacing or rounding that moves no joint by more than this is not worth
+#: checking [rad].
+RESHAPE_MIN = 1e-3
 
 
 def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
@@ -102,10 +104,9 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
         else:
             i = end
     # the master stops at its segments' ends: a corner there costs nothing
-    ends = [k in (0, n - 1) or (samples[k].action, samples[k].segment)
-            != (samples[k + 1].action, samples[k + 1].segment)
-            or (samples[k].action, samples[k].segment)
-            != (samples[k - 1].action, samples[k - 1].segment) for k in range(n)]
+    seg = [(s.action, s.segment) for s in samples]
+    ends = [k in (0, n - 1) or seg[k] != seg[k + 1] or seg[k] != seg[k - 1]
+            for k in range(n)]
     i = 0
     while i < n - 1:
         deadline.check(f"the slider's corners at sample {i}")
@@ -119,7 +120,7 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
     out = tuple(st for k in range(n) for st in sm.steps_at[k])
     log.info("slider smoothing: %d shortcuts over %d samples, %d stretches re-paced and %d "
              "rounded (%d samples), %d full checks, %d geometric", sm.taken, sm.changed,
-             sm.repaced, sm.rounded, sm.rounded_samples, sm.full_checks, sm.geometric_checks)
+             sm.repaced, sm.rounded, sm.reshaped_samples, sm.full_checks, sm.geometric_checks)
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
 
 
@@ -137,7 +138,7 @@ class _Shortcuts:
                                         [self.arm.q_index])
         #: work done: shortcuts taken, samples they changed, checks made
         self.taken = self.changed = self.full_checks = self.geometric_checks = 0
-        self.rounded = self.repaced = self.rounded_samples = 0
+        self.rounded = self.repaced = self.reshaped_samples = 0
         self.vmax = np.asarray(kin.velocity_limits, dtype=float)[self.arm.q_index]
 
     def farthest(self, i: int, end: int) -> int:
@@ -198,12 +199,12 @@ class _Shortcuts:
         sample fails, the next maker. Returns the stretches replaced."""
         todo = [(i, j, 0)]
         tries = done = 0
-        while todo and tries < ROUND_TRIES:
+        while todo and tries < RESHAPE_TRIES:
             a, b, w = todo.pop()
             if b - a < 3 or w >= len(makers):
                 continue
             rows = makers[w](a, b)
-            if rows is None or np.max(np.abs(rows - self.path[a + 1:b])) <= ROUND_MIN:
+            if rows is None or np.max(np.abs(rows - self.path[a + 1:b])) <= RESHAPE_MIN:
                 continue
             tries += 1
             steps, failed_at = self._checked(a, b, rows)
@@ -212,7 +213,7 @@ class _Shortcuts:
             if steps is not None:
                 self._apply(steps)
                 done += 1
-                self.rounded_samples += len(steps)
+                self.reshaped_samples += len(steps)
             elif a < failed_at < b:  # either side of it on their own
                 todo += [(failed_at, b, w), (a, failed_at, w)]
             else:

@@ -15,10 +15,13 @@ the end by what the motor can reach in each interval). Going forward, the motor
 goes as near to the cable's length as it can while it stays inside those
 intervals. Where no profile exists (the cable changes faster than the motor can
 follow for longer than the slack absorbs), the move that carries the most of
-that interval is slowed down by the factor that makes room, and the plan is
-timed again. Slowing a move only lengthens intervals, so it never breaks a step
-that was feasible before; the search ends after each failing interval is fixed
-once, up to ``ROUNDS`` timings of the plan.
+that interval is timed again with the cable's length as one more coordinate of
+its path, limited to the motor's speed (it slows down only where the cable
+changes fast), and, if that still leaves no profile, to a lower speed. Which
+moves: on the current times, each failing interval's move is scaled by the
+factor that would make room there, until the times allow a profile (slowing a
+move only lengthens intervals, so it never breaks a step that was feasible
+before); the plan is then timed again, up to ``ROUNDS`` times.
 
 Nothing here depends on wall-clock time: the same timed plan gives the same
 profile.
@@ -42,8 +45,9 @@ log = logging.getLogger(__name__)
 
 #: How many times the plan is timed again with slowed moves at most.
 ROUNDS = 6
-#: A move is slowed this much more than the sampled times ask (the re-timed move is
-#: not exactly a scaled copy: its jerk-limited pieces scale differently).
+#: The scale estimate of a failing interval's move asks this much more time than the
+#: interval lacks (the estimate only picks the moves and, for a move slowed already,
+#: its new speed: the moves are then timed again).
 MARGIN = 1.03
 #: Consecutive motor pieces whose speeds differ by less than this share are one piece.
 MERGE_SHARE = 0.02
@@ -163,13 +167,20 @@ def _profile(L, T, limits: MotorLimits) -> NDArray[np.float64] | None:
     out = _tubes(L, T, limits)
     if isinstance(out[0], int):
         return None
-    lo, hi = out
+    return _follow(L, T, limits.speed, *out)
+
+
+def _follow(L, T, speed: float, lo=None, hi=None) -> NDArray[np.float64]:
+    """The cable paid out at every step, from the cable's length at the first, each
+    step as near to the cable's length as the motor reaches in the interval before
+    it, kept inside the tube ``lo .. hi`` where one is given."""
     p = np.empty(len(L))
     p[0] = L[0]
     for i in range(len(L) - 1):
-        reach = limits.speed * T[i]
-        target = min(max(L[i + 1], p[i] - reach), p[i] + reach)
-        p[i + 1] = min(max(target, lo[i + 1]), hi[i + 1])
+        reach = speed * T[i]
+        p[i + 1] = min(max(L[i + 1], p[i] - reach), p[i] + reach)
+        if lo is not None:
+            p[i + 1] = min(max(p[i + 1], lo[i + 1]), hi[i + 1])
     return p
 
 
@@ -242,12 +253,7 @@ def wind_while_moving(timed, retime: Callable[[dict[int, float]], Any], lengths,
     if p is None:  # the validator will say where the cable goes slack or over-extends
         log.warning("no motor profile keeps the cable within %.3f m after %d timings",
                     limits.slack, ROUNDS)
-        T = intervals.motor_time({})
-        p = np.empty(len(L))
-        p[0] = L[0]
-        for i in range(len(L) - 1):
-            r = limits.speed * T[i]
-            p[i + 1] = min(max(L[i + 1], p[i] - r), p[i] + r)
+        p = _follow(L, intervals.motor_time({}), limits.speed)
     runs = _runs(p, L, samples, intervals, gadget, state0)
     # the time the slowed moves added is the motor's: the other causes stay as they
     # were without it, so that they still add up to duration - master_only

@@ -147,15 +147,16 @@ class _Clock:
 
     def __init__(self, q0: NDArray[np.float64], vmax, amax, lower, upper, dt: float,
                  slowed: dict[int, float] | None = None, cable=None, motor_speed: float = 0.0,
-                 tool: NDArray[np.float64] | None = None) -> None:
+                 tool_of: dict[int, NDArray[np.float64]] | None = None) -> None:
         self.q = np.array(q0, dtype=float, copy=True)
         #: move index -> k: the move is slowed down so that the cable's length changes
         #: at most at ``motor_speed / k`` (``cable(q, T_world_tool)``: the length)
         self.slowed = slowed or {}
         self.cable, self.motor_speed = cable, motor_speed
-        #: where the tool is (for the cable's length), and at each master sample
-        self.tool = tool
-        self.tool_of: dict[int, NDArray[np.float64]] = {}
+        #: the tool's pose at each master sample, and where it is now (for the cable's
+        #: length)
+        self.tool_of = tool_of or {}
+        self.tool = self.tool_of.get(0)
         #: every move's (start, end, whether it moves the cable)
         self.spans: list[tuple[float, float, bool]] = []
         self.vmax, self.amax, self.dt = vmax, amax, dt
@@ -297,8 +298,7 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
-                   dt, slowed, cable, motor_speed, samples[0].T_world_tool)
-    clock.tool_of = {s.index: s.T_world_tool for s in samples}
+                   dt, slowed, cable, motor_speed, {s.index: s.T_world_tool for s in samples})
     free_at, tied = _tied_moves(sol, kin)
     waits = _Waits(sol)
     master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt)
