@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import tamp_tether as tt
-from conftest import ROOT, TASKS, WORKCELL
+from conftest import POWER_CORD, ROOT, TASKS, WORKCELL
 from tamp_tether.errors import NoPlanInFile, PlanFileError, ScenarioError
 from tamp_tether.export.planfile import plan_to_dict
 
@@ -64,15 +64,15 @@ def test_a_reused_world_gives_the_plan_of_a_new_one(iii, tms_plan):
     assert _planned(again) == _planned(tms_plan) == _planned(fresh)
 
 
-@pytest.mark.tasks("iii")
-def test_four_arm_plan_on_a_reused_world_equals_the_fresh_process_one(iii, solutions):
+def test_four_arm_plan_on_a_reused_world_equals_the_fresh_process_one(power_cord):
     """tms+ams on a world that has already planned with another method equals the
-    background worker's plan (its own world, its own process)."""
-    _sc, world = iii
+    background worker's plan (its own world, its own process): the pulley's
+    power_cord, a four-arm plan with a gadget that has state."""
+    world = tt.build_world(tt.load_scenario(POWER_CORD))
     tt.solve(world, method="tms", seed=1)  # whatever ran before on this world
     plan = tt.solve(world)
     assert plan.ok, plan.reason
-    fresh = plan_to_dict(solutions["iii"])
+    fresh = plan_to_dict(power_cord)
     assert plan.data["assistant"] == json.loads(json.dumps(fresh["assistant"]))
     assert [(a["description"], [s["waypoints"] for s in a["segments"]])
             for a in plan.data["actions"]] == [

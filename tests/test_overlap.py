@@ -265,3 +265,85 @@ def test_a_shortcut_through_a_refused_sample_is_not_taken(raw_iii):
         assert by_out[k] == by_raw[k]
     still = [b.sample for a, b in zip(raw.steps, out.steps, strict=True) if a is not b]
     assert still and not refused & set(still)
+
+
+def _tie_of(sol):
+    w, sc, task = sol.world, sol.scenario, sol.task
+    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
+    checks = CableChecks(w, gadget, np.random.default_rng(0))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    return _Tie(checks, sol.assistant, samples)
+
+
+@pytest.mark.tasks("iii")
+def test_the_free_hand_holds_the_cable_as_the_master_arrives_and_lets_go_as_it_leaves(
+        solutions):
+    """The grab's approach onto the cable runs over the master's last samples before
+    the window and ends on the grip as the master arrives; the let-go's depart runs
+    over its first samples after; both pass the planner's check again, and the plan
+    has no wait for them."""
+    from tamp_tether.timing.schedule import time_plan
+
+    sol = solutions["iii"]
+    tie = _tie_of(sol)
+    tp = time_plan(sol)
+    kin = sol.world.kin
+    free = kin.arms[sol.assistant.free_arm]
+    grabs = [h for h in sol.holds if h.approach]
+    departs = [h for h in sol.holds if h.depart]
+    assert grabs and departs
+    for h in grabs:
+        approach = h.hold.segments[-1].path
+        assert h.approach[-1] == h.start and h.lead[-1] == h.approach[0]
+        assert tie._free(h.approach, approach, "onto")
+        # the hand is on its grip when the master arrives at the window's first sample
+        k = int(np.searchsorted(tp.t, tp.arrival_times[h.start] - 1e-9))
+        np.testing.assert_allclose(tp.q[k][free.q_index], approach[-1], atol=1e-6)
+        assert tp.arrival_times[h.approach[0]] < tp.arrival_times[h.start]
+    for h in departs:
+        depart = h.release.segments[0].path
+        assert h.depart[0] == h.end and h.trail[0] == h.depart[-1]
+        assert tie._free(h.depart, depart, "off")
+    if all(h.approach for h in sol.holds) and all(h.depart or h.release is None
+                                                     for h in sol.holds):
+        assert tp.waits["cable_grabs"] == 0.0
+
+
+@pytest.mark.tasks("iii")
+def test_a_grip_the_cable_moves_away_from_is_refused(solutions):
+    """Over the last step into the grip the slider -> source segment may move with the
+    slider by at most GRAB_DRIFT from where the hand closes."""
+    from dataclasses import replace
+
+    from tamp_tether.cable.lockstep import GRAB_DRIFT
+
+    sol = solutions["iii"]
+    tie = _tie_of(sol)
+    h = next(h for h in sol.holds if h.approach)
+    rows = h.hold.segments[-1].path
+    states = list(tie._states(h.approach, rows))
+    q_grip, scene = states[-1]
+    assert tie._drift_ok(q_grip, scene)  # on the segment it closes on
+    a, b = (np.asarray(p, float) for p in scene.cable[-1])
+    d = (b - a) / np.linalg.norm(b - a)
+    side = np.cross(d, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    for shift, ok in ((0.5 * GRAB_DRIFT, True), (2.0 * GRAB_DRIFT, False)):
+        moved = replace(scene, cable=(scene.cable[0], (a + shift * side, b + shift * side)))
+        assert tie._drift_ok(q_grip, moved) is ok
+
+
+def test_a_tied_move_starts_and_stops_smoothly_where_the_master_moves():
+    """The hand's share of its path grows from a standstill at an eased end (no jump
+    in its velocity while the master moves), at most _PEAK times as fast as the
+    master's share, and unchanged at an end where the master stands still."""
+    from tamp_tether.cable.lockstep import _PEAK, _ease
+
+    s = np.linspace(0.0, 1.0, 2001)
+    for eased in ((False, False), (True, False), (False, True), (True, True)):
+        e = _ease(s, eased)
+        slope = np.gradient(e, s)
+        assert e[0] == 0.0 and e[-1] == pytest.approx(1.0) and np.all(np.diff(e) >= 0)
+        assert np.max(slope) <= _PEAK[eased] + 1e-3
+        assert (slope[0] < 1e-2) == eased[0] and (slope[-1] < 1e-2) == eased[1]

@@ -49,11 +49,12 @@ def test_times_in_the_plan_file_agree(plan_iii):
     master = [s for s in segs if s["arm"] != free]
     for a, b in itertools.pairwise(master):  # the master's in order, one at a time
         assert a["end_time"] <= b["start_time"] + 1e-6
-    # the free hand's moves: its free moves may run with the master's, the rest between
+    # the free hand's moves: its free moves, approaches onto the cable and departs off
+    # it may run with the master's, the rest between
     alongside = [s for s in segs if s["arm"] == free and any(
         min(s["end_time"], m["end_time"]) - max(s["start_time"], m["start_time"]) > 1e-6
         for m in master)]
-    assert all(s["kind"] == "free" for s in alongside)
+    assert alongside and all(s["kind"] in ("free", "approach", "depart") for s in alongside)
     rest = sorted((s for s in segs if s not in alongside), key=lambda s: s["start_time"])
     for a, b in itertools.pairwise(rest):
         assert a["end_time"] == pytest.approx(b["start_time"], abs=1e-6)

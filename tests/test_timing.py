@@ -60,7 +60,7 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
         if i in master:
             continue
         on_own = [(b, e) for seg, (b, e) in zip(a.segments, st, strict=True)
-                  if seg.kind != "free" or not _tied(sol, seg)]
+                  if not _tied(sol, seg)]
         for b, e in on_own:  # while the free hand moves on its own, nobody else does
             assert not any(min(e, ends[j]) - max(b, starts[j]) > 1e-9 for j in master)
     # each master action ends on its planned configuration, the slider arm with it
@@ -84,7 +84,8 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
     assert (w["slider_transitions"] > 0) == transitions
     grabs = [(b, e) for a, st in zip(sol.actions, tp.segment_times, strict=True)
              if a.kind in ("cable_hold", "cable_release")
-             for seg, (b, e) in zip(a.segments, st, strict=True) if seg.kind != "free"]
+             for seg, (b, e) in zip(a.segments, st, strict=True)
+             if seg.kind != "free" and not _tied(sol, seg)]  # a tied one is no wait
     assert w["cable_grabs"] == pytest.approx(sum(e - b for b, e in grabs), abs=1e-6)
     # every wait is listed, with where and why: they add up to their causes' totals
     for cause in WAIT_CAUSES[:-1]:
@@ -97,10 +98,16 @@ def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
     assert starts == sorted(starts)
 
 
+def _tied_segments(h):
+    """(samples, segment) of each of a hold's moves tied to the master's samples."""
+    rel = h.release.segments if h.release is not None else (None, None)
+    return [(on, seg) for on, seg in ((h.lead, h.hold.segments[0]),
+                                      (h.approach, h.hold.segments[-1]),
+                                      (h.depart, rel[0]), (h.trail, rel[-1])) if on]
+
+
 def _tied(sol, seg) -> bool:
-    return any((h.lead and seg is h.hold.segments[0])
-               or (h.trail and h.release is not None and seg is h.release.segments[-1])
-               for h in sol.holds)
+    return any(seg is s for h in sol.holds for _, s in _tied_segments(h))
 
 
 def test_free_hand_moves_while_the_master_carries(solutions):
@@ -113,17 +120,14 @@ def test_free_hand_moves_while_the_master_carries(solutions):
         free_idx = kin.arms[sol.assistant.free_arm].q_index
         master_idx = np.concatenate([kin.arms[a].q_index for a in sol.world.arms_of("master")])
         for h in sol.holds:
-            for on in (h.lead, h.trail):
-                if not on:
-                    continue
+            for on, seg in _tied_segments(h):
                 tied += 1
                 t0, t1 = tp.sample_times[on[0]], tp.sample_times[on[-1]]
                 k = (tp.t > t0) & (tp.t < t1)
                 both = (np.max(np.abs(tp.qd[k][:, free_idx]), axis=1) > 1e-3) & \
                     (np.max(np.abs(tp.qd[k][:, master_idx]), axis=1) > 1e-3)
                 assert np.any(both)
-                rows = (h.hold.segments[0] if on is h.lead else h.release.segments[-1]).path
-                assert len(rows) == len(on)
+                assert len(seg.path) == len(on)
     assert tied > 0
 
 

@@ -93,6 +93,25 @@ def test_cable_through_an_arm_is_a_collision_naming_the_cable(world):
                    for c in world.collision.contacts(q, held))
 
 
+def test_a_hand_holding_the_cable_may_touch_only_its_last_segment(world):
+    """A free hand grabs the slider -> source segment (the cable's last): through the
+    hand, that one is allowed, the tool -> slider one (the first) is still a collision."""
+    q = world.home
+    T_hand = world.kin.frame_pose(q, world.kin.arms["master.rarm"].hand_link)
+    palm = (T_hand @ [-0.06, 0.0, 0.0, 1.0])[:3]
+    through = (palm + [0.0, 0.0, -0.3], palm + [0.0, 0.0, 0.3])
+    away = (palm + [0.0, 1.0, 0.5], palm + [0.0, 1.2, 0.5])  # far from every body
+    holding = frozenset({"master.rarm"})
+
+    def hand_hits(cable):
+        return {c.body_a if c.body_b == "master/rarm_hand" else c.body_b
+                for c in world.collision.contacts(q, Scene(cable=cable, cable_touching=holding))
+                if "master/rarm_hand" in (c.body_a, c.body_b)}
+
+    assert hand_hits((away, through)) == set()
+    assert hand_hits((through, away)) == {"cable/0"}
+
+
 def _every_pair(collision, q, scene):
     """The colliding pairs by the narrow phase run on every checked pair (no broad
     phase): the reference for the planner's queries."""

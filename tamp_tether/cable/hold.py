@@ -105,6 +105,11 @@ class HoldMotion:
         lead: Master samples along which the grab's first (free) segment runs,
             one per path row (empty: it runs while the master waits at ``start``).
         trail: The same for the let-go's last (free) segment, after ``end``.
+        approach: Master samples along which the grab's approach (its last
+            segment, onto the cable) runs, ending at ``start`` (empty: it runs while
+            the others wait at ``start``); set only with ``lead``.
+        depart: The same for the let-go's depart (its first segment, off the
+            cable), from ``end``; set only with ``trail``.
     """
 
     window: HoldWindow
@@ -115,6 +120,8 @@ class HoldMotion:
     end: int = 0
     lead: tuple[int, ...] = ()
     trail: tuple[int, ...] = ()
+    approach: tuple[int, ...] = ()
+    depart: tuple[int, ...] = ()
 
 
 def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],

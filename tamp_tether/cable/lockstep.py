@@ -23,6 +23,16 @@ on the cable only in the grab's approach, which is not tied). Where the check
 fails the move is tied to fewer samples (halved, while the hand moves at most
 ``MAX_FREE_STEP`` per sample), else it stays a move on its own.
 
+The grab's approach onto the cable (the short line from the pre-hold pose to the
+grip) and the let-go's depart off it are tied the same way, to the last samples
+before the grab and the first after the let-go: the hand then holds the cable
+when the master arrives and lets go of it as the master leaves. The arm keeps
+``CABLE_MARGIN`` from the tool -> slider segment, its hand stays off the slider
+-> source segment until the last step into the grip (from the first step out of
+it), and over that step the segment, which moves with the slider, stays within
+``GRAB_DRIFT`` of the grip. An approach is tied only with the free move before
+it, a depart only with the move after it.
+
 Between a let-go and the next grab the hand does not go home when it need not:
 the let-go's move home and the grab's move out become one straight joint line
 from where the hand lets go to where it grabs next, its first half tied after
@@ -62,6 +72,10 @@ CABLE_MARGIN = 0.01
 #: move [m]: the timed move passes between the checked states (a tied move of task
 #: iv once grazed the slider arm by 0.14 mm there).
 ROBOT_MARGIN = 0.005
+#: How far [m] the cable's slider -> source segment may move from the free hand's
+#: grip over the last step of a tied approach (the first of a tied depart), while
+#: the hand closes on it (opens from it) with the slider moving along with the master.
+GRAB_DRIFT = 0.005
 #: Fewest samples a move is tied to.
 MIN_SAMPLES = 3
 
@@ -73,35 +87,71 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
     if not holds or plan.free_arm is None:
         return list(holds)
     tie = _Tie(checks, plan, samples)
+    n = len(holds)
+    # the samples between two holds are split half-way: the let-go's moves in the
+    # first half, the next grab's in the second
+    mids = [holds[k].end + max(0, holds[k + 1].start - holds[k].end) // 2
+            for k in range(n - 1)]
+    grabs = [tie.onto(h.hold.segments[-1].path, h.start, mids[k - 1] + 1 if k else 0)
+             if len(h.hold.segments) > 1 else ((), h.hold.segments[-1].path)
+             for k, h in enumerate(holds)]
     out: list[HoldMotion] = []
     lo = 0  # first sample at which the free hand is at home and may leave
     direct: tuple[tuple[int, ...], NDArray[np.float64]] | None = None  # the next lead
     for k, h in enumerate(holds):
+        onto, onto_rows = grabs[k]
         if direct is not None:  # coming straight from the last let-go, not from home
             (lead, go), direct = direct, None
         else:
-            lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
+            lead, go = tie.fit(h.hold.segments[0].path,
+                               range(lo, (onto[0] if onto else h.start) + 1), "lead",
+                               eased=(True, bool(onto)))
+            if onto and not lead:  # the approach alone cannot be tied: neither is
+                onto = ()
+                lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
         hold = h.hold
         if lead:
-            hold = replace(hold, segments=(replace(hold.segments[0], path=go),
-                                           *hold.segments[1:]))
-        release, trail = h.release, ()
+            segs = list(hold.segments)
+            segs[0] = replace(segs[0], path=go)
+            if onto:
+                segs[-1] = replace(segs[-1], path=onto_rows)
+            hold = replace(hold, segments=tuple(segs))
+        else:
+            onto = ()
+        release, trail, off = h.release, (), ()
         if release is not None:
-            nxt = holds[k + 1] if k + 1 < len(holds) else None
-            if nxt is not None:
-                trail, back, direct = tie.straight_on(release.segments[-1].path,
-                                                      nxt.hold.segments[0].path, h.end,
-                                                      nxt.start)
+            nxt = holds[k + 1] if k + 1 < n else None
+            ceiling = mids[k] if nxt is not None else len(samples) - 1
+            off, off_rows = ((), release.segments[0].path)
+            if len(release.segments) > 1:
+                off, off_rows = tie.off(release.segments[0].path, h.end, ceiling)
+            nxt_start = (grabs[k + 1][0][0] if grabs[k + 1][0] else nxt.start) \
+                if nxt is not None else 0
+            for depart in ((off, ()) if off else ((),)):
+                after = depart[-1] if depart else h.end
+                if nxt is not None:
+                    trail, back, direct = tie.straight_on(
+                        release.segments[-1].path, nxt.hold.segments[0].path, after,
+                        nxt_start, (bool(depart), bool(grabs[k + 1][0])))
+                if not trail:
+                    hi = (after + max(0, (nxt_start - after) // 2) if nxt is not None
+                          else len(samples) - 1)
+                    trail, back = tie.fit(release.segments[-1].path, range(after, hi + 1),
+                                          "trail", eased=(bool(depart), True))
+                if trail:
+                    off = depart
+                    break
             if not trail:
-                hi = (h.end + max(0, (nxt.start - h.end) // 2) if nxt is not None
-                      else len(samples) - 1)
-                trail, back = tie.fit(release.segments[-1].path, range(h.end, hi + 1),
-                                      "trail")
+                off = ()
             if trail:
-                release = replace(release, segments=(
-                    *release.segments[:-1], replace(release.segments[-1], path=back)))
+                segs = list(release.segments)
+                segs[-1] = replace(segs[-1], path=back)
+                if off:
+                    segs[0] = replace(segs[0], path=off_rows)
+                release = replace(release, segments=tuple(segs))
             lo = (trail[-1] if trail else h.end) + 1
-        out.append(replace(h, hold=hold, release=release, lead=lead, trail=trail))
+        out.append(replace(h, hold=hold, release=release, lead=lead, trail=trail,
+                           approach=onto, depart=off))
     return out
 
 
@@ -119,45 +169,79 @@ class _Tie:
         self.vmax_free = vmax[self.free_idx]
         self.progress = master_progress(samples, vmax, [self.free_idx, self.slider_idx])
 
-    def fit(self, path: NDArray[np.float64], window: range, where: str
+    def fit(self, path: NDArray[np.float64], window: range, where: str,
+            grab: str | None = None, eased: tuple[bool, bool] | None = None
             ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
         """The samples (from the window's end for a lead, its start for a trail) a
         path is tied to, and the path resampled to one row per sample; () when it
         cannot be tied. As many samples as the master needs to take at least as long as
         the free hand's move (each arm's largest joint change over its velocity limit),
         the hand's share of its path at each sample the master's share of its way;
-        where that does not pass, half as many."""
+        where that does not pass, half as many. ``grab``: the move ends on the cable
+        (``"onto"``, an approach) or starts there (``"off"``, a depart), see
+        :meth:`_free`. ``eased``: whether the hand starts / ends its move while the
+        master moves (default: a lead ends and a trail starts where the master stands
+        still); there its share of the path grows from a standstill (:func:`_ease`),
+        and the move gets as many more samples as that needs."""
+        if eased is None:
+            eased = (True, False) if where == "lead" else (False, True)
         length = float(joint_arclength(path)[-1])
         own = float(np.sum(np.max(np.abs(np.diff(path, axis=0)) / self.vmax_free, axis=1))) \
             if len(path) > 1 else 0.0
-        m = min(len(window), self._samples_for(own * FREE_PACE, window, where))
+        m = min(len(window), self._samples_for(own * FREE_PACE * _PEAK[eased], window,
+                                               where))
         fewest = max(MIN_SAMPLES, math.ceil(length / MAX_FREE_STEP) + 1)
         while m >= fewest:
             idx = tuple(window[-m:]) if where == "lead" else tuple(window[:m])
-            rows = self._paced(path, idx)
-            if self._free(idx, rows):
+            rows = self._paced(path, idx, eased)
+            if self._free(idx, rows, grab):
                 return idx, rows
             m //= 2
         return (), path
 
+    def onto(self, path: NDArray[np.float64], start: int, floor: int
+             ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
+        """A grab's approach onto the cable tied to the last samples up to ``start``
+        (not before ``floor``), as :meth:`fit` ties a move (checked as
+        :meth:`_free` says for ``grab="onto"``)."""
+        if start <= floor or self._moving(start):
+            return (), path
+        return self.fit(path, range(floor, start + 1), "lead", grab="onto")
+
+    def off(self, path: NDArray[np.float64], end: int, ceiling: int
+            ) -> tuple[tuple[int, ...], NDArray[np.float64]]:
+        """A let-go's depart off the cable tied to the first samples from ``end`` (up
+        to ``ceiling``)."""
+        if ceiling <= end or self._moving(end):
+            return (), path
+        return self.fit(path, range(end, ceiling + 1), "trail", grab="off")
+
+    def _moving(self, i: int) -> bool:
+        """The slider makes a transition at sample i."""
+        return any(st.transition for st in self.steps[i])
+
     def straight_on(self, home: NDArray[np.float64], out: NDArray[np.float64], end: int,
-                    start: int) -> tuple[tuple[int, ...], NDArray[np.float64], tuple | None]:
+                    start: int, moving: tuple[bool, bool] = (False, False)
+                    ) -> tuple[tuple[int, ...], NDArray[np.float64], tuple | None]:
         """A let-go's move home (``home``, after sample ``end``) and the next grab's move
         out (``out``, up to sample ``start``) as one straight joint line from where the
         let-go leaves the hand to where the grab wants it, without going home: its
         first half tied as the let-go's trail, its second half as the grab's lead, each
         as :meth:`fit` ties a move, the hand checked where it waits between them.
-        Returns the trail and its rows, and (lead, rows) for
-        the grab; ((), home, None) where either half cannot be tied."""
+        ``moving``: whether the master moves at ``end`` (a depart tied before) and at
+        ``start`` (an approach tied after). Returns the trail and its rows, and (lead,
+        rows) for the grab; ((), home, None) where either half cannot be tied."""
         a, b = np.asarray(home[0], dtype=float), np.asarray(out[-1], dtype=float)
         mid = (a + b) / 2
         if start - end < 2 * MIN_SAMPLES:
             return (), home, None
         half = end + (start - end) // 2
-        trail, back = self.fit(np.array([a, mid]), range(end, half + 1), "trail")
+        trail, back = self.fit(np.array([a, mid]), range(end, half + 1), "trail",
+                               eased=(moving[0], True))
         if not trail:
             return (), home, None
-        lead, go = self.fit(np.array([mid, b]), range(trail[-1] + 1, start + 1), "lead")
+        lead, go = self.fit(np.array([mid, b]), range(trail[-1] + 1, start + 1), "lead",
+                            eased=(True, moving[1]))
         if not lead:
             return (), home, None
         # between the two the hand waits half-way, not at home: checked there too
@@ -182,14 +266,16 @@ class _Tie:
                     return m
         return len(window)
 
-    def _paced(self, path: NDArray[np.float64], idx: Sequence[int]) -> NDArray[np.float64]:
+    def _paced(self, path: NDArray[np.float64], idx: Sequence[int],
+               eased: tuple[bool, bool]) -> NDArray[np.float64]:
         """The path at one row per sample of ``idx``, its share at each the master's
         share of its way over them (evenly where the master stands still, or where that
-        would move the hand more than ``MAX_FREE_STEP`` between two samples)."""
-        rows = along_joint_path(path, shares(self.progress, idx[0], idx[-1]))
+        would move the hand more than ``MAX_FREE_STEP`` between two samples), eased
+        at the ends in ``eased``."""
+        rows = along_joint_path(path, _ease(shares(self.progress, idx[0], idx[-1]), eased))
         if np.max(np.abs(np.diff(rows, axis=0))) <= MAX_FREE_STEP:
             return rows
-        return along_joint_path(path, np.linspace(0.0, 1.0, len(idx)))
+        return along_joint_path(path, _ease(np.linspace(0.0, 1.0, len(idx)), eased))
 
     def _states(self, idx: Sequence[int], rows: NDArray[np.float64]):
         """(configuration, scene) of everything, in the order it happens over the
@@ -221,17 +307,71 @@ class _Tie:
         return replace(checks.scene(s, self.plan.grasp, pts),
                        margin_arms=frozenset({self.plan.free_arm}), margin=ROBOT_MARGIN)
 
-    def _free(self, idx: Sequence[int], rows: NDArray[np.float64]) -> bool:
+    def _free(self, idx: Sequence[int], rows: NDArray[np.float64],
+              grab: str | None = None) -> bool:
+        """The free hand along ``rows`` at the samples ``idx`` is clear of everything,
+        its arm ``CABLE_MARGIN`` from the cable.
+
+        ``grab="onto"`` (an approach ending on the cable) / ``"off"`` (a depart
+        starting there): the arm keeps the margin from the tool -> slider segment
+        only, and its hand is checked for contact with the slider -> source segment
+        (the one it closes on or opens from) except over the last step into the
+        grip / the first out of it, where the hand may touch that segment, which must
+        not move more than ``GRAB_DRIFT`` from the grip meanwhile (the slider may
+        move with the master as the hand arrives or leaves)."""
         coll = self.checks.w.collision
-        prev = None
-        for q, scene in self._states(idx, rows):
+        free = self.plan.free_arm
+        states = list(self._states(idx, rows))
+        touch_at = {"onto": len(states) - 1, "off": 1}.get(grab or "", -1)
+        prev = prev_scene = None
+        for k, (q, scene) in enumerate(states):
+            near = scene
+            if grab:
+                near = replace(scene, cable=scene.cable[:1])
+                if k == touch_at or (grab == "off" and k == 0):
+                    if k == touch_at and prev is not None and not self._drift_ok(
+                            q if grab == "onto" else prev,
+                            prev_scene if grab == "onto" else scene):
+                        return False
+                    scene = replace(scene, cable_touching=frozenset({free}))
             qs = [q]
             if prev is not None:
                 n = math.ceil(float(np.max(np.abs(q - prev))) / CHECK_STEP)
-                qs = [prev + (q - prev) * (k / n) for k in range(1, n + 1)] if n else []
+                qs = [prev + (q - prev) * (j / n) for j in range(1, n + 1)] if n else []
             for qk in qs:
                 if coll.in_collision(qk, scene) or self.checks.arm_near_cable(
-                        qk, scene, self.plan.free_arm, CABLE_MARGIN):
+                        qk, near, free, CABLE_MARGIN):
                     return False
-            prev = q
+            prev, prev_scene = q, scene
         return True
+
+    def _drift_ok(self, q_grip: NDArray[np.float64], scene: Scene) -> bool:
+        """The free hand's TCP at ``q_grip`` (on the cable) is within ``GRAB_DRIFT``
+        of the slider -> source segment of ``scene``."""
+        p = self.checks.w.kin.tcp_pose(q_grip, self.plan.free_arm)[:3, 3]
+        a, b = (np.asarray(v, dtype=float) for v in scene.cable[-1])
+        d = b - a
+        t = float(np.clip(np.dot(p - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0))
+        return float(np.linalg.norm(a + t * d - p)) <= GRAB_DRIFT
+
+
+#: The steepest slope of :func:`_ease` for (start eased, end eased): the hand's
+#: fastest share of its path per share of the master's.
+_PEAK = {(False, False): 1.0, (True, False): 4.0 / 3.0, (False, True): 4.0 / 3.0,
+         (True, True): 1.5}
+
+
+def _ease(s: NDArray[np.float64], eased: tuple[bool, bool]) -> NDArray[np.float64]:
+    """The shares ``s`` (0 .. 1) remapped so that the hand's share grows from a
+    standstill at the eased ends: the hand does not start or stop at full speed
+    while the master moves (a jump in its velocity the timed move would have to
+    slow everything down for)."""
+    s = np.asarray(s, dtype=float)
+    if eased == (True, True):
+        return s * s * (3.0 - 2.0 * s)
+    if eased == (True, False):
+        return s * s * (2.0 - s)
+    if eased == (False, True):
+        r = 1.0 - s
+        return 1.0 - r * r * (2.0 - r)
+    return s

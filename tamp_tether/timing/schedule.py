@@ -9,9 +9,10 @@ plan's actions:
 - where Alg. 1 moved the slider between two samples (a transition), the master
   stops at that sample and the slider arm moves alone, then the master goes on;
 - the free hand's moves to and from the cable (CableHold, CableRelease) run
-  while the master and the slider stand still, except the free moves the hold
-  planner tied to the master's samples (``HoldMotion.lead`` / ``trail``): those
-  run with the master's segments, one path row per sample.
+  while the master and the slider stand still, except the moves the hold
+  planner tied to the master's samples (``HoldMotion.lead`` / ``approach``
+  before a grab, ``depart`` / ``trail`` after a let-go): those run with the
+  master's segments, one path row per sample.
 - a gadget's motor command (``Solution.commands``: the pulley winds or pays
   out) runs at its slider step while both robots stand still; with the
   ``concurrent_winding`` policy there are no such commands: the motor runs with
@@ -311,7 +312,7 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
     reached_step: dict[int, float] = {}  # id(assistant step) -> when the slider is there
     times = []
     seg_times = []
-    late: list[tuple[int, int, int]] = []  # (action, segment, sample): ends known later
+    late: list[tuple[int, int, int, int]] = []  # (action, segment, samples): known later
     for ai, a in enumerate(sol.actions):
         deadline.check(f"the timing of action {ai}")
         t0 = clock.t_now
@@ -325,7 +326,7 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
                     st.append((float(arrival_times[on[0]]), float(arrival_times[on[-1]])))
                     continue
                 if where == "trail":  # will move with the master's next samples
-                    late.append((ai, len(st), on[-1]))
+                    late.append((ai, len(st), on[0], on[-1]))
                     st.append((ts, ts))
                     continue
                 idx = kin.arms[seg.arm].q_index
@@ -343,9 +344,9 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
                                 (sample_times, arrival_times, reached_step), free_at, waits)
         times.append((t0, clock.t_now))
         seg_times.append(st)
-    for ai, k, last in late:  # a let-go's move home, done with the master's next samples
+    for ai, k, first, last in late:  # a let-go's moves, done with the master's next samples
         t_end = float(arrival_times[last])
-        seg_times[ai][k] = (seg_times[ai][k][0], t_end)
+        seg_times[ai][k] = (max(seg_times[ai][k][0], float(arrival_times[first])), t_end)
         times[ai] = (times[ai][0], max(times[ai][1], t_end))
     for ai, a in enumerate(sol.actions):
         on = [tied.get(id(seg)) for seg in a.segments]
@@ -397,9 +398,11 @@ def _tied_moves(sol: Solution, kin) -> tuple[dict[int, tuple[NDArray[np.int64],
     free_at: dict[int, tuple] = {}
     tied: dict[int, tuple[str, tuple[int, ...]]] = {}
     for h in sol.holds:
+        rel = h.release.segments if h.release else (None, None)
         for where, seg, on in (("lead", h.hold.segments[0], h.lead),
-                               ("trail", h.release.segments[-1] if h.release else None,
-                                h.trail)):
+                               ("lead", h.hold.segments[-1], h.approach),
+                               ("trail", rel[0], h.depart),
+                               ("trail", rel[-1], h.trail)):
             if seg is None or not on:
                 continue
             idx = kin.arms[seg.arm].q_index

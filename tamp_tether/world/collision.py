@@ -9,10 +9,11 @@ Pairs never checked: links of one robot joined by a joint (directly or through
 links without geometry) or disabled by its model's SRDF (``robots/<name>/*.srdf``,
 read with Pinocchio's SRDF reader), bodies that are both fixed to the world,
 the tool against the hands that hold it (and the table while it rests on it),
-the slider against the hand that holds it, the cable against the slider and
-against the hands declared touching it. The planner's world counts a robot pair
-closer than its clearance margin as a collision; :meth:`CollisionWorld.exact`
-(the validator's) counts contact only.
+the slider against the hand that holds it, the cable against the slider, and
+the cable's last segment (the one towards the source, which a free hand grabs;
+the whole cable when it is one segment) against the hands declared touching
+it. The planner's world counts a robot pair closer than its clearance margin
+as a collision; :meth:`CollisionWorld.exact` (the validator's) counts contact only.
 A cable leaving a hand (a suction cup's tube) is checked against that hand like
 against anything else: the first few centimetres from its fitting are trimmed
 by the caller, the rest must stay off the cup and the wrist.
@@ -67,7 +68,9 @@ class Scene:
         slider_holder: Arm touching a world-placed slider (the carrying arm is implied).
         cable: Cable segments as (p0, p1) capsule axes in the world [m]; the caller
             trims the ends where the cable is attached (tool, slider, source).
-        cable_touching: Arms allowed to touch the cable (grabbing it, holding its source).
+        cable_touching: Arms whose hand may touch the cable's last segment (the slider
+            -> source one, where a free hand grabs it; the whole cable when it has one
+            segment) and a probe.
         margin_arms: Arms whose links and hand must keep ``margin`` [m] from every
             robot body off that arm (closer counts as a collision).
         margin: See ``margin_arms``.
@@ -431,7 +434,9 @@ class CollisionWorld:
                     return False
             if b.kind == "slider" and o.arm_hand and o.arm_hand == slider_holder:
                 return False
-            if b.kind in ("cable", "probe") and o.arm_hand and o.arm_hand in touching:
+            if o.arm_hand and o.arm_hand in touching and (
+                    b.kind == "probe" or (b.kind == "cable"
+                                          and int(b.name.split("/")[1]) == n_cable - 1)):
                 return False
         return not ("cable" in kinds and "slider" in kinds)
 
