@@ -18,8 +18,8 @@ samples, the slider's steps (the transitions too, during which the master and
 the free hand wait) and the free hand along its path, every ``CHECK_STEP`` rad
 of any joint, against robots, tool, slider, table and the cable as predicted at
 each state; the free hand's arm keeps ``ROBOT_MARGIN`` from the robots and
-``CABLE_MARGIN`` from the cable (it closes
-on the cable only in the grab's approach, which is not tied). Where the check
+``CABLE_MARGIN`` from the cable (it closes on the cable only in the grab's
+approach, tied as below). Where the check
 fails the move is tied to fewer samples (halved, while the hand moves at most
 ``MAX_FREE_STEP`` per sample), else it stays a move on its own.
 
@@ -27,11 +27,12 @@ The grab's approach onto the cable (the short line from the pre-hold pose to the
 grip) and the let-go's depart off it are tied the same way, to the last samples
 before the grab and the first after the let-go: the hand then holds the cable
 when the master arrives and lets go of it as the master leaves. The arm keeps
-``CABLE_MARGIN`` from the tool -> slider segment, its hand stays off the slider
--> source segment until the last step into the grip (from the first step out of
-it), and over that step the segment, which moves with the slider, stays within
-``GRAB_DRIFT`` of the grip. An approach is tied only with the free move before
-it, a depart only with the move after it.
+``CABLE_MARGIN`` from the tool -> slider segment, its hand does not touch the
+slider -> source segment but at the grip, over the last step into the grip (the
+first out of it) not where the segment, which moves with the slider, was at
+either end of the step, and the segment stays within ``GRAB_DRIFT`` of the grip.
+An approach is tied only with the free move before it, a depart only with the
+move after it.
 
 Between a let-go and the next grab the hand does not go home when it need not:
 the let-go's move home and the grab's move out become one straight joint line
@@ -74,7 +75,9 @@ CABLE_MARGIN = 0.01
 ROBOT_MARGIN = 0.005
 #: How far [m] the cable's slider -> source segment may move from the free hand's
 #: grip over the last step of a tied approach (the first of a tied depart), while
-#: the hand closes on it (opens from it) with the slider moving along with the master.
+#: the hand closes on it (opens from it) with the slider moving along with the
+#: master (the hand touches it at neither end of that step). 1 cm let task iii seed 1
+#: tie a grab whose segment moved 5.6 mm, and slowed that plan by more than it saved.
 GRAB_DRIFT = 0.005
 #: Fewest samples a move is tied to.
 MIN_SAMPLES = 3
@@ -314,32 +317,33 @@ class _Tie:
 
         ``grab="onto"`` (an approach ending on the cable) / ``"off"`` (a depart
         starting there): the arm keeps the margin from the tool -> slider segment
-        only, and its hand is checked for contact with the slider -> source segment
-        (the one it closes on or opens from) except over the last step into the
-        grip / the first out of it, where the hand may touch that segment, which must
-        not move more than ``GRAB_DRIFT`` from the grip meanwhile (the slider may
-        move with the master as the hand arrives or leaves)."""
+        only; its hand must not touch the slider -> source segment (the one it closes
+        on or opens from) but at the grip itself, and over the last step into the
+        grip (the first out of it), where that segment moves with the slider, it must
+        not touch it where it was at either end of the step, and the segment stays
+        within ``GRAB_DRIFT`` of the grip."""
         coll = self.checks.w.collision
         free = self.plan.free_arm
         states = list(self._states(idx, rows))
-        touch_at = {"onto": len(states) - 1, "off": 1}.get(grab or "", -1)
+        grip = {"onto": len(states) - 1, "off": 0}.get(grab or "", -1)
+        step_in = {"onto": len(states) - 1, "off": 1}.get(grab or "", -1)
         prev = prev_scene = None
         for k, (q, scene) in enumerate(states):
-            near = scene
-            if grab:
-                near = replace(scene, cable=scene.cable[:1])
-                if k == touch_at or (grab == "off" and k == 0):
-                    if k == touch_at and prev is not None and not self._drift_ok(
-                            q if grab == "onto" else prev,
-                            prev_scene if grab == "onto" else scene):
-                        return False
-                    scene = replace(scene, cable_touching=frozenset({free}))
+            near = replace(scene, cable=scene.cable[:1]) if grab else scene
+            scenes = [scene]
+            if k == step_in and prev is not None:
+                if not self._drift_ok(q if grab == "onto" else prev,
+                                      prev_scene if grab == "onto" else scene):
+                    return False
+                scenes.append(prev_scene)
             qs = [q]
             if prev is not None:
                 n = math.ceil(float(np.max(np.abs(q - prev))) / CHECK_STEP)
                 qs = [prev + (q - prev) * (j / n) for j in range(1, n + 1)] if n else []
-            for qk in qs:
-                if coll.in_collision(qk, scene) or self.checks.arm_near_cable(
+            for j, qk in enumerate(qs):
+                at_grip = k == grip and j == len(qs) - 1
+                on = [replace(scene, cable_touching=frozenset({free}))] if at_grip else scenes
+                if any(coll.in_collision(qk, sc) for sc in on) or self.checks.arm_near_cable(
                         qk, near, free, CABLE_MARGIN):
                     return False
             prev, prev_scene = q, scene
