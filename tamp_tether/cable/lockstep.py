@@ -85,8 +85,9 @@ MIN_SAMPLES = 3
 
 def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sample],
                    holds: Sequence[HoldMotion]) -> list[HoldMotion]:
-    """The holds with their free moves tied to the master's samples where that is
-    collision-free (``lead`` / ``trail`` set, those segments' paths resampled)."""
+    """The holds with their moves tied to the master's samples where that is
+    collision-free (``lead``, ``approach``, ``depart``, ``trail`` set, those
+    segments' paths resampled to one row per sample)."""
     if not holds or plan.free_arm is None:
         return list(holds)
     tie = _Tie(checks, plan, samples)
@@ -109,7 +110,7 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
             lead, go = tie.fit(h.hold.segments[0].path,
                                range(lo, (onto[0] if onto else h.start) + 1), "lead",
                                eased=(True, bool(onto)))
-            if onto and not lead:  # the approach alone cannot be tied: neither is
+            if onto and not lead:  # no free move tied before the approach: untie it too
                 onto = ()
                 lead, go = tie.fit(h.hold.segments[0].path, range(lo, h.start + 1), "lead")
         hold = h.hold
