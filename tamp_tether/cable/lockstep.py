@@ -53,8 +53,8 @@ from numpy.typing import NDArray
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import HoldMotion
 from tamp_tether.cable.slider import AssistantPlan
-from tamp_tether.geometry import along_joint_path, joint_arclength
-from tamp_tether.task.trajectory import Sample, master_progress, shares
+from tamp_tether.geometry import along_joint_path, joint_arclength, point_segment_distance
+from tamp_tether.task.trajectory import Sample, joint_way, master_progress, shares
 from tamp_tether.world.collision import Scene
 
 #: A tied free move is spread over samples the master takes this many times as long
@@ -190,8 +190,7 @@ class _Tie:
         if eased is None:
             eased = (True, False) if where == "lead" else (False, True)
         length = float(joint_arclength(path)[-1])
-        own = float(np.sum(np.max(np.abs(np.diff(path, axis=0)) / self.vmax_free, axis=1))) \
-            if len(path) > 1 else 0.0
+        own = float(joint_way(path, self.vmax_free)[-1])
         m = min(len(window), self._samples_for(own * FREE_PACE * _PEAK[eased], window,
                                                where))
         fewest = max(MIN_SAMPLES, math.ceil(length / MAX_FREE_STEP) + 1)
@@ -355,9 +354,7 @@ class _Tie:
         of the slider -> source segment of ``scene``."""
         p = self.checks.w.kin.tcp_pose(q_grip, self.plan.free_arm)[:3, 3]
         a, b = (np.asarray(v, dtype=float) for v in scene.cable[-1])
-        d = b - a
-        t = float(np.clip(np.dot(p - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0))
-        return float(np.linalg.norm(a + t * d - p)) <= GRAB_DRIFT
+        return point_segment_distance(p, a, b) <= GRAB_DRIFT
 
 
 #: The steepest slope of :func:`_ease` for (start eased, end eased): the hand's

@@ -56,7 +56,7 @@ from tamp_tether import deadline
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.slider import AssistantPlan, AssistantSample
 from tamp_tether.geometry import joint_arclength
-from tamp_tether.task.trajectory import Sample, master_progress, shares
+from tamp_tether.task.trajectory import Sample, joint_way, master_progress, shares
 
 log = logging.getLogger(__name__)
 
@@ -225,8 +225,7 @@ class _Shortcuts:
         share of the way (its largest joint change over the velocity limit, summed) at
         each sample the master's share of its way: neither waits for the other."""
         q = self.path[i:j + 1]
-        own = np.concatenate([[0.0], np.cumsum(np.max(np.abs(np.diff(q, axis=0))
-                                                      / self.vmax, axis=1))])
+        own = joint_way(q, self.vmax)
         if own[-1] < 1e-9:
             return None
         at = shares(self.progress, i, j)[1:-1] * own[-1]

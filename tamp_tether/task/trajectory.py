@@ -70,6 +70,17 @@ def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_too
                 n += 1
 
 
+def joint_way(path: NDArray[np.float64], vmax: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The way along a joint path (rows), roughly its time [s] at the velocity limits
+    ``vmax``: per step the largest joint change relative to that joint's limit,
+    summed; one value per row, 0 at the first."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2:
+        return np.zeros(len(path))
+    pace = np.max(np.abs(np.diff(path, axis=0)) / vmax, axis=1)
+    return np.concatenate([[0.0], np.cumsum(pace)])
+
+
 def master_progress(samples: Sequence[Sample], vmax: NDArray[np.float64],
                     leave_out: Sequence[NDArray[np.int64]] = ()) -> NDArray[np.float64]:
     """The master's way along the samples, roughly its time [s]: per step between two
@@ -82,8 +93,7 @@ def master_progress(samples: Sequence[Sample], vmax: NDArray[np.float64],
     counted = np.ones(Q.shape[1], bool)
     for idx in leave_out:
         counted[idx] = False
-    pace = np.max(np.abs(np.diff(Q[:, counted], axis=0)) / vmax[counted], axis=1)
-    return np.concatenate([[0.0], np.cumsum(pace)])
+    return joint_way(Q[:, counted], vmax[counted])
 
 
 def shares(progress: NDArray[np.float64], first: int, last: int) -> NDArray[np.float64]:
