@@ -20,6 +20,17 @@ bound is below :data:`KEEP` of its distance at the ends (the first
 halvings); a bound still not above zero then is *not certified*: a contact between
 the samples cannot be ruled out there.
 
+The validator's samples are certified in runs (:meth:`Certifier.run`): moves in one
+context, at most :data:`RUN` of them. A pair is first bounded over a whole run from
+its two ends, with the joints' path lengths summed over the run's moves (the chain
+bounds hold for any joint path of those lengths, and the distance still shrinks at
+most as they add up from either end); a range is enough for a pair it keeps
+``within`` apart, or farther than the smallest bound certified so far in the pair's
+class (which it then cannot change). The other pairs are bounded over the two halves
+from the sample in the middle, and so on; parts of at most :data:`LEAVES` moves are
+bounded move by move, all moves at once, and the moves still not good enough as
+above. Far pairs are so bounded once per run or half-run, not at every sample.
+
 The certified minimum per class is the smallest bound over all intervals: a distance
 the plan keeps at every instant, not only at the samples.
 """
@@ -45,24 +56,30 @@ KEEP = 0.5
 #: ... for the first this many halvings; beyond them only a bound not above zero is
 #: split (bounds the refining work at 2^KEEP_DEPTH probes per interval).
 KEEP_DEPTH = 3
+#: Samples are certified in runs of at most this many moves (see Certifier.run) ...
+RUN = 256
+#: ... whose parts of at most this many moves are bounded move by move, all at once.
+LEAVES = 16
 
 
 @dataclass
 class Probe:
     """One instant: the joints, the scene measured there (the context it was built in:
     who holds the tool, with which grasp; the same context gives the same scene
-    rules), the scene's checked pairs (pair indices) with a lower bound on each
-    pair's distance (exact where ``exact``), and the cable's points (attach, slider
-    bottom, slider top, source; or attach, source); ``sampled``: one of the
-    validator's own re-check instants (False: the middle of a split interval)."""
+    rules), the scene's checked pairs (pair indices), per pair index of the whole
+    pair table a lower bound on the pair's distance (NaN: not measured at this probe;
+    exact where ``exact``; both None until something is measured), and the cable's
+    points (attach, slider bottom, slider top,
+    source; or attach, source); ``sampled``: one of the validator's own re-check
+    instants (False: the middle of a split interval)."""
 
     t: float
     q: NDArray[np.float64]
     scene: Scene
     context: tuple
     pairs: NDArray[np.int64]
-    dist: NDArray[np.float64]
-    exact: NDArray[np.bool_]
+    dist: NDArray[np.float64] | None
+    exact: NDArray[np.bool_] | None
     cable: NDArray[np.float64]
     sampled: bool = True
 
@@ -121,6 +138,7 @@ class Certifier:
         self._radii = np.array([r for _, _, r in balls.values()])
         self._tcp = {a: self.coll.tcp_joint(a) for a in world.kin.arms}
         self._pa, self._pb, classes = self.coll.pair_table()
+        self.n_pairs = len(self._pa)
         self._class = np.array([CLEARANCE_CLASSES.index(c) for c in classes], dtype=np.int64)
         self._names = [n for n, _ in names]
         robot_of = [n.split("/", 1)[0] if k == "robot" else "" for n, k in names]
@@ -133,108 +151,204 @@ class Certifier:
 
     # --- probes --------------------------------------------------------------------
     def probe(self, t: float, q: NDArray[np.float64], context: tuple,
-              scene: Scene | None = None, cable: NDArray[np.float64] | None = None) -> Probe:
+              scene: Scene | None = None, cable: NDArray[np.float64] | None = None,
+              pairs: NDArray[np.int64] | None = None, lazy: bool = False) -> Probe:
         """Every checked pair's distance bound at q in ``context`` (``scene`` and
-        ``cable``: the scene and cable there, when the caller has them)."""
+        ``cable``: the scene and cable there, when the caller has them; ``pairs``: only
+        those pairs, of the scene's checked ones; ``lazy``: none yet, for :meth:`run`)."""
         if scene is None or cable is None:
             scene, cable = self.scene_at(q, context)
-        pairs, gap = self.coll.pair_gaps(q, scene)
-        exact = gap < self.within
-        dist = gap.copy()
-        if exact.any():
-            dist[exact] = self.coll.pair_distances(q, scene, pairs[exact])
-        return Probe(t, q, scene, context, pairs, dist, exact, cable)
+        p = Probe(t, q, scene, context, self.coll.checked_pairs(scene), None, None, cable)
+        if not lazy:
+            self._gaps(p, p.pairs if pairs is None else pairs)
+        return p
 
-    def _measure(self, p: Probe, which: NDArray[np.bool_]) -> None:
-        """Measure the pairs ``which`` (a mask over ``p.pairs``) of a probe exactly."""
-        todo = which & ~p.exact
-        if todo.any():
-            p.dist[todo] = self.coll.pair_distances(p.q, p.scene, p.pairs[todo])
-            p.exact |= todo
-            self.out.measured += int(todo.sum())
+    def _arrays(self, p: Probe) -> None:
+        if p.dist is None:
+            p.dist = np.full(self.n_pairs, np.nan)
+            p.exact = np.zeros(self.n_pairs, dtype=bool)
+
+    def _gaps(self, p: Probe, pairs: NDArray[np.int64]) -> None:
+        """Bound the pairs ``pairs`` at a probe where they are not yet known: by their
+        boxes' gap, measured exactly where that is under ``within``."""
+        self._arrays(p)
+        todo = pairs[np.isnan(p.dist[pairs])]
+        if len(todo) == 0:
+            return
+        _, gap = self.coll.pair_gaps(p.q, p.scene, todo)
+        p.dist[todo] = gap
+        close = todo[gap < self.within]
+        if len(close):
+            p.dist[close] = self.coll.pair_distances(p.q, p.scene, close, placed=True)
+            p.exact[close] = True
+
+    def _measure(self, p: Probe, pairs: NDArray[np.int64]) -> None:
+        """Measure the pairs ``pairs`` of a probe exactly."""
+        self._arrays(p)
+        todo = pairs[~p.exact[pairs]]
+        if len(todo):
+            p.dist[todo] = self.coll.pair_distances(p.q, p.scene, todo)
+            p.exact[todo] = True
+            self.out.measured += len(todo)
 
     # --- bounds --------------------------------------------------------------------
-    def moved(self, a: Probe, b: Probe, movers: Movers
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Per body index, a bound [m] on how far it moves from a to b; with the joint
-        step and the joints' placements at a."""
-        dq = self.chain.step(a.q, b.q)
-        Ts = self.chain.frames(a.q)
-        out = np.zeros(self.n_bodies)
+    def moved(self, a: Probe, dq: NDArray[np.float64], movers: Movers,
+              lengths: tuple[float, ...], pairs: NDArray[np.int64] | None = None
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per body index, a bound [m] on how far it moves from a along joint paths
+        whose length per joint is ``dq`` (the straight move's |dq|, or the sum over a
+        run of straight moves: the bounds hold for any path of those lengths), the
+        cable's segments never shorter than ``lengths``; only the bodies of ``pairs``
+        (default all; the others 0). With the joints' placements at a."""
+        out, Ts = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None], movers,
+                              np.array([lengths]), pairs)
+        return out[0], Ts[0]
+
+    def _moved(self, q: NDArray[np.float64], cables: NDArray[np.float64],
+               dq: NDArray[np.float64], movers: Movers, lengths: NDArray[np.float64],
+               pairs: NDArray[np.int64] | None
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`moved` for K moves at once: from ``q`` (K, nq) with the cable's points
+        ``cables`` (K, points, 3) by ``dq`` (K, nv), segments at least ``lengths`` (K,
+        segments); (K, bodies) bounds and the joints' placements (K, joints, 4, 4)."""
+        Ts = self.chain.frames(q)
+        K = len(q)
+        out = np.zeros((K, self.n_bodies))
         extra: list[tuple[str, int, NDArray[np.float64], float]] = []
 
         def tcp(arm: str) -> tuple[int, NDArray[np.float64]]:
             j, T = self._tcp[arm]
-            return j, Ts[j, :3, :3] @ T[:3, 3] + Ts[j, :3, 3]
+            return j, Ts[:, j, :3, :3] @ T[:3, 3] + Ts[:, j, :3, 3]
 
         for arm, r in movers.tool:
             j, c = tcp(arm)
-            extra += [("tool", j, c, r), ("attach", j, np.asarray(a.cable[0], float), 0.0)]
+            extra += [("tool", j, c, r), ("attach", j, cables[:, 0], 0.0)]
         if movers.slider_arm is not None:
             j, c = tcp(movers.slider_arm)
             extra += [("slider", j, c, self.slider_radius), ("slider point", j, c, 0.0)]
         if movers.source_arm is not None:
             j = self._tcp[movers.source_arm][0]
-            extra.append(("source", j, np.asarray(a.cable[-1], float), 0.0))
+            extra.append(("source", j, cables[:, -1], 0.0))
+        balls = np.arange(len(self._joints))
+        if pairs is not None:
+            wanted = np.zeros(self.n_bodies, dtype=bool)
+            wanted[self._pa[pairs]] = wanted[self._pb[pairs]] = True
+            balls = np.flatnonzero(wanted[self._ball_body])
+        joints = self._joints[balls]
         ej = np.array([e[1] for e in extra], dtype=np.int64)
-        ec = np.array([e[2] for e in extra]).reshape(-1, 3)
+        ec = np.stack([e[2] for e in extra], axis=1) if extra else np.zeros((K, 0, 3))
         er = np.array([e[3] for e in extra])
-        n = len(self._joints)
-        centres = np.einsum("nij,nj->ni", Ts[self._joints, :3, :3], self._centres) \
-            + Ts[self._joints, :3, 3]
-        both = self.chain.moved(Ts, np.concatenate([self._joints, ej]),
-                                np.concatenate([centres, ec]),
-                                np.concatenate([self._radii, er]), dq)
-        robot, more = both[:n], both[n:]
-        out[self._ball_body] = robot
-        named: dict[str, float] = {}
-        for (name, *_), v in zip(extra, more.tolist(), strict=True):
-            named[name] = max(named.get(name, 0.0), v)
+        n = len(balls)
+        Tb = Ts[:, joints]
+        centres = np.einsum("knij,nj->kni", Tb[:, :, :3, :3], self._centres[balls]) \
+            + Tb[:, :, :3, 3]
+        both = self.chain.moved(Ts, np.concatenate([joints, ej]),
+                                np.concatenate([centres, ec], axis=1),
+                                np.concatenate([self._radii[balls], er]), dq)
+        out[:, self._ball_body[balls]] = both[:, :n]
+        named: dict[str, NDArray[np.float64]] = {}
+        for k, (name, *_) in enumerate(extra):
+            v = both[:, n + k]
+            named[name] = np.maximum(named[name], v) if name in named else v
+        zero = np.zeros(K)
         for name in ("tool", "slider"):
             if name in self._body:
-                out[self._body[name]] = named.get(name, 0.0)
-        tool, tcp_pt, src = (named.get(k, 0.0) for k in ("attach", "slider point", "source"))
-        ends = [tool, tcp_pt, tcp_pt, src] if len(a.cable) >= 4 else [tool, src]
-        for k in range(len(ends) // 2):
+                out[:, self._body[name]] = named.get(name, zero)
+        tool, tcp_pt, src = (named.get(k, zero) for k in ("attach", "slider point", "source"))
+        ends = [tool, tcp_pt, tcp_pt, src] if cables.shape[1] >= 4 else [tool, src]
+        for k in range(lengths.shape[1]):
             e0, e1 = ends[2 * k], ends[2 * k + 1]
-            i0, i1 = (0, 1) if k == 0 and len(ends) == 4 else (2 * k, -1)
-            length = min(float(np.linalg.norm(p.cable[i1] - p.cable[i0])) for p in (a, b))
-            turn = 2.0 * (e0 + e1) / max(length - e0 - e1, 1e-3)  # the direction's change
-            out[self._body[f"cable/{k}"]] = max(e0, e1) + self.trims * min(turn, 2.0)
-        return out, dq, Ts
+            # the direction's change
+            turn = 2.0 * (e0 + e1) / np.maximum(lengths[:, k] - e0 - e1, 1e-3)
+            out[:, self._body[f"cable/{k}"]] = (np.maximum(e0, e1)
+                                                + self.trims * np.minimum(turn, 2.0))
+        return out, Ts
 
-    def _relative(self, pair: int, dq, Ts) -> float | None:
-        """For two links of one robot: a bound on how far they move against each other
-        (the joints that carry both do not change their distance)."""
-        ia, ib = self._ball_of.get(int(self._pa[pair])), self._ball_of.get(int(self._pb[pair]))
-        if ia is None or ib is None:
-            return None
-        ja, jb = self._joints[ia], self._joints[ib]
-        d = np.where(self.chain.common(ja, jb), 0.0, dq)
-        idx = np.array([ia, ib])
-        centres = np.einsum("nij,nj->ni", Ts[self._joints[idx], :3, :3], self._centres[idx]) \
-            + Ts[self._joints[idx], :3, 3]
-        return float(self.chain.moved(Ts, self._joints[idx], centres, self._radii[idx],
-                                      d).sum())
+    @staticmethod
+    def lengths(cable: NDArray[np.float64]) -> tuple[float, ...]:
+        """The cable's straight segments' lengths (tool -> slider bottom, slider top ->
+        source; or tool -> source)."""
+        c = np.asarray(cable, float)
+        if len(c) >= 4:
+            return (float(np.linalg.norm(c[1] - c[0])), float(np.linalg.norm(c[-1] - c[2])))
+        return (float(np.linalg.norm(c[-1] - c[0])),)
 
-    def _lower(self, a: Probe, b: Probe, m: NDArray[np.float64], keep: float):
-        """Per pair: the lower bound over the interval, and whether it is good enough
-        (above zero; at least ``keep`` of the distance at the ends, the within for pairs
-        known only by their boxes)."""
-        da, db = a.dist, b.dist
+    def _relative(self, pairs: NDArray[np.int64], dq: NDArray[np.float64],
+                  Ts: NDArray[np.float64]) -> NDArray[np.float64]:
+        """For pairs of links of one robot over K moves (``dq`` (K, nv), the joints'
+        placements ``Ts`` at their starts): (K, pairs) bounds on how far the two links
+        move against each other (the joints that carry both do not change their
+        distance); inf for a pair without balls."""
+        out = np.full((len(dq), len(pairs)), np.inf)
+        xs, balls = [], []
+        for x, k in enumerate(pairs.tolist()):
+            ia, ib = self._ball_of.get(int(self._pa[k])), self._ball_of.get(int(self._pb[k]))
+            if ia is not None and ib is not None:
+                xs.append(x)
+                balls += [ia, ib]
+        if not xs:
+            return out
+        balls_a = np.array(balls, dtype=np.int64)
+        joints = self._joints[balls_a]
+        common = np.repeat([self.chain.common(joints[2 * i], joints[2 * i + 1])
+                            for i in range(len(xs))], 2, axis=0)
+        Tb = Ts[:, joints]
+        centres = np.einsum("knij,nj->kni", Tb[:, :, :3, :3], self._centres[balls_a]) \
+            + Tb[:, :, :3, 3]
+        v = self.chain.moved(Ts, joints, centres, self._radii[balls_a], dq, common)
+        out[:, xs] = v[:, 0::2] + v[:, 1::2]
+        return out
+
+    def _lower(self, a: Probe, b: Probe, pairs: NDArray[np.int64], m: NDArray[np.float64],
+               keep: float):
+        """For the pairs ``pairs``: the lower bound over the move, and whether it is good
+        enough (see :meth:`_lower_of`)."""
+        return self._lower_of(a.dist[pairs], b.dist[pairs], a.exact[pairs], b.exact[pairs],
+                              self._contact(a, pairs) | self._contact(b, pairs), m, keep)
+
+    def _lower_of(self, da, db, ea, eb, touching, m, keep: float):
+        """Element-wise: the lower bound over a move of pairs at ``da``, ``db`` at its
+        ends (exact where ``ea``, ``eb``) that together move at most ``m``, and whether
+        it is good enough: above zero and at least ``keep`` of the distance at the ends
+        (of the within for pairs known only by their boxes), or ``touching`` (a pair in
+        contact at a sampled end is a collision the sampled check reports: nothing to
+        certify there, and splitting does not change that)."""
         lb = interval_lower_bound(da, db, m)
-        lb = np.minimum(lb, np.where(a.exact, da, np.inf))
-        lb = np.minimum(lb, np.where(b.exact, db, np.inf))
-        ref = np.minimum(np.where(a.exact, da, self.within), np.where(b.exact, db, self.within))
-        # a pair in contact at a sampled end is a collision the sampled check reports:
-        # nothing to certify there, and splitting does not change that
-        touching = self._contact(a) | self._contact(b)
+        lb = np.minimum(lb, np.where(ea, da, np.inf))
+        lb = np.minimum(lb, np.where(eb, db, np.inf))
+        ref = np.minimum(np.where(ea, da, self.within), np.where(eb, db, self.within))
         return lb, touching | ((lb > 0.0) & (lb >= keep * ref))
 
     @staticmethod
-    def _contact(p: Probe) -> NDArray[np.bool_]:
-        """The pairs in contact at a probe that is one of the validator's samples."""
-        return p.exact & (p.dist <= 0.0) if p.sampled else np.zeros(len(p.pairs), dtype=bool)
+    def _contact(p: Probe, pairs: NDArray[np.int64]) -> NDArray[np.bool_]:
+        """Which of ``pairs`` are in contact at a probe that is one of the validator's
+        samples."""
+        if not p.sampled:
+            return np.zeros(len(pairs), dtype=bool)
+        return p.exact[pairs] & (p.dist[pairs] <= 0.0)
+
+    def _bounded(self, a: Probe, b: Probe, pairs: NDArray[np.int64], movers: Movers,
+                 dq: NDArray[np.float64], lengths: tuple[float, ...], keep: float,
+                 least: NDArray[np.float64] | None = None):
+        """The pairs' lower bounds over a -> b and which are good enough; the pairs not
+        good enough on their boxes measured exactly at both ends (two links of one robot
+        bounded by their relative motion) and tried again; with ``least`` (per pair),
+        good enough only at least that."""
+        body_m, Ts = self.moved(a, dq, movers, lengths, pairs)
+        m = body_m[self._pa[pairs]] + body_m[self._pb[pairs]]
+        lb, ok = self._lower(a, b, pairs, m, keep)
+        if not ok.all():
+            bad = pairs[~ok]
+            self._measure(a, bad)
+            self._measure(b, bad)
+            same = np.flatnonzero(~ok & self._same_robot[pairs])
+            if len(same):
+                m[same] = np.minimum(m[same],
+                                     self._relative(pairs[same], dq[None], Ts[None])[0])
+            lb, ok = self._lower(a, b, pairs, m, keep)
+        if least is not None:
+            ok &= lb >= least
+        return lb, ok
 
     # --- intervals -----------------------------------------------------------------
     def interval(self, a: Probe, b: Probe, movers: Movers) -> None:
@@ -243,40 +357,147 @@ class Certifier:
         self.out.intervals += 1
         if a.context != b.context:
             a = self.probe(a.t, a.q, b.context)  # (still the sample a)
-        self._interval(a, b, movers, 0)
+        self._interval(a, b, movers, b.pairs, 0)
 
-    def _interval(self, a: Probe, b: Probe, movers: Movers, depth: int) -> None:
-        pairs = b.pairs
-        if not np.array_equal(a.pairs, pairs):  # (the same context: never)
-            raise ValueError("certify: the two ends check different pairs")
+    def run(self, probes: list[Probe], movers: Callable[[tuple, tuple], Movers]) -> None:
+        """Certify the moves between consecutive probes (the validator's samples, each
+        probed in its own context; ``movers(context_a, context_b)``: who moves the tool,
+        slider and source between samples of those contexts).
+
+        The samples are taken in runs of moves in one context (a move's context is
+        its end's). Over a run the pairs are bounded from its two ends with the
+        joints' path lengths summed over its moves; those not bounded well enough are
+        bounded over the two halves of the run, from the sample in its middle, and so
+        on down to single moves (:meth:`interval`'s bounds and splitting). Pairs far
+        apart are so bounded once per run or half-run instead of at every sample."""
+        if len(probes) < 2:
+            return
+        q = np.array([p.q for p in probes])
+        steps = np.abs(np.diff(q, axis=0))  # (one-axis revolute and prismatic joints)
+        path = np.vstack([np.zeros(q.shape[1]), np.cumsum(steps, axis=0)])
+        lengths = np.array([self.lengths(p.cable) for p in probes])
+        self.out.intervals += len(probes) - 1
+        k = 1
+        while k < len(probes):
+            ctx = probes[k].context
+            e = k
+            while e + 1 < len(probes) and e + 1 - k < RUN and probes[e + 1].context == ctx:
+                e += 1
+            first = probes[k - 1]
+            if first.context != ctx:  # the run's first sample measured in its context
+                first = self.probe(first.t, first.q, ctx)
+            self._gaps(first, first.pairs)
+            run: dict[int, Probe | None] = dict.fromkeys(range(k - 1, e + 1))
+            run[k - 1], run[e] = first, probes[e]
+            self._gaps(probes[e], probes[e].pairs)
+            edge = movers(probes[k - 1].context, ctx)
+            inner = movers(ctx, ctx)
+            self._run(run, probes, k - 1, k - 1, e, probes[e].pairs, path, lengths, edge,
+                      inner)
+            for s in range(k - 1, e):  # done with: free their measurements
+                probes[s].dist = probes[s].exact = None
+            k = e + 1
+
+    def _run(self, run: dict, probes: list[Probe], start: int, i: int, j: int, pairs, path,
+             lengths, edge: Movers, inner: Movers) -> None:
+        """Certify the pairs ``pairs`` over samples i..j of a run from sample ``start``
+        (``run``: its probes by sample, those measured so far; ``edge``: the movers of a
+        range holding the run's first move, ``inner``: of the others)."""
+        a, b = run[i], run[j]
+        first = i == start
+        if j - i <= LEAVES:
+            if first:
+                self._interval(a, b, edge, pairs, 0)
+                i += 1
+            if i < j:
+                self._leaves(run, probes, i, j, pairs, lengths, inner)
+            return
+        movers = _union(edge, inner) if first else inner
+        dq = path[j] - path[i]
+        # a range is enough for a pair it keeps ``within`` apart, or farther than the
+        # smallest certified so far in the pair's class (which it then cannot change);
+        # the others are bounded over shorter ranges, down to single moves
+        best = np.array([self.within if v is None else min(v, self.within)
+                         for v in self.out.minimum.values()])
+        lb, ok = self._bounded(a, b, pairs, movers, dq, tuple(lengths[i:j + 1].min(axis=0)),
+                               KEEP, best[self._class[pairs]])
+        self._record(pairs[ok], lb[ok], a.t, b.t)
+        rest = pairs[~ok]
+        if len(rest) == 0:
+            return
+        mid = (i + j) // 2
+        if run[mid] is None:
+            run[mid] = probes[mid]
+        self._gaps(run[mid], rest)
+        self._run(run, probes, start, i, mid, rest, path, lengths, edge, inner)
+        self._run(run, probes, start, mid, j, rest, path, lengths, edge, inner)
+
+    def _leaves(self, run: dict, probes: list[Probe], i: int, j: int,
+                pairs: NDArray[np.int64], lengths, movers: Movers) -> None:
+        """The single moves between samples i..j of a run for the pairs ``pairs``, bounded
+        all at once; those not good enough as in :meth:`interval` (measured exactly,
+        split)."""
+        seq = []
+        for k in range(i, j + 1):
+            if run[k] is None:
+                run[k] = probes[k]
+            self._gaps(run[k], pairs)
+            seq.append(run[k])
+        q = np.array([p.q for p in seq])
+        dq = np.abs(np.diff(q, axis=0))
+        body_m, Ts = self._moved(q[:-1], np.array([p.cable for p in seq[:-1]], float), dq,
+                                 movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]), pairs)
+        m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
+        same = np.flatnonzero(self._same_robot[pairs])
+        if len(same):
+            m[:, same] = np.minimum(m[:, same], self._relative(pairs[same], dq, Ts))
+
+        def bounds():
+            D = np.array([p.dist[pairs] for p in seq])
+            E = np.array([p.exact[pairs] for p in seq])
+            C = E & (D <= 0.0)  # in contact at a sample
+            return self._lower_of(D[:-1], D[1:], E[:-1], E[1:], C[:-1] | C[1:], m, KEEP)
+
+        lb, ok = bounds()
+        if not ok.all():  # measure those exactly at both ends and try again
+            for k in range(len(seq)):
+                bad = np.zeros(len(pairs), dtype=bool)
+                if k > 0:
+                    bad |= ~ok[k - 1]
+                if k < len(ok):
+                    bad |= ~ok[k]
+                if bad.any():
+                    self._measure(seq[k], pairs[bad])
+            lb, ok = bounds()
+        cls = self._class[pairs]
+        for c in np.unique(cls).tolist():
+            mask = ok & (cls == c)[None, :]
+            if mask.any():
+                k, x = np.unravel_index(np.argmin(np.where(mask, lb, np.inf)), lb.shape)
+                self._note(CLEARANCE_CLASSES[c], float(lb[k, x]), int(pairs[x]), seq[k].t,
+                           seq[k + 1].t)
+        for k in np.flatnonzero(~ok.all(axis=1)).tolist():
+            self._interval(seq[k], seq[k + 1], movers, pairs[~ok[k]], 0)
+
+    def _interval(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
+                  depth: int) -> None:
+        """Certify the pairs ``pairs`` over one straight move a -> b (known at both
+        ends), split at its middle while not good enough."""
         keep = KEEP if depth < KEEP_DEPTH else 0.0
-        body_m, dq, Ts = self.moved(a, b, movers)
-        m = body_m[self._pa[pairs]] + body_m[self._pb[pairs]]
-        lb, ok = self._lower(a, b, m, keep)
-        if not ok.all():  # measure those exactly, and two links of one robot relatively
-            bad = ~ok
-            self._measure(a, bad)
-            self._measure(b, bad)
-            for i in np.flatnonzero(bad & self._same_robot[pairs]):
-                r = self._relative(int(pairs[i]), dq, Ts)
-                if r is not None:
-                    m[i] = min(m[i], r)
-            lb, ok = self._lower(a, b, m, keep)
+        lb, ok = self._bounded(a, b, pairs, movers, self.chain.step(a.q, b.q),
+                               tuple(np.minimum(self.lengths(a.cable), self.lengths(b.cable))),
+                               keep)
         if not ok.all() and depth < MAX_DEPTH:
             self.out.splits += 1
-            mid = self.probe((a.t + b.t) / 2.0, (a.q + b.q) / 2.0, b.context)
+            rest = pairs[~ok]
+            self._record(pairs[ok], lb[ok], a.t, b.t)
+            mid = self.probe((a.t + b.t) / 2.0, (a.q + b.q) / 2.0, b.context, pairs=rest)
             mid.sampled = False
-            self._interval(a, mid, movers, depth + 1)
-            self._interval(mid, b, movers, depth + 1)
+            self._interval(a, mid, movers, rest, depth + 1)
+            self._interval(mid, b, movers, rest, depth + 1)
             return
-        cls = self._class[pairs]
-        for c, name in enumerate(CLEARANCE_CLASSES):
-            sel = np.flatnonzero(cls == c)
-            if len(sel) == 0:
-                continue
-            i = int(sel[np.argmin(lb[sel])])
-            self._note(name, float(lb[i]), int(pairs[i]), a.t, b.t)
-        contact = self._contact(a) | self._contact(b)
+        self._record(pairs, lb, a.t, b.t)
+        contact = self._contact(a, pairs) | self._contact(b, pairs)
         for i in np.flatnonzero((lb <= 0.0) & ~contact):
             k = int(pairs[i])
             run = (CLEARANCE_CLASSES[self._class[k]], self._names[self._pa[k]],
@@ -287,9 +508,29 @@ class Certifier:
             else:
                 self.out.uncertified.append((a.t, b.t, *run))
 
+    def _record(self, pairs: NDArray[np.int64], lb: NDArray[np.float64], t_a: float,
+                t_b: float) -> None:
+        """Note the pairs' bounds over t_a..t_b in their classes' minima."""
+        if len(pairs) == 0:
+            return
+        cls = self._class[pairs]
+        for c in np.unique(cls).tolist():
+            sel = np.flatnonzero(cls == c)
+            i = int(sel[np.argmin(lb[sel])])
+            self._note(CLEARANCE_CLASSES[c], float(lb[i]), int(pairs[i]), t_a, t_b)
+
     def _note(self, cls: str, lb: float, pair: int, t_a: float, t_b: float) -> None:
         best = self.out.minimum.get(cls)
         if best is None or lb < best:
             self.out.minimum[cls] = lb
             self.out.where[cls] = (self._names[self._pa[pair]], self._names[self._pb[pair]],
                                    t_a, t_b)
+
+
+def _union(a: Movers, b: Movers) -> Movers:
+    """Who moves the bodies over moves of both ``a`` and ``b``."""
+    tool: dict[str, float] = {}
+    for arm, r in (*a.tool, *b.tool):
+        tool[arm] = max(tool.get(arm, 0.0), r)
+    return Movers(tuple(sorted(tool.items())), a.slider_arm or b.slider_arm,
+                  a.source_arm or b.source_arm)

@@ -49,7 +49,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
-from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK, past_exit
+from tamp_tether.cable.ends import (
+    MARGIN_EXIT,
+    TRIM_SLIDER,
+    TRIM_SOURCE,
+    TRIM_TOOL,
+    WINDING_SLACK,
+    past_exit,
+)
 from tamp_tether.certify import Certified, Certifier, Movers, Probe
 from tamp_tether.export.plan_reader import read_plan
 from tamp_tether.export.planread import joint_table
@@ -266,14 +273,15 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         else:
             T_tool = np.array(T_rest).reshape(4, 4)
         shape, _, scene = see(q, T_tool, touch_tool, near, touching)
-        return scene, shape.points
+        return _past_exit(scene) if scene.cable else scene, shape.points
 
     tool_radius: dict[int, float] = {}
 
-    def movers(a: Probe, b_: Probe) -> Movers:
-        """Who carries the tool, the slider and the source over a -> b."""
+    def movers(ctx_a: tuple, ctx_b: tuple) -> Movers:
+        """Who carries the tool, the slider and the source between samples of contexts
+        ctx_a and ctx_b."""
         held = []
-        for arm, g in dict([*a.context[0], *b_.context[0]]).items():
+        for arm, g in dict([*ctx_a[0], *ctx_b[0]]).items():
             if g not in tool_radius:
                 tool_radius[g] = coll.tool_radius(tcp_tool[g])
             held.append((arm, tool_radius[g]))
@@ -285,9 +293,10 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         if T_tcp_box is not None:
             slider_r = float(np.linalg.norm(T_tcp_box[:3, 3])
                              + np.linalg.norm(scenario.cable.slider.size) / 2)
+        # the cable's clearance is measured beyond its exit zone, as at the samples
         cert = Certifier(world, CLEARANCE_WITHIN, slider_r,
-                         max(TRIM_TOOL, TRIM_SLIDER, TRIM_SOURCE), scene_at)
-    last: Probe | None = None
+                         max(MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE), scene_at)
+    probes: list[list[Probe]] = [[]]  # the runs of samples the certifier goes through
     for t in tl.times():
         deadline.check(f"the validator at t = {t:.3f} s")
         while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
@@ -305,7 +314,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             arm = sorted(holders)[0]
             if arm not in grasp_of:
                 out.append(Violation(t, "tool held without a grasp", arm))
-                last = None
+                probes.append([])  # the certified moves break off here
                 continue
             T_tool = tool_in(q, arm, grasp_of[arm])
             for other in holders - {arm}:
@@ -358,15 +367,16 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             ctx = (tuple((a, grasp_of[a]) for a in sorted(holders)),
                    None if holders else tuple(T_tool.ravel().tolist()), near_table,
                    touch_tool, touching)
-            here = cert.probe(float(t), q, ctx, scene, cable_pts)
-            if last is not None:
-                cert.interval(last, here, movers(last, here))
-            last = here
+            probes[-1].append(cert.probe(float(t), q, ctx, _past_exit(scene) if scene.cable
+                                     else scene, cable_pts, lazy=True))
         if holding_cable:
             d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
                                        cable_pts[-1])
             if d > HOLD_DIST:
                 out.append(Violation(t, "cable hold: the hand is off the cable", f"{d:.3f} m"))
+    if cert is not None:
+        for run in probes:
+            cert.run(run, movers)
     out.sort(key=lambda v: v.t)
     clearances = None
     if clearance:

@@ -110,7 +110,7 @@ def test_a_certified_bound_holds_between_the_samples(world):
     rng = np.random.default_rng(5)
     done = 0
     while done < 6:
-        q_a, q_b = _random_move(world, rng, 0.05)
+        q_a, q_b = _random_move(world, rng, 0.25)
         if world.collision.in_collision(q_a) or world.collision.in_collision(q_b):
             continue
         cert = _certifier(world)
@@ -126,18 +126,48 @@ def test_a_move_through_a_contact_between_two_clear_ends_is_not_certified(world)
     certifier says the interval is not certified, naming a pair."""
     rng = np.random.default_rng(11)
     coll = world.collision.exact()  # the certifier's world: contact is distance 0
-    for _ in range(2000):
-        q_a, q_b = _random_move(world, rng, 1.2, ("master.rarm",))
-        if coll.in_collision(q_a) or coll.in_collision(q_b):
-            continue
-        if not coll.in_collision((q_a + q_b) / 2):
-            continue
-        break
-    else:
-        pytest.fail("no move through a contact found")
+    q_a, q_b = _through_contact(world, rng, coll)
     cert = _certifier(world)
     cert.interval(cert.probe(0.0, q_a, ()), cert.probe(1.0, q_b, ()), Movers())
     assert cert.out.uncertified
     t_a, t_b, _, a, b = cert.out.uncertified[0]
     assert 0.0 <= t_a < t_b <= 1.0 and a and b
     assert min(v for v in cert.out.minimum.values() if v is not None) <= 0.0
+
+
+def _through_contact(world, rng, coll):
+    """A move of the master's right arm through a contact between two clear ends."""
+    for _ in range(2000):
+        q_a, q_b = _random_move(world, rng, 1.2, ("master.rarm",))
+        if coll.in_collision(q_a) or coll.in_collision(q_b):
+            continue
+        if coll.in_collision((q_a + q_b) / 2):
+            return q_a, q_b
+    pytest.fail("no move through a contact found")
+
+
+def test_a_run_of_samples_is_certified_move_by_move(world):
+    """The validator's way (Certifier.run over a run of samples, bounded over ranges of
+    moves with the joints' path lengths summed, then move by move): 40 samples, small
+    clear moves about q_a, one move through a contact to q_b, small clear moves about
+    q_b. Only that move is not certified; the certified figure is at most the smallest
+    distance measured at the samples."""
+    rng = np.random.default_rng(11)
+    coll = world.collision.exact()
+    q_a, q_b = _through_contact(world, rng, coll)
+    arms = world.kin.arms["master.rarm"].q_index
+    qs = []
+    for k in range(40):
+        q = (q_a if k < 20 else q_b).copy()
+        q[arms] += 0.002 * np.sin(k + np.arange(len(arms)))
+        qs.append(q)
+    assert not any(coll.in_collision(q) for q in qs)
+    cert = _certifier(world)
+    cert.run([cert.probe(0.1 * k, q, (), lazy=True) for k, q in enumerate(qs)],
+             lambda a, b: Movers())
+    assert cert.out.intervals == 39
+    assert cert.out.uncertified
+    for t_a, t_b, *_ in cert.out.uncertified:
+        assert 1.9 - 1e-9 <= t_a < t_b <= 2.0 + 1e-9
+    lowest = min(v for v in cert.out.minimum.values() if v is not None)
+    assert lowest <= min(coll.clearance(q).distance for q in qs) + 1e-9

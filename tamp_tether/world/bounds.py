@@ -97,7 +97,10 @@ class ChainBounds:
         return np.abs(pin.difference(self.model, q_a, q_b))
 
     def frames(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Every joint's placement in the world at q (4 x 4 each, by joint id)."""
+        """Every joint's placement in the world at q (4 x 4 each, by joint id); for
+        (K, nq) configurations, (K, joints, 4, 4)."""
+        if np.ndim(q) == 2:
+            return np.array([self.frames(x) for x in q])
         pin.forwardKinematics(self.model, self.data, q)
         return np.array([M.homogeneous for M in self.data.oMi])
 
@@ -117,34 +120,54 @@ class ChainBounds:
 
     def moved(self, Ts: NDArray[np.float64], joints: NDArray[np.int64],
               centres: NDArray[np.float64], radii: NDArray[np.float64],
-              dq: NDArray[np.float64]) -> NDArray[np.float64]:
+              dq: NDArray[np.float64], still: NDArray[np.bool_] | None = None
+              ) -> NDArray[np.float64]:
         """Bounds [m] on how far any point of each ball (rigid with joint ``joints[i]``,
         centre ``centres[i]`` in the world at the move's start, where the joints'
         placements are ``Ts`` (:meth:`frames`), radius ``radii[i]``) moves over the
-        straight move by ``dq``."""
-        if len(joints) == 0:
-            return np.zeros(0)
-        cols = np.flatnonzero(dq)  # only the joints that move count
+        straight move by ``dq``.
+
+        Also for K moves at once: ``Ts`` (K, joints, 4, 4), ``centres`` (K, n, 3),
+        ``dq`` (K, nv); then (K, n). ``dq`` may be the joints' path lengths along
+        any path (a run of straight moves): the bounds hold for every path whose
+        joints travel no farther. ``still`` (n, nv): per ball, joints taken as not
+        moving (the motion relative to a frame those joints carry as well)."""
+        if Ts.ndim == 3:
+            return self.moved(Ts[None], joints, centres[None], radii, dq[None], still)[0]
+        K, n = len(Ts), len(joints)
+        if n == 0:
+            return np.zeros((K, 0))
+        cols = np.flatnonzero(np.any(dq != 0.0, axis=0))  # only the joints that move count
         if len(cols) == 0:
-            return np.zeros(len(joints))
-        d = dq[cols]
-        Tv = Ts[self._v_joint[cols]]
-        origins = Tv[:, :3, 3]
-        U = Tv[np.arange(len(cols)), :3, np.maximum(self._axis[cols], 0)]  # joint axes
-        diff = centres[:, None, :] - origins[None, :, :]
-        dist2 = np.einsum("nkj,nkj->nk", diff, diff)
-        along = np.einsum("nkj,kj->nk", diff, U)
+            return np.zeros((K, n))
+        d = dq[:, cols]
+        # per ball: (K, n, c)
+        dn = np.broadcast_to(d[:, None, :], (K, n, len(cols)))
+        if still is not None:
+            dn = np.where(still[None, :, cols], 0.0, dn)
+        Tv = Ts[:, self._v_joint[cols]]
+        origins = Tv[:, :, :3, 3]
+        U = np.take_along_axis(Tv[:, :, :3, :3],
+                               np.maximum(self._axis[cols], 0)[None, :, None, None],
+                               axis=3)[..., 0]  # joint axes (K, c, 3)
+        diff = centres[:, :, None, :] - origins[:, None, :, :]
+        dist2 = np.einsum("knci,knci->knc", diff, diff)
+        along = np.einsum("knci,kci->knc", diff, U)
         perp = np.sqrt(np.maximum(dist2 - along * along, 0.0))  # from each joint's axis
         dist = np.sqrt(dist2)
-        own = np.linalg.norm(centres - Ts[joints, :3, 3], axis=1)
+        own = np.linalg.norm(centres - Ts[:, joints][:, :, :3, 3], axis=2)  # (K, n)
         sup = self._support[joints][:, cols]
         rev = self._revolute[cols]
-        loose = self.loose_levers(joints, own + radii, cols) @ d
-        turn = self._ancestors[cols][:, cols].astype(float) @ d  # how far each axis turns
-        lever = (perp + radii[:, None] + 2.0 * loose[:, None]
-                 + (dist + radii[:, None]) * turn[None, :])
+        loose_lever = np.where(sup & ~rev, 1.0, self._reach[joints][:, cols][None]
+                               + (own + radii)[:, :, None] * (sup & rev))
+        loose = np.einsum("knc,knc->kn", loose_lever, dn)
+        # how far each axis turns
+        turn = np.einsum("knl,cl->knc", dn, self._ancestors[cols][:, cols].astype(float))
+        lever = (perp + radii[None, :, None] + 2.0 * loose[:, :, None]
+                 + (dist + radii[None, :, None]) * turn)
         lever = np.where(sup & rev, lever, np.where(sup, 1.0, 0.0))
-        return np.minimum(lever @ d, loose)  # (for a long move the loose one can be less)
+        # (for a long move the loose one can be less)
+        return np.minimum(np.einsum("knc,knc->kn", lever, dn), loose)
 
 
 def interval_lower_bound(d_a, d_b, moved):

@@ -593,32 +593,44 @@ class CollisionWorld:
         b = np.array([y for _, y in self._pair_bodies], dtype=np.int64)
         return a, b, [self._class_of(x, y) for x, y in self._pair_bodies]
 
-    def pair_gaps(self, q: NDArray[np.float64], scene: Scene
+    def checked_pairs(self, scene: Scene) -> NDArray[np.int64]:
+        """The pair indices the scene checks."""
+        return self._active_pair_array(self._mode(scene))
+
+    def pair_gaps(self, q: NDArray[np.float64], scene: Scene,
+                  pairs: NDArray[np.int64] | None = None
                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-        """The scene's checked pairs (pair indices) and per pair a lower bound [m] on its
-        distance at q: the gap between its two shapes' world bounding boxes (0 where
-        they overlap)."""
+        """The scene's checked pairs (pair indices; ``pairs``: only those, which must be
+        among them) and per pair a lower bound [m] on its distance at q: the gap between
+        its two shapes' world bounding boxes (0 where they overlap)."""
         mode = self._mode(scene)
         gd = self._data_for(mode)
         self._place(q, scene, gd)
-        pairs = self._active_pair_array(mode)
+        if pairs is None:
+            pairs = self._active_pair_array(mode)
         return pairs, self._box_gaps(gd, pairs)
 
     def _box_gaps(self, gd: pin.GeometryData, pairs: NDArray[np.int64]) -> NDArray[np.float64]:
         """Per pair (placed in ``gd``): the distance [m] between its two shapes' world
         bounding boxes (0 where they overlap), a lower bound on the pair's distance."""
-        lo, hi = self._world_boxes(gd)
         ia, ib = self._geom_a[pairs], self._geom_b[pairs]
+        geoms = None
+        if len(pairs) < len(self._pair_bodies) // 4:  # a few pairs: box only their shapes
+            geoms, inverse = np.unique(np.concatenate([ia, ib]), return_inverse=True)
+            ia, ib = inverse[:len(pairs)], inverse[len(pairs):]
+        lo, hi = self._world_boxes(gd, geoms)
         gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
         return np.sqrt(np.einsum("ij,ij->i", gap, gap))
 
     def pair_distances(self, q: NDArray[np.float64], scene: Scene,
-                       pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+                       pairs: NDArray[np.int64], placed: bool = False) -> NDArray[np.float64]:
         """The exact distances [m] of the pairs ``pairs`` (pair indices) at q (<= 0 in
-        contact)."""
+        contact; ``placed``: the scene was placed at q by the call just before, e.g.
+        :meth:`pair_gaps`)."""
         mode = self._mode(scene)
         gd = self._data_for(mode)
-        self._place(q, scene, gd)
+        if not placed:
+            self._place(q, scene, gd)
         return np.array([pin.computeDistance(self.geom_model, gd, int(k)).min_distance
                          for k in pairs], dtype=float)
 
@@ -629,11 +641,11 @@ class CollisionWorld:
             self._active_array[mode] = arr
         return arr
 
-    def _world_boxes(self, gd: pin.GeometryData
+    def _world_boxes(self, gd: pin.GeometryData, geoms: NDArray[np.int64] | None = None
                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Per geometry, placed in ``gd``: the lower and upper corners [m] of a world
-        axis-aligned box holding it (its local bounding box turned; the cable's
-        capsules, which change, read anew)."""
+        """Per geometry (``geoms``: those only, in that order), placed in ``gd``: the
+        lower and upper corners [m] of a world axis-aligned box holding it (its local
+        bounding box turned; the cable's capsules, which change, read anew)."""
         objs = self.geom_model.geometryObjects
         if self._local_boxes is None:
             boxes = [o.geometry.aabb_local for o in objs]
@@ -645,7 +657,12 @@ class CollisionWorld:
         for gi in (*self._cable_geoms, self._probe_geom):
             cap = objs[gi].geometry
             half[gi] = (cap.radius, cap.radius, cap.halfLength + cap.radius)
-        M = list(gd.oMg)
+        if geoms is None:
+            M = list(gd.oMg)
+        else:
+            oMg = gd.oMg
+            M = [oMg[int(g)] for g in geoms]
+            c_local, half = c_local[geoms], half[geoms]
         R = np.array([m.rotation for m in M])
         centre = np.einsum("nij,nj->ni", R, c_local) + np.array([m.translation for m in M])
         reach = np.einsum("nij,nj->ni", np.abs(R), half)
