@@ -421,7 +421,7 @@ class Certifier:
                          for v in self.out.minimum.values()])
         lb, ok = self._bounded(a, b, pairs, movers, dq, tuple(lengths[i:j + 1].min(axis=0)),
                                KEEP, best[self._class[pairs]])
-        self._record(pairs[ok], lb[ok], a.t, b.t)
+        self._record(pairs[ok], lb[ok], [a.t, b.t])
         rest = pairs[~ok]
         if len(rest) == 0:
             return
@@ -469,13 +469,7 @@ class Certifier:
                 if bad.any():
                     self._measure(seq[k], pairs[bad])
             lb, ok = bounds()
-        cls = self._class[pairs]
-        for c in np.unique(cls).tolist():
-            mask = ok & (cls == c)[None, :]
-            if mask.any():
-                k, x = np.unravel_index(np.argmin(np.where(mask, lb, np.inf)), lb.shape)
-                self._note(CLEARANCE_CLASSES[c], float(lb[k, x]), int(pairs[x]), seq[k].t,
-                           seq[k + 1].t)
+        self._record(pairs, np.where(ok, lb, np.inf), [p.t for p in seq])
         for k in np.flatnonzero(~ok.all(axis=1)).tolist():
             self._interval(seq[k], seq[k + 1], movers, pairs[~ok[k]], 0)
 
@@ -490,13 +484,13 @@ class Certifier:
         if not ok.all() and depth < MAX_DEPTH:
             self.out.splits += 1
             rest = pairs[~ok]
-            self._record(pairs[ok], lb[ok], a.t, b.t)
+            self._record(pairs[ok], lb[ok], [a.t, b.t])
             mid = self.probe((a.t + b.t) / 2.0, (a.q + b.q) / 2.0, b.context, pairs=rest)
             mid.sampled = False
             self._interval(a, mid, movers, rest, depth + 1)
             self._interval(mid, b, movers, rest, depth + 1)
             return
-        self._record(pairs, lb, a.t, b.t)
+        self._record(pairs, lb, [a.t, b.t])
         contact = self._contact(a, pairs) | self._contact(b, pairs)
         for i in np.flatnonzero((lb <= 0.0) & ~contact):
             k = int(pairs[i])
@@ -508,16 +502,19 @@ class Certifier:
             else:
                 self.out.uncertified.append((a.t, b.t, *run))
 
-    def _record(self, pairs: NDArray[np.int64], lb: NDArray[np.float64], t_a: float,
-                t_b: float) -> None:
-        """Note the pairs' bounds over t_a..t_b in their classes' minima."""
+    def _record(self, pairs: NDArray[np.int64], lb: NDArray[np.float64],
+                times: list[float]) -> None:
+        """Note the pairs' bounds in their classes' minima: ``lb`` (K, pairs) over the K
+        moves between ``times`` (K + 1), or (pairs,) over one; inf: nothing to note."""
         if len(pairs) == 0:
             return
+        lb = lb.reshape(-1, len(pairs))
         cls = self._class[pairs]
         for c in np.unique(cls).tolist():
-            sel = np.flatnonzero(cls == c)
-            i = int(sel[np.argmin(lb[sel])])
-            self._note(CLEARANCE_CLASSES[c], float(lb[i]), int(pairs[i]), t_a, t_b)
+            k, x = np.unravel_index(np.argmin(np.where(cls == c, lb, np.inf)), lb.shape)
+            if np.isfinite(lb[k, x]):
+                self._note(CLEARANCE_CLASSES[c], float(lb[k, x]), int(pairs[x]), times[k],
+                           times[k + 1])
 
     def _note(self, cls: str, lb: float, pair: int, t_a: float, t_b: float) -> None:
         best = self.out.minimum.get(cls)

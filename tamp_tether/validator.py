@@ -273,7 +273,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         else:
             T_tool = np.array(T_rest).reshape(4, 4)
         shape, _, scene = see(q, T_tool, touch_tool, near, touching)
-        return _past_exit(scene) if scene.cable else scene, shape.points
+        return _past_exit(scene), shape.points
 
     tool_radius: dict[int, float] = {}
 
@@ -367,8 +367,8 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             ctx = (tuple((a, grasp_of[a]) for a in sorted(holders)),
                    None if holders else tuple(T_tool.ravel().tolist()), near_table,
                    touch_tool, touching)
-            probes[-1].append(cert.probe(float(t), q, ctx, _past_exit(scene) if scene.cable
-                                     else scene, cable_pts, lazy=True))
+            probes[-1].append(cert.probe(float(t), q, ctx, _past_exit(scene), cable_pts,
+                                         lazy=True))
         if holding_cable:
             d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
                                        cable_pts[-1])
@@ -390,7 +390,10 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
 
 def _past_exit(scene: Scene) -> Scene:
     """``scene`` with its first cable segment starting ``MARGIN_EXIT`` from the tool's
-    attach point instead of ``TRIM_TOOL`` (a segment all inside that: its end alone)."""
+    attach point instead of ``TRIM_TOOL`` (a segment all inside that: its end alone);
+    a scene without a cable as it is."""
+    if not scene.cable:
+        return scene
     p0, p1 = scene.cable[0]
     start = past_exit(p0, p1)
     return replace(scene, cable=((p1.copy() if start is None else start, p1),
