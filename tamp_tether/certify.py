@@ -15,10 +15,11 @@ most ``m``, keeps at least ``max((d_a + d_b - m) / 2, d_a - m, d_b - m)`` throug
 scene is bounded: at each end by the gap between its shapes' world boxes, measured
 exactly when that gap is under the measuring distance, or when its bound is not good
 enough. An interval is split at its middle (measured anew there) while a pair's
-bound is below :data:`KEEP` of its distance at the ends (the first
-:data:`KEEP_DEPTH` halvings) or not above zero (up to :data:`MAX_DEPTH`
-halvings); a bound still not above zero then is *not certified*: a contact between
-the samples cannot be ruled out there.
+bound is below :data:`KEEP` of its distance at the ends and below the smallest
+figure certified so far in the pair's class (a bound above that cannot set the
+class's figure) (the first :data:`KEEP_DEPTH` halvings), or not above zero (up to
+:data:`MAX_DEPTH` halvings); a bound still not above zero then is *not certified*:
+a contact between the samples cannot be ruled out there.
 
 The validator's samples are certified in runs (:meth:`Certifier.run`): moves in one
 context, at most :data:`RUN` of them. A pair is first bounded over a whole run from
@@ -29,7 +30,9 @@ most as they add up from either end); a range is enough for a pair it keeps
 class (which it then cannot change). The other pairs are bounded over the two halves
 from the sample in the middle, and so on; parts of at most :data:`LEAVES` moves are
 bounded move by move, all moves at once, and the moves still not good enough as
-above. Far pairs are so bounded once per run or half-run, not at every sample.
+above. Far pairs are so bounded once per run or half-run, not at every sample. The
+joints' placements and every shape's world box are computed for all samples of a
+run at once (numpy); the pairs' exact distances only where asked for.
 
 The certified minimum per class is the smallest bound over all intervals: a distance
 the plan keeps at every instant, not only at the samples.
@@ -71,7 +74,9 @@ class Probe:
     exact where ``exact``; both None until something is measured), and the cable's
     points (attach, slider bottom, slider top,
     source; or attach, source); ``sampled``: one of the validator's own re-check
-    instants (False: the middle of a split interval)."""
+    instants (False: the middle of a split interval); ``frames``, ``boxes``: the
+    joints' placements at q and every shape's world box, when measured with a run
+    (:meth:`Certifier.run`)."""
 
     t: float
     q: NDArray[np.float64]
@@ -82,6 +87,8 @@ class Probe:
     exact: NDArray[np.bool_] | None
     cable: NDArray[np.float64]
     sampled: bool = True
+    frames: NDArray[np.float64] | None = None
+    boxes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
 
 
 @dataclass(frozen=True)
@@ -169,18 +176,31 @@ class Certifier:
             p.exact = np.zeros(self.n_pairs, dtype=bool)
 
     def _gaps(self, p: Probe, pairs: NDArray[np.int64]) -> None:
-        """Bound the pairs ``pairs`` at a probe where they are not yet known: by their
-        boxes' gap, measured exactly where that is under ``within``."""
+        """Bound the pairs ``pairs`` at a probe: by their boxes' gap where not yet known,
+        measured exactly where that is under ``within`` (and not measured yet)."""
         self._arrays(p)
         todo = pairs[np.isnan(p.dist[pairs])]
-        if len(todo) == 0:
-            return
-        _, gap = self.coll.pair_gaps(p.q, p.scene, todo)
-        p.dist[todo] = gap
-        close = todo[gap < self.within]
+        placed = False
+        if len(todo) and p.boxes is not None:
+            p.dist[todo] = self.coll.box_gaps(*p.boxes, todo)
+        elif len(todo):
+            _, p.dist[todo] = self.coll.pair_gaps(p.q, p.scene, todo)
+            placed = True
+        close = pairs[~p.exact[pairs] & (p.dist[pairs] < self.within)]
         if len(close):
-            p.dist[close] = self.coll.pair_distances(p.q, p.scene, close, placed=True)
+            p.dist[close] = self.coll.pair_distances(p.q, p.scene, close, placed=placed)
             p.exact[close] = True
+
+    def _boxes(self, seq: list[Probe]) -> None:
+        """The joints' placements and every shape's world box at the probes of ``seq``
+        not yet measured, all at once (:meth:`_gaps` takes the pairs' gaps from them)."""
+        todo = [p for p in seq if p.dist is None and p.boxes is None]
+        if not todo:
+            return
+        frames = self.chain.frames(np.array([p.q for p in todo]))
+        lo, hi = self.coll.world_boxes_many(frames, [p.scene for p in todo])
+        for k, p in enumerate(todo):
+            p.frames, p.boxes = frames[k], (lo[k], hi[k])
 
     def _measure(self, p: Probe, pairs: NDArray[np.int64]) -> None:
         """Measure the pairs ``pairs`` of a probe exactly."""
@@ -201,17 +221,20 @@ class Certifier:
         cable's segments never shorter than ``lengths``; only the bodies of ``pairs``
         (default all; the others 0). With the joints' placements at a."""
         out, Ts = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None], movers,
-                              np.array([lengths]), pairs)
+                              np.array([lengths]), pairs,
+                              None if a.frames is None else a.frames[None])
         return out[0], Ts[0]
 
     def _moved(self, q: NDArray[np.float64], cables: NDArray[np.float64],
                dq: NDArray[np.float64], movers: Movers, lengths: NDArray[np.float64],
-               pairs: NDArray[np.int64] | None
+               pairs: NDArray[np.int64] | None, Ts: NDArray[np.float64] | None = None
                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`moved` for K moves at once: from ``q`` (K, nq) with the cable's points
         ``cables`` (K, points, 3) by ``dq`` (K, nv), segments at least ``lengths`` (K,
-        segments); (K, bodies) bounds and the joints' placements (K, joints, 4, 4)."""
-        Ts = self.chain.frames(q)
+        segments); (K, bodies) bounds and the joints' placements (K, joints, 4, 4)
+        (``Ts``: those, when known)."""
+        if Ts is None:
+            Ts = self.chain.frames(q)
         K = len(q)
         out = np.zeros((K, self.n_bodies))
         extra: list[tuple[str, int, NDArray[np.float64], float]] = []
@@ -304,20 +327,28 @@ class Certifier:
         """For the pairs ``pairs``: the lower bound over the move, and whether it is good
         enough (see :meth:`_lower_of`)."""
         return self._lower_of(a.dist[pairs], b.dist[pairs], a.exact[pairs], b.exact[pairs],
-                              self._contact(a, pairs) | self._contact(b, pairs), m, keep)
+                              self._contact(a, pairs) | self._contact(b, pairs), m, keep,
+                              self._least(pairs))
 
-    def _lower_of(self, da, db, ea, eb, touching, m, keep: float):
+    def _lower_of(self, da, db, ea, eb, touching, m, keep: float, least):
         """Element-wise: the lower bound over a move of pairs at ``da``, ``db`` at its
         ends (exact where ``ea``, ``eb``) that together move at most ``m``, and whether
         it is good enough: above zero and at least ``keep`` of the distance at the ends
-        (of the within for pairs known only by their boxes), or ``touching`` (a pair in
-        contact at a sampled end is a collision the sampled check reports: nothing to
-        certify there, and splitting does not change that)."""
+        (of the within for pairs known only by their boxes) or at least ``least`` (the
+        smallest figure so far in the pair's class: a bound above it cannot set the
+        class's figure, so splitting the move for it would change nothing reported), or
+        ``touching`` (a pair in contact at a sampled end is a collision the sampled
+        check reports: nothing to certify there, and splitting does not change that)."""
         lb = interval_lower_bound(da, db, m)
         lb = np.minimum(lb, np.where(ea, da, np.inf))
         lb = np.minimum(lb, np.where(eb, db, np.inf))
         ref = np.minimum(np.where(ea, da, self.within), np.where(eb, db, self.within))
-        return lb, touching | ((lb > 0.0) & (lb >= keep * ref))
+        return lb, touching | ((lb > 0.0) & ((lb >= keep * ref) | (lb >= least)))
+
+    def _least(self, pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Per pair: the smallest certified figure so far in its class (inf: none yet)."""
+        best = np.array([np.inf if v is None else v for v in self.out.minimum.values()])
+        return best[self._class[pairs]]
 
     @staticmethod
     def _contact(p: Probe, pairs: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -385,17 +416,19 @@ class Certifier:
                 e += 1
             first = probes[k - 1]
             if first.context != ctx:  # the run's first sample measured in its context
-                first = self.probe(first.t, first.q, ctx)
-            self._gaps(first, first.pairs)
+                first = self.probe(first.t, first.q, ctx, lazy=True)
+            pairs = probes[e].pairs  # (every probe of one context checks the same pairs)
+            self._boxes([first, *probes[k:e + 1]])
+            self._gaps(first, pairs)
+            self._gaps(probes[e], pairs)
             run: dict[int, Probe | None] = dict.fromkeys(range(k - 1, e + 1))
             run[k - 1], run[e] = first, probes[e]
-            self._gaps(probes[e], probes[e].pairs)
             edge = movers(probes[k - 1].context, ctx)
             inner = movers(ctx, ctx)
             self._run(run, probes, k - 1, k - 1, e, probes[e].pairs, path, lengths, edge,
                       inner)
             for s in range(k - 1, e):  # done with: free their measurements
-                probes[s].dist = probes[s].exact = None
+                probes[s].dist = probes[s].exact = probes[s].frames = probes[s].boxes = None
             k = e + 1
 
     def _run(self, run: dict, probes: list[Probe], start: int, i: int, j: int, pairs, path,
@@ -417,10 +450,8 @@ class Certifier:
         # a range is enough for a pair it keeps ``within`` apart, or farther than the
         # smallest certified so far in the pair's class (which it then cannot change);
         # the others are bounded over shorter ranges, down to single moves
-        best = np.array([self.within if v is None else min(v, self.within)
-                         for v in self.out.minimum.values()])
         lb, ok = self._bounded(a, b, pairs, movers, dq, tuple(lengths[i:j + 1].min(axis=0)),
-                               KEEP, best[self._class[pairs]])
+                               KEEP, np.minimum(self._least(pairs), self.within))
         self._record(pairs[ok], lb[ok], [a.t, b.t])
         rest = pairs[~ok]
         if len(rest) == 0:
@@ -445,8 +476,10 @@ class Certifier:
             seq.append(run[k])
         q = np.array([p.q for p in seq])
         dq = np.abs(np.diff(q, axis=0))
+        known = all(p.frames is not None for p in seq[:-1])
         body_m, Ts = self._moved(q[:-1], np.array([p.cable for p in seq[:-1]], float), dq,
-                                 movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]), pairs)
+                                 movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]), pairs,
+                                 np.array([p.frames for p in seq[:-1]]) if known else None)
         m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
         same = np.flatnonzero(self._same_robot[pairs])
         if len(same):
@@ -456,7 +489,8 @@ class Certifier:
             D = np.array([p.dist[pairs] for p in seq])
             E = np.array([p.exact[pairs] for p in seq])
             C = E & (D <= 0.0)  # in contact at a sample
-            return self._lower_of(D[:-1], D[1:], E[:-1], E[1:], C[:-1] | C[1:], m, KEEP)
+            return self._lower_of(D[:-1], D[1:], E[:-1], E[1:], C[:-1] | C[1:], m, KEEP,
+                                  self._least(pairs))
 
         lb, ok = bounds()
         if not ok.all():  # measure those exactly at both ends and try again

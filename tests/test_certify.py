@@ -171,3 +171,64 @@ def test_a_run_of_samples_is_certified_move_by_move(world):
         assert 1.9 - 1e-9 <= t_a < t_b <= 2.0 + 1e-9
     lowest = min(v for v in cert.out.minimum.values() if v is not None)
     assert lowest <= min(coll.clearance(q).distance for q in qs) + 1e-9
+
+
+def test_the_batched_forward_kinematics_is_pinocchios(world):
+    """ChainBounds.frames over many configurations at once gives every joint's
+    placement as Pinocchio's forward kinematics does: on the world's four arms, and on
+    a chain of revolute and prismatic joints about and along each axis."""
+    chain_model = pin.Model()
+    rng = np.random.default_rng(7)
+    parent = 0
+    for k, joint in enumerate([pin.JointModelRX(), pin.JointModelPY(), pin.JointModelRZ(),
+                               pin.JointModelPX(), pin.JointModelRY(), pin.JointModelPZ()]):
+        placement = pin.SE3(pin.exp3(rng.normal(size=3)), rng.normal(size=3))
+        parent = chain_model.addJoint(parent, joint, placement, f"j{k}")
+    chain_model.lowerPositionLimit = -np.ones(chain_model.nq)
+    chain_model.upperPositionLimit = np.ones(chain_model.nq)
+    for model in (world.kin.model, chain_model):
+        data = model.createData()
+        qs = np.array([pin.randomConfiguration(model) for _ in range(20)])
+        frames = ChainBounds(model).frames(qs)
+        for q, F in zip(qs, frames, strict=True):
+            pin.forwardKinematics(model, data, q)
+            for j in range(model.njoints):
+                assert np.allclose(F[j], data.oMi[j].homogeneous, atol=1e-12)
+
+
+def test_the_batched_boxes_are_the_boxes_of_each_scene(world):
+    """The world boxes of many scenes at once (Certifier.run's) bound the same pairs
+    as pair_gaps does scene by scene: the same gaps for the links, the tool and the
+    slider, at least as large for the cable's capsules (their axis's box grown by the
+    radius), and never above the pair's exact distance."""
+    from tamp_tether.world.collision import Attached
+
+    coll = world.collision.exact()
+    rng = np.random.default_rng(9)
+    chain = ChainBounds(world.kin.model)
+    qs, scenes = [], []
+    for _ in range(12):
+        q, _ = _random_move(world, rng, 0.0)
+        T_tool = np.eye(4)
+        T_tool[:3, 3] = rng.uniform([0.3, -0.3, 0.8], [0.6, 0.3, 1.1])
+        p0 = T_tool[:3, 3] + [0.0, 0.0, 0.05]
+        p1 = p0 + rng.uniform([-0.1, -0.1, 0.2], [0.1, 0.1, 0.4])
+        src = np.array([0.7, 0.0, 1.8])
+        scenes.append(Scene(tool=T_tool, slider=Attached("assistant.larm", np.eye(4)),
+                            cable=((p0, p1), (p1 + [0.0, 0.0, 0.03], src))))
+        qs.append(q)
+    frames = chain.frames(np.array(qs))
+    lo, hi = coll.world_boxes_many(frames, scenes)
+    kinds = dict(coll.body_kinds())
+    names = [n for n, _ in coll.body_kinds()]
+    pa, pb, _ = coll.pair_table()
+    for k, (q, scene) in enumerate(zip(qs, scenes, strict=True)):
+        pairs, gap = coll.pair_gaps(q, scene)
+        batched = coll.box_gaps(lo[k], hi[k], pairs)
+        cable = np.array([kinds[names[pa[x]]] == "cable" or kinds[names[pb[x]]] == "cable"
+                          for x in pairs])
+        assert np.allclose(batched[~cable], gap[~cable], atol=1e-9)
+        assert np.all(batched[cable] >= gap[cable] - 1e-9)
+        near = pairs[batched < 0.05]
+        exact = coll.pair_distances(q, scene, near)
+        assert np.all(coll.box_gaps(lo[k], hi[k], near) <= np.maximum(exact, 0.0) + 1e-9)

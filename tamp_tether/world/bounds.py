@@ -56,7 +56,6 @@ class ChainBounds:
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
-        self.data = model.createData()
         nv = self.nv = model.nv
         self._v_joint = np.zeros(nv, dtype=np.int64)  # velocity index -> joint id
         self._axis = np.zeros(nv, dtype=np.int64)  # its axis in the joint frame (-1: prismatic)
@@ -82,6 +81,16 @@ class ChainBounds:
                                  abs(model.upperPositionLimit[jm.idx_q]))
                 reach += float(np.linalg.norm(model.jointPlacements[j].translation))
         self._revolute = self._axis >= 0
+        # per joint in the model's order (parents first): id, parent, placement in the
+        # parent, configuration index, axis (0-2 revolute about x-z; -1-k prismatic
+        # along k)
+        self._chain = []
+        for j in range(1, model.njoints):
+            jm = model.joints[j]
+            kind = jm.shortname()
+            axis = _AXES[kind] if kind in _AXES else -1 - _PRISMATIC.index(kind)
+            self._chain.append((j, int(model.parents[j]), model.jointPlacements[j].homogeneous,
+                                jm.idx_q, axis))
         # strict ancestors per velocity index (the joints that turn its axis)
         self._ancestors = np.zeros((nv, nv), dtype=bool)
         for v in range(nv):
@@ -98,11 +107,28 @@ class ChainBounds:
 
     def frames(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Every joint's placement in the world at q (4 x 4 each, by joint id); for
-        (K, nq) configurations, (K, joints, 4, 4)."""
-        if np.ndim(q) == 2:
-            return np.array([self.frames(x) for x in q])
-        pin.forwardKinematics(self.model, self.data, q)
-        return np.array([M.homogeneous for M in self.data.oMi])
+        (K, nq) configurations, (K, joints, 4, 4): the model's forward kinematics, all
+        configurations at once (each joint's placement in its parent, then its turn
+        about or shift along its axis)."""
+        Q = np.asarray(q, dtype=float)
+        if Q.ndim == 1:
+            return self.frames(Q[None])[0]
+        K = len(Q)
+        out = np.empty((K, self.model.njoints, 4, 4))
+        out[:, 0] = np.eye(4)
+        for j, parent, P, iq, axis in self._chain:
+            T = out[:, parent] @ P
+            x = Q[:, iq]
+            if axis < 0:  # prismatic along ``-axis - 1``
+                T[:, :3, 3] += T[:, :3, -axis - 1] * x[:, None]
+            else:  # revolute: the two other axes turn, b towards c
+                b, c = (axis + 1) % 3, (axis + 2) % 3
+                cos, sin = np.cos(x)[:, None], np.sin(x)[:, None]
+                B, C = T[:, :3, b].copy(), T[:, :3, c].copy()
+                T[:, :3, b] = cos * B + sin * C
+                T[:, :3, c] = cos * C - sin * B
+            out[:, j] = T
+        return out
 
     def loose(self, joints: NDArray[np.int64], offsets: NDArray[np.float64],
               dq: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -217,6 +217,9 @@ class CollisionWorld:
         self._geom_b = np.array([b for _, b in self._pairs], dtype=np.int64)
         self._active_array: dict[tuple, NDArray[np.int64]] = {}
         self._local_boxes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        # the geometries that never move in their joints (robots' links, the
+        # environment): their indices, joints and placements there
+        self._fixed_geoms: tuple | None = None
         self._placed: dict[int, object] = {}  # geometry index -> key of its current placement
         self._last_scene: Scene | None = None  # the scene placed last (fast path)
         self._last_bp = None
@@ -471,16 +474,20 @@ class CollisionWorld:
         if self._placed.get(gi) == key:
             return
         go = self.geom_model.geometryObjects[gi]
+        joint, T = self._shape_frame(where, T_body_shape)
+        go.parentJoint = joint
+        go.placement = pin.SE3(T)
+        self._placed[gi] = key
+
+    def _shape_frame(self, where: Placement, T_body_shape: Mat4 | None) -> tuple[int, Mat4]:
+        """The joint a movable body's shape placed at ``where`` hangs from, and its
+        placement in that joint's frame."""
         if isinstance(where, Attached):
             joint, T_joint_tcp = self._tcp_joint[where.arm]
             T = T_joint_tcp @ where.T_tcp_body
         else:
             joint, T = 0, where
-        if T_body_shape is not None:
-            T = T @ T_body_shape
-        go.parentJoint = joint
-        go.placement = pin.SE3(T)
-        self._placed[gi] = key
+        return joint, T if T_body_shape is None else T @ T_body_shape
 
     def _set_capsule(self, gi: int, p0, p1, radius: float) -> None:
         """Place capsule gi on the axis p0 -> p1 (only written when it moved)."""
@@ -622,6 +629,70 @@ class CollisionWorld:
         gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
         return np.sqrt(np.einsum("ij,ij->i", gap, gap))
 
+    def world_boxes_many(self, frames: NDArray[np.float64], scenes: list[Scene]
+                         ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The world bounding boxes of every geometry in K scenes at once, each with its
+        joints' placements ``frames[k]`` (by joint id, as
+        :meth:`tamp_tether.world.bounds.ChainBounds.frames` at its q): lower and upper
+        corners (K, geometries, 3), as :meth:`pair_gaps` boxes them (a capsule of the
+        cable: the box of its axis grown by its radius, no larger; a body not in a
+        scene: an empty box). For :meth:`box_gaps`."""
+        K, G = len(scenes), self.geom_model.ngeoms
+        c_local, half = self._local_box_arrays()
+        objs = self.geom_model.geometryObjects
+        lo = np.full((K, G, 3), np.inf)
+        hi = np.full((K, G, 3), -np.inf)
+
+        def boxes(gs, W):
+            R = W[..., :3, :3]
+            centre = np.einsum("...ij,...j->...i", R, c_local[gs]) + W[..., :3, 3]
+            reach = np.einsum("...ij,...j->...i", np.abs(R), half[gs])
+            lo[:, gs], hi[:, gs] = centre - reach, centre + reach
+
+        if self._fixed_geoms is None:
+            moving = {*self._tool_geoms, self._slider_geom, *self._cable_geoms,
+                      self._probe_geom}
+            fixed = np.array([g for g in range(G) if g not in moving], dtype=np.int64)
+            self._fixed_geoms = (fixed, np.array([objs[int(g)].parentJoint for g in fixed]),
+                                 np.array([objs[int(g)].placement.homogeneous for g in fixed]))
+        fixed, parents, M = self._fixed_geoms
+        boxes(fixed, frames[:, parents] @ M)
+        ks = np.arange(K)
+        movable = [(self._slider_geom, [(sc.slider, None) for sc in scenes])]
+        movable += [(g, [(sc.tool, T) for sc in scenes])
+                    for g, T in zip(self._tool_geoms, self._T_tool_shapes, strict=True)]
+        for g, placed in movable:
+            if any(w is None for w, _ in placed):
+                continue  # (a scene without it has no pair with it)
+            jT = [self._shape_frame(w, T) for w, T in placed]
+            W = frames[ks, [j for j, _ in jT]] @ np.array([T for _, T in jT])
+            boxes(np.array([g]), W[:, None])
+        for k, g in enumerate(self._cable_geoms):
+            if any(k >= len(sc.cable) for sc in scenes):
+                continue
+            ends = np.array([[np.asarray(e, float) for e in sc.cable[k]] for sc in scenes])
+            lo[:, g] = ends.min(axis=1) - self.cable_radius
+            hi[:, g] = ends.max(axis=1) + self.cable_radius
+        return lo, hi
+
+    def box_gaps(self, lo: NDArray[np.float64], hi: NDArray[np.float64],
+                 pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+        """Per pair of ``pairs``: the gap [m] between its two shapes' world boxes
+        (``lo``, ``hi``: one scene's, from :meth:`world_boxes_many`; 0 where they
+        overlap), a lower bound on the pair's distance."""
+        ia, ib = self._geom_a[pairs], self._geom_b[pairs]
+        gap = np.maximum(0.0, np.maximum(lo[ib] - hi[ia], lo[ia] - hi[ib]))
+        return np.sqrt(np.einsum("ij,ij->i", gap, gap))
+
+    def _local_box_arrays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Per geometry: its local bounding box's centre and half extents."""
+        if self._local_boxes is None:
+            boxes = [o.geometry.aabb_local for o in self.geom_model.geometryObjects]
+            lo = np.array([np.asarray(bx.min_) for bx in boxes])
+            hi = np.array([np.asarray(bx.max_) for bx in boxes])
+            self._local_boxes = ((lo + hi) / 2, (hi - lo) / 2)
+        return self._local_boxes
+
     def pair_distances(self, q: NDArray[np.float64], scene: Scene,
                        pairs: NDArray[np.int64], placed: bool = False) -> NDArray[np.float64]:
         """The exact distances [m] of the pairs ``pairs`` (pair indices) at q (<= 0 in
@@ -647,12 +718,7 @@ class CollisionWorld:
         lower and upper corners [m] of a world axis-aligned box holding it (its local
         bounding box turned; the cable's capsules, which change, read anew)."""
         objs = self.geom_model.geometryObjects
-        if self._local_boxes is None:
-            boxes = [o.geometry.aabb_local for o in objs]
-            lo = np.array([np.asarray(bx.min_) for bx in boxes])
-            hi = np.array([np.asarray(bx.max_) for bx in boxes])
-            self._local_boxes = ((lo + hi) / 2, (hi - lo) / 2)
-        c_local, half = self._local_boxes
+        c_local, half = self._local_box_arrays()
         half = half.copy()
         for gi in (*self._cable_geoms, self._probe_geom):
             cap = objs[gi].geometry
