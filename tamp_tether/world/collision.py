@@ -448,17 +448,20 @@ class CollisionWorld:
         self._place_movable(scene)
         pin.updateGeometryPlacements(self.model, self._data, self.geom_model, gd, q)
 
-    def _place_movable(self, scene: Scene) -> None:
+    def _place_movable(self, scene: Scene, only: set[int] | None = None) -> None:
+        """Place the scene's movable bodies (``only``: those of these geometries)."""
         if scene.tool is not None:
             for gi, T in zip(self._tool_geoms, self._T_tool_shapes, strict=True):
-                self._put(gi, scene.tool, T)
-        if scene.slider is not None:
+                if only is None or gi in only:
+                    self._put(gi, scene.tool, T)
+        if scene.slider is not None and (only is None or self._slider_geom in only):
             self._put(self._slider_geom, scene.slider, None)
         for gi, (p0, p1) in zip(self._cable_geoms, scene.cable, strict=False):
-            self._set_capsule(gi, p0, p1, self.cable_radius)
+            if only is None or gi in only:
+                self._set_capsule(gi, p0, p1, self.cable_radius)
         # A Scene is frozen: the same object means the same placements (its arrays
-        # must not be mutated after it is built).
-        self._last_scene, self._last_bp = scene, None
+        # must not be mutated after it is built); a scene placed in part is no scene.
+        self._last_scene, self._last_bp = (scene if only is None else None), None
 
     def _put(self, gi: int, where: Placement, T_body_shape: Mat4 | None) -> None:
         """Place geometry gi (a shape of a movable body) in the geometry model.
@@ -700,8 +703,10 @@ class CollisionWorld:
         :meth:`pair_gaps`)."""
         mode = self._mode(scene)
         gd = self._data_for(mode)
-        if not placed:
-            self._place(q, scene, gd)
+        if not placed:  # (the movable bodies of these pairs only)
+            self._place_movable(scene, {*self._geom_a[pairs].tolist(),
+                                        *self._geom_b[pairs].tolist()})
+            pin.updateGeometryPlacements(self.model, self._data, self.geom_model, gd, q)
         return np.array([pin.computeDistance(self.geom_model, gd, int(k)).min_distance
                          for k in pairs], dtype=float)
 
