@@ -152,6 +152,16 @@ class Certifier:
         self._same_robot = np.array([robot_of[a] != "" and robot_of[a] == robot_of[b]
                                      for a, b in zip(self._pa, self._pb, strict=True)])
         self._ball_of = {int(b): i for i, b in enumerate(self._ball_body)}
+        # per pair: the balls of its two bodies (-1: a body without one) and the joints
+        # that carry both
+        self._pair_balls = np.array([[self._ball_of.get(int(a), -1), self._ball_of.get(int(b), -1)]
+                                     for a, b in zip(self._pa, self._pb, strict=True)],
+                                    dtype=np.int64).reshape(-1, 2)
+        self._pair_balls[(self._pair_balls < 0).any(axis=1)] = -1
+        self._pair_common = np.array(
+            [self.chain.common(self._joints[x], self._joints[y]) if x >= 0
+             else np.zeros(self.chain.nv, dtype=bool) for x, y in self._pair_balls],
+            dtype=bool).reshape(-1, self.chain.nv)
         self.slider_radius = slider_radius
         self.trims = trims
         self.out = Certified(minimum={c: None for c in CLEARANCE_CLASSES})
@@ -220,19 +230,23 @@ class Certifier:
         run of straight moves: the bounds hold for any path of those lengths), the
         cable's segments never shorter than ``lengths``; only the bodies of ``pairs``
         (default all; the others 0). With the joints' placements at a."""
-        out, Ts = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None], movers,
-                              np.array([lengths]), pairs,
-                              None if a.frames is None else a.frames[None])
+        out, Ts, _ = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None],
+                                 movers, np.array([lengths]), pairs,
+                                 None if a.frames is None else a.frames[None])
         return out[0], Ts[0]
 
     def _moved(self, q: NDArray[np.float64], cables: NDArray[np.float64],
                dq: NDArray[np.float64], movers: Movers, lengths: NDArray[np.float64],
-               pairs: NDArray[np.int64] | None, Ts: NDArray[np.float64] | None = None
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+               pairs: NDArray[np.int64] | None, Ts: NDArray[np.float64] | None = None,
+               relative: NDArray[np.int64] | None = None
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
         """:meth:`moved` for K moves at once: from ``q`` (K, nq) with the cable's points
         ``cables`` (K, points, 3) by ``dq`` (K, nv), segments at least ``lengths`` (K,
-        segments); (K, bodies) bounds and the joints' placements (K, joints, 4, 4)
-        (``Ts``: those, when known)."""
+        segments); (K, bodies) bounds, the joints' placements (K, joints, 4, 4)
+        (``Ts``: those, when known) and, in the same pass, for the pairs ``relative``
+        (links of one robot) (K, pairs) bounds on how far their two links move against
+        each other (the joints that carry both do not change their distance; inf for a
+        pair without balls; None without ``relative``)."""
         if Ts is None:
             Ts = self.chain.frames(q)
         K = len(q)
@@ -257,18 +271,32 @@ class Certifier:
             wanted = np.zeros(self.n_bodies, dtype=bool)
             wanted[self._pa[pairs]] = wanted[self._pb[pairs]] = True
             balls = np.flatnonzero(wanted[self._ball_body])
+        n, ne = len(balls), len(extra)
+        xs = np.zeros(0, dtype=np.int64)
+        still = None
+        if relative is not None:  # the two balls of each pair, the joints carrying both still
+            xs = np.flatnonzero(self._pair_balls[relative, 0] >= 0)
+            common = np.repeat(self._pair_common[relative[xs]], 2, axis=0)
+            still = np.concatenate([np.zeros((n + ne, self.chain.nv), dtype=bool), common])
+            balls = np.concatenate([balls, self._pair_balls[relative[xs]].ravel()])
         joints = self._joints[balls]
         ej = np.array([e[1] for e in extra], dtype=np.int64)
         ec = np.stack([e[2] for e in extra], axis=1) if extra else np.zeros((K, 0, 3))
         er = np.array([e[3] for e in extra])
-        n = len(balls)
         Tb = Ts[:, joints]
         centres = np.einsum("knij,nj->kni", Tb[:, :, :3, :3], self._centres[balls]) \
             + Tb[:, :, :3, 3]
-        both = self.chain.moved(Ts, np.concatenate([joints, ej]),
-                                np.concatenate([centres, ec], axis=1),
-                                np.concatenate([self._radii[balls], er]), dq)
-        out[:, self._ball_body[balls]] = both[:, :n]
+        cat = np.concatenate
+        both = self.chain.moved(Ts, cat([joints[:n], ej, joints[n:]]),
+                                cat([centres[:, :n], ec, centres[:, n:]], axis=1),
+                                cat([self._radii[balls[:n]], er, self._radii[balls[n:]]]), dq,
+                                still)
+        rel = None
+        if relative is not None:
+            rel = np.full((K, len(relative)), np.inf)
+            v = both[:, n + ne:]
+            rel[:, xs] = v[:, 0::2] + v[:, 1::2]
+        out[:, self._ball_body[balls[:n]]] = both[:, :n]
         named: dict[str, NDArray[np.float64]] = {}
         for k, (name, *_) in enumerate(extra):
             v = both[:, n + k]
@@ -285,7 +313,7 @@ class Certifier:
             turn = 2.0 * (e0 + e1) / np.maximum(lengths[:, k] - e0 - e1, 1e-3)
             out[:, self._body[f"cable/{k}"]] = (np.maximum(e0, e1)
                                                 + self.trims * np.minimum(turn, 2.0))
-        return out, Ts
+        return out, Ts, rel
 
     @staticmethod
     def lengths(cable: NDArray[np.float64]) -> tuple[float, ...]:
@@ -296,31 +324,18 @@ class Certifier:
             return (float(np.linalg.norm(c[1] - c[0])), float(np.linalg.norm(c[-1] - c[2])))
         return (float(np.linalg.norm(c[-1] - c[0])),)
 
-    def _relative(self, pairs: NDArray[np.int64], dq: NDArray[np.float64],
-                  Ts: NDArray[np.float64]) -> NDArray[np.float64]:
-        """For pairs of links of one robot over K moves (``dq`` (K, nv), the joints'
-        placements ``Ts`` at their starts): (K, pairs) bounds on how far the two links
-        move against each other (the joints that carry both do not change their
-        distance); inf for a pair without balls."""
-        out = np.full((len(dq), len(pairs)), np.inf)
-        xs, balls = [], []
-        for x, k in enumerate(pairs.tolist()):
-            ia, ib = self._ball_of.get(int(self._pa[k])), self._ball_of.get(int(self._pb[k]))
-            if ia is not None and ib is not None:
-                xs.append(x)
-                balls += [ia, ib]
-        if not xs:
-            return out
-        balls_a = np.array(balls, dtype=np.int64)
-        joints = self._joints[balls_a]
-        common = np.repeat([self.chain.common(joints[2 * i], joints[2 * i + 1])
-                            for i in range(len(xs))], 2, axis=0)
-        Tb = Ts[:, joints]
-        centres = np.einsum("knij,nj->kni", Tb[:, :, :3, :3], self._centres[balls_a]) \
-            + Tb[:, :, :3, 3]
-        v = self.chain.moved(Ts, joints, centres, self._radii[balls_a], dq, common)
-        out[:, xs] = v[:, 0::2] + v[:, 1::2]
-        return out
+    def _lengths_of(self, cables: list) -> NDArray[np.float64]:
+        """:meth:`lengths` of many cables, (cables, segments)."""
+        try:
+            c = np.array(cables, dtype=float)
+        except ValueError:  # (cables of different point counts)
+            return np.array([self.lengths(x) for x in cables])
+        if c.ndim != 3:
+            return np.array([self.lengths(x) for x in cables])
+        if c.shape[1] >= 4:
+            return np.stack([np.linalg.norm(c[:, 1] - c[:, 0], axis=1),
+                             np.linalg.norm(c[:, -1] - c[:, 2], axis=1)], axis=1)
+        return np.linalg.norm(c[:, -1] - c[:, 0], axis=1)[:, None]
 
     def _lower(self, a: Probe, b: Probe, pairs: NDArray[np.int64], m: NDArray[np.float64],
                keep: float):
@@ -365,17 +380,18 @@ class Certifier:
         good enough on their boxes measured exactly at both ends (two links of one robot
         bounded by their relative motion) and tried again; with ``least`` (per pair),
         good enough only at least that."""
-        body_m, Ts = self.moved(a, dq, movers, lengths, pairs)
+        same = np.flatnonzero(self._same_robot[pairs])
+        body_m, _, rel = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None],
+                                     movers, np.array([lengths]), pairs,
+                                     None if a.frames is None else a.frames[None], pairs[same])
+        body_m = body_m[0]
         m = body_m[self._pa[pairs]] + body_m[self._pb[pairs]]
+        m[same] = np.minimum(m[same], rel[0])
         lb, ok = self._lower(a, b, pairs, m, keep)
         if not ok.all():
             bad = pairs[~ok]
             self._measure(a, bad)
             self._measure(b, bad)
-            same = np.flatnonzero(~ok & self._same_robot[pairs])
-            if len(same):
-                m[same] = np.minimum(m[same],
-                                     self._relative(pairs[same], dq[None], Ts[None])[0])
             lb, ok = self._lower(a, b, pairs, m, keep)
         if least is not None:
             ok &= lb >= least
@@ -406,7 +422,7 @@ class Certifier:
         q = np.array([p.q for p in probes])
         steps = np.abs(np.diff(q, axis=0))  # (one-axis revolute and prismatic joints)
         path = np.vstack([np.zeros(q.shape[1]), np.cumsum(steps, axis=0)])
-        lengths = np.array([self.lengths(p.cable) for p in probes])
+        lengths = self._lengths_of([p.cable for p in probes])
         self.out.intervals += len(probes) - 1
         k = 1
         while k < len(probes):
@@ -477,13 +493,13 @@ class Certifier:
         q = np.array([p.q for p in seq])
         dq = np.abs(np.diff(q, axis=0))
         known = all(p.frames is not None for p in seq[:-1])
-        body_m, Ts = self._moved(q[:-1], np.array([p.cable for p in seq[:-1]], float), dq,
-                                 movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]), pairs,
-                                 np.array([p.frames for p in seq[:-1]]) if known else None)
-        m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
         same = np.flatnonzero(self._same_robot[pairs])
-        if len(same):
-            m[:, same] = np.minimum(m[:, same], self._relative(pairs[same], dq, Ts))
+        body_m, _, rel = self._moved(q[:-1], np.array([p.cable for p in seq[:-1]], float), dq,
+                                     movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]),
+                                     pairs, np.array([p.frames for p in seq[:-1]]) if known
+                                     else None, pairs[same])
+        m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
+        m[:, same] = np.minimum(m[:, same], rel)
 
         def bounds():
             D = np.array([p.dist[pairs] for p in seq])
@@ -504,8 +520,9 @@ class Certifier:
                     self._measure(seq[k], pairs[bad])
             lb, ok = bounds()
         self._record(pairs, np.where(ok, lb, np.inf), [p.t for p in seq])
-        for k in np.flatnonzero(~ok.all(axis=1)).tolist():
-            self._interval(seq[k], seq[k + 1], movers, pairs[~ok[k]], 0)
+        for k in np.flatnonzero(~ok.all(axis=1)).tolist():  # (their bounds as interval's)
+            bad = ~ok[k]
+            self._settle(seq[k], seq[k + 1], movers, pairs[bad], lb[k][bad], ok[k][bad], 0)
 
     def _interval(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
                   depth: int) -> None:
@@ -515,6 +532,14 @@ class Certifier:
         lb, ok = self._bounded(a, b, pairs, movers, self.chain.step(a.q, b.q),
                                tuple(np.minimum(self.lengths(a.cable), self.lengths(b.cable))),
                                keep)
+        self._settle(a, b, movers, pairs, lb, ok, depth)
+
+    def _settle(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
+                lb: NDArray[np.float64], ok: NDArray[np.bool_], depth: int) -> None:
+        """With the pairs' bounds ``lb`` over a -> b (``ok``: good enough, at ``depth``
+        halvings): note those; split the move for the others (up to :data:`MAX_DEPTH`
+        halvings), or note their bounds and list those not above zero as not
+        certified."""
         if not ok.all() and depth < MAX_DEPTH:
             self.out.splits += 1
             rest = pairs[~ok]

@@ -56,6 +56,7 @@ class ChainBounds:
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
+        self._data = model.createData()
         nv = self.nv = model.nv
         self._v_joint = np.zeros(nv, dtype=np.int64)  # velocity index -> joint id
         self._axis = np.zeros(nv, dtype=np.int64)  # its axis in the joint frame (-1: prismatic)
@@ -111,8 +112,12 @@ class ChainBounds:
         configurations at once (each joint's placement in its parent, then its turn
         about or shift along its axis)."""
         Q = np.asarray(q, dtype=float)
-        if Q.ndim == 1:
-            return self.frames(Q[None])[0]
+        if Q.ndim == 1 or len(Q) < 4:  # (a few: Pinocchio's, one by one, is faster)
+            out = []
+            for x in np.atleast_2d(Q):
+                pin.forwardKinematics(self.model, self._data, x)
+                out.append(np.array([M.homogeneous for M in self._data.oMi]))
+            return out[0] if Q.ndim == 1 else np.array(out)
         K = len(Q)
         out = np.empty((K, self.model.njoints, 4, 4))
         out[:, 0] = np.eye(4)
