@@ -177,13 +177,17 @@ class ChainBounds:
         if still is not None:
             dn = np.where(still[None, :, cols], 0.0, dn)
         Tv = Ts[:, self._v_joint[cols]]
-        origins = Tv[:, :, :3, 3]
+        origins = Tv[:, :, :3, 3]  # (K, c, 3)
         U = np.take_along_axis(Tv[:, :, :3, :3],
                                np.maximum(self._axis[cols], 0)[None, :, None, None],
                                axis=3)[..., 0]  # joint axes (K, c, 3)
-        diff = centres[:, :, None, :] - origins[:, None, :, :]
-        dist2 = np.einsum("knci,knci->knc", diff, diff)
-        along = np.einsum("knci,kci->knc", diff, U)
+        # each centre's distance from each joint's origin and along its axis, (K, n, c),
+        # as products of (K, n, 3) and (K, 3, c) arrays
+        cc = np.einsum("kni,kni->kn", centres, centres)
+        oo = np.einsum("kci,kci->kc", origins, origins)
+        dist2 = np.maximum(cc[:, :, None] - 2.0 * (centres @ origins.transpose(0, 2, 1))
+                           + oo[:, None, :], 0.0)
+        along = centres @ U.transpose(0, 2, 1) - np.einsum("kci,kci->kc", origins, U)[:, None]
         perp = np.sqrt(np.maximum(dist2 - along * along, 0.0))  # from each joint's axis
         dist = np.sqrt(dist2)
         own = np.linalg.norm(centres - Ts[:, joints][:, :, :3, 3], axis=2)  # (K, n)
@@ -191,14 +195,14 @@ class ChainBounds:
         rev = self._revolute[cols]
         loose_lever = np.where(sup & ~rev, 1.0, self._reach[joints][:, cols][None]
                                + (own + radii)[:, :, None] * (sup & rev))
-        loose = np.einsum("knc,knc->kn", loose_lever, dn)
+        loose = (loose_lever * dn).sum(axis=2)
         # how far each axis turns
-        turn = np.einsum("knl,cl->knc", dn, self._ancestors[cols][:, cols].astype(float))
+        turn = dn @ self._ancestors[cols][:, cols].T.astype(float)
         lever = (perp + radii[None, :, None] + 2.0 * loose[:, :, None]
                  + (dist + radii[None, :, None]) * turn)
         lever = np.where(sup & rev, lever, np.where(sup, 1.0, 0.0))
         # (for a long move the loose one can be less)
-        return np.minimum(np.einsum("knc,knc->kn", lever, dn), loose)
+        return np.minimum((lever * dn).sum(axis=2), loose)
 
 
 def interval_lower_bound(d_a, d_b, moved):
