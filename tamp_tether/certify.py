@@ -520,9 +520,8 @@ class Certifier:
                     self._measure(seq[k], pairs[bad])
             lb, ok = bounds()
         self._record(pairs, np.where(ok, lb, np.inf), [p.t for p in seq])
-        for k in np.flatnonzero(~ok.all(axis=1)).tolist():  # (their bounds as interval's)
-            bad = ~ok[k]
-            self._settle(seq[k], seq[k + 1], movers, pairs[bad], lb[k][bad], ok[k][bad], 0)
+        self._settle([(seq[k], seq[k + 1], pairs[~ok[k]], lb[k][~ok[k]], ok[k][~ok[k]], 0)
+                      for k in np.flatnonzero(~ok.all(axis=1)).tolist()], movers)
 
     def _interval(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
                   depth: int) -> None:
@@ -532,23 +531,61 @@ class Certifier:
         lb, ok = self._bounded(a, b, pairs, movers, self.chain.step(a.q, b.q),
                                tuple(np.minimum(self.lengths(a.cable), self.lengths(b.cable))),
                                keep)
-        self._settle(a, b, movers, pairs, lb, ok, depth)
+        self._settle([(a, b, pairs, lb, ok, depth)], movers)
 
-    def _settle(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
-                lb: NDArray[np.float64], ok: NDArray[np.bool_], depth: int) -> None:
-        """With the pairs' bounds ``lb`` over a -> b (``ok``: good enough, at ``depth``
-        halvings): note those; split the move for the others (up to :data:`MAX_DEPTH`
-        halvings), or note their bounds and list those not above zero as not
-        certified."""
-        if not ok.all() and depth < MAX_DEPTH:
-            self.out.splits += 1
-            rest = pairs[~ok]
-            self._record(pairs[ok], lb[ok], [a.t, b.t])
-            mid = self.probe((a.t + b.t) / 2.0, (a.q + b.q) / 2.0, b.context, pairs=rest)
-            mid.sampled = False
-            self._interval(a, mid, movers, rest, depth + 1)
-            self._interval(mid, b, movers, rest, depth + 1)
-            return
+    def _settle(self, items: list, movers: Movers) -> None:
+        """Moves a -> b with their pairs' bounds: items (a, b, pairs, lb, ok, depth)
+        (``ok``: good enough, at ``depth`` halvings). Note the bounds good enough; split
+        each move at its middle for the others (up to :data:`MAX_DEPTH` halvings) and
+        bound all the halves at once, one depth after the other; at the last depth note
+        the bounds and list those not above zero as not certified."""
+        while items:
+            halves = []
+            for a, b, pairs, lb, ok, depth in items:
+                if not ok.all() and depth < MAX_DEPTH:
+                    self.out.splits += 1
+                    rest = pairs[~ok]
+                    self._record(pairs[ok], lb[ok], [a.t, b.t])
+                    mid = self.probe((a.t + b.t) / 2.0, (a.q + b.q) / 2.0, b.context,
+                                     pairs=rest)
+                    mid.sampled = False
+                    halves += [(a, mid, rest, depth + 1), (mid, b, rest, depth + 1)]
+                else:
+                    self._finish(a, b, pairs, lb)
+            items = self._halves(halves, movers)
+
+    def _halves(self, halves: list, movers: Movers) -> list:
+        """Bound the moves (a, b, pairs, depth) all at once, as :meth:`_bounded` would one
+        by one; items for :meth:`_settle`."""
+        if not halves:
+            return []
+        union = np.unique(np.concatenate([h[2] for h in halves]))
+        same = union[self._same_robot[union]]
+        dq = np.array([self.chain.step(a.q, b.q) for a, b, _, _ in halves])
+        lengths = np.array([np.minimum(self.lengths(a.cable), self.lengths(b.cable))
+                            for a, b, _, _ in halves])
+        body_m, _, rel = self._moved(np.array([a.q for a, _, _, _ in halves]),
+                                     np.array([a.cable for a, _, _, _ in halves], float), dq,
+                                     movers, lengths, union, None, same)
+        out = []
+        for k, (a, b, pairs, depth) in enumerate(halves):
+            m = body_m[k, self._pa[pairs]] + body_m[k, self._pb[pairs]]
+            own = self._same_robot[pairs]
+            m[own] = np.minimum(m[own], rel[k, np.searchsorted(same, pairs[own])])
+            keep = KEEP if depth < KEEP_DEPTH else 0.0
+            lb, ok = self._lower(a, b, pairs, m, keep)
+            if not ok.all():
+                bad = pairs[~ok]
+                self._measure(a, bad)
+                self._measure(b, bad)
+                lb, ok = self._lower(a, b, pairs, m, keep)
+            out.append((a, b, pairs, lb, ok, depth))
+        return out
+
+    def _finish(self, a: Probe, b: Probe, pairs: NDArray[np.int64],
+                lb: NDArray[np.float64]) -> None:
+        """Note the pairs' final bounds over a -> b; list those not above zero (and not
+        in contact at a sample) as not certified."""
         self._record(pairs, lb, [a.t, b.t])
         contact = self._contact(a, pairs) | self._contact(b, pairs)
         for i in np.flatnonzero((lb <= 0.0) & ~contact):
