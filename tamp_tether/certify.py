@@ -455,8 +455,11 @@ class Certifier:
         a, b = run[i], run[j]
         first = i == start
         if j - i <= LEAVES:
-            if first:
-                self._interval(a, b, edge, pairs, 0)
+            if first:  # the run's first move: its movers are the edge's
+                if run[i + 1] is None:
+                    run[i + 1] = probes[i + 1]
+                self._gaps(run[i + 1], pairs)
+                self._interval(a, run[i + 1], edge, pairs, 0)
                 i += 1
             if i < j:
                 self._leaves(run, probes, i, j, pairs, lengths, inner)

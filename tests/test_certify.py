@@ -232,3 +232,26 @@ def test_the_batched_boxes_are_the_boxes_of_each_scene(world):
         near = pairs[batched < 0.05]
         exact = coll.pair_distances(q, scene, near)
         assert np.all(coll.box_gaps(lo[k], hi[k], near) <= np.maximum(exact, 0.0) + 1e-9)
+
+
+def test_the_first_move_of_a_run_is_certified_on_its_own(world):
+    """A run whose first move goes through a contact and whose second comes back: the
+    run's first move (bounded with the movers of the run's edge) is certified as the
+    move it is, not as a straight move from the first sample to a later one."""
+    rng = np.random.default_rng(11)
+    coll = world.collision.exact()
+    q_a, q_b = _through_contact(world, rng, coll)
+    arms = world.kin.arms["master.rarm"].q_index
+    qs = [q_a, q_b]
+    for k in range(10):
+        q = q_a.copy()
+        q[arms] += 0.002 * np.sin(k + np.arange(len(arms)))
+        qs.append(q)
+    assert not any(coll.in_collision(q) for q in qs)
+    cert = _certifier(world)
+    cert.run([cert.probe(0.1 * k, q, (), lazy=True) for k, q in enumerate(qs)],
+             lambda a, b: Movers())
+    assert cert.out.uncertified
+    assert cert.out.uncertified[0][0] == 0.0  # the move from the first sample
+    for t_a, t_b, *_ in cert.out.uncertified:
+        assert 0.0 <= t_a < t_b <= 0.2 + 1e-9
