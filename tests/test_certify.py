@@ -146,25 +146,34 @@ def _through_contact(world, rng, coll):
     pytest.fail("no move through a contact found")
 
 
+def _wiggled(world, q, k):
+    """q with the master's right arm moved by 2 mrad or less (the k-th of a series)."""
+    arms = world.kin.arms["master.rarm"].q_index
+    out = q.copy()
+    out[arms] += 0.002 * np.sin(k + np.arange(len(arms)))
+    return out
+
+
+def _run_of(world, coll, qs):
+    """A certifier that has certified the samples qs (0.1 s apart, one context) as a
+    run; every sample is clear."""
+    assert not any(coll.in_collision(q) for q in qs)
+    cert = _certifier(world)
+    cert.run([cert.probe(0.1 * k, q, (), lazy=True) for k, q in enumerate(qs)],
+             lambda a, b: Movers())
+    return cert
+
+
 def test_a_run_of_samples_is_certified_move_by_move(world):
     """The validator's way (Certifier.run over a run of samples, bounded over ranges of
     moves with the joints' path lengths summed, then move by move): 40 samples, small
     clear moves about q_a, one move through a contact to q_b, small clear moves about
     q_b. Only that move is not certified; the certified figure is at most the smallest
     distance measured at the samples."""
-    rng = np.random.default_rng(11)
     coll = world.collision.exact()
-    q_a, q_b = _through_contact(world, rng, coll)
-    arms = world.kin.arms["master.rarm"].q_index
-    qs = []
-    for k in range(40):
-        q = (q_a if k < 20 else q_b).copy()
-        q[arms] += 0.002 * np.sin(k + np.arange(len(arms)))
-        qs.append(q)
-    assert not any(coll.in_collision(q) for q in qs)
-    cert = _certifier(world)
-    cert.run([cert.probe(0.1 * k, q, (), lazy=True) for k, q in enumerate(qs)],
-             lambda a, b: Movers())
+    q_a, q_b = _through_contact(world, np.random.default_rng(11), coll)
+    qs = [_wiggled(world, q_a if k < 20 else q_b, k) for k in range(40)]
+    cert = _run_of(world, coll, qs)
     assert cert.out.intervals == 39
     assert cert.out.uncertified
     for t_a, t_b, *_ in cert.out.uncertified:
@@ -238,19 +247,9 @@ def test_the_first_move_of_a_run_is_certified_on_its_own(world):
     """A run whose first move goes through a contact and whose second comes back: the
     run's first move (bounded with the movers of the run's edge) is certified as the
     move it is, not as a straight move from the first sample to a later one."""
-    rng = np.random.default_rng(11)
     coll = world.collision.exact()
-    q_a, q_b = _through_contact(world, rng, coll)
-    arms = world.kin.arms["master.rarm"].q_index
-    qs = [q_a, q_b]
-    for k in range(10):
-        q = q_a.copy()
-        q[arms] += 0.002 * np.sin(k + np.arange(len(arms)))
-        qs.append(q)
-    assert not any(coll.in_collision(q) for q in qs)
-    cert = _certifier(world)
-    cert.run([cert.probe(0.1 * k, q, (), lazy=True) for k, q in enumerate(qs)],
-             lambda a, b: Movers())
+    q_a, q_b = _through_contact(world, np.random.default_rng(11), coll)
+    cert = _run_of(world, coll, [q_a, q_b, *(_wiggled(world, q_a, k) for k in range(10))])
     assert cert.out.uncertified
     assert cert.out.uncertified[0][0] == 0.0  # the move from the first sample
     for t_a, t_b, *_ in cert.out.uncertified:
