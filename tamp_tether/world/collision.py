@@ -667,9 +667,8 @@ class CollisionWorld:
         for g, placed in movable:
             if any(w is None for w, _ in placed):
                 continue  # (a scene without it has no pair with it)
-            jT = [self._shape_frame(w, T) for w, T in placed]
-            W = frames[ks, [j for j, _ in jT]] @ np.array([T for _, T in jT])
-            boxes(np.array([g]), W[:, None])
+            joints, M = self._shape_frames([w for w, _ in placed], placed[0][1])
+            boxes(np.array([g]), (frames[ks, joints] @ M)[:, None])
         for k, g in enumerate(self._cable_geoms):
             if any(k >= len(sc.cable) for sc in scenes):
                 continue
@@ -677,6 +676,27 @@ class CollisionWorld:
             lo[:, g] = ends.min(axis=1) - self.cable_radius
             hi[:, g] = ends.max(axis=1) + self.cable_radius
         return lo, hi
+
+    def _shape_frames(self, wheres: list[Placement], T_body_shape: Mat4 | None
+                      ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """:meth:`_shape_frame` of one shape of a movable body placed at each of
+        ``wheres``: the joints (K,) and the placements in them (K, 4, 4)."""
+        K = len(wheres)
+        joints = np.zeros(K, dtype=np.int64)
+        M = np.empty((K, 4, 4))
+        by_arm: dict[str, list[int]] = {}
+        world = []
+        for k, w in enumerate(wheres):
+            if isinstance(w, Attached):
+                by_arm.setdefault(w.arm, []).append(k)
+            else:
+                world.append(k)
+        if world:
+            M[world] = np.array([wheres[k] for k in world])
+        for arm, ks in by_arm.items():
+            joints[ks], T_joint_tcp = self._tcp_joint[arm]
+            M[ks] = T_joint_tcp @ np.array([wheres[k].T_tcp_body for k in ks])
+        return joints, (M if T_body_shape is None else M @ T_body_shape)
 
     def box_gaps(self, lo: NDArray[np.float64], hi: NDArray[np.float64],
                  pairs: NDArray[np.int64]) -> NDArray[np.float64]:
