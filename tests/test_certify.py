@@ -254,3 +254,52 @@ def test_the_first_move_of_a_run_is_certified_on_its_own(world):
     assert cert.out.uncertified[0][0] == 0.0  # the move from the first sample
     for t_a, t_b, *_ in cert.out.uncertified:
         assert 0.0 <= t_a < t_b <= 0.2 + 1e-9
+
+
+def test_a_planted_2_mm_graze_between_clear_samples_is_caught(scenario):
+    """A 2 cm box planted where the master's right hand, turning 0.4 rad about its
+    shoulder, passes 2 mm into it between two samples that are both clear: the
+    sampled check at those samples finds nothing, the certified check flags the move
+    (the hand against the box) with a figure at most the graze's depth."""
+    import dataclasses
+
+    from tamp_tether.scenario.schema import Pose, Shape
+    from tamp_tether.world import build_world
+
+    base = build_world(scenario)
+    j0 = base.kin.arms["master.rarm"].q_index[0]
+    q_a, q_b = base.home.copy(), base.home.copy()
+    q_a[j0] += 0.2
+    q_b[j0] += 0.6
+    joint, centre, _ = base.collision.body_balls()["master/rarm_hand"]
+    F = ChainBounds(base.kin.model).frames(np.array([q_a, (q_a + q_b) / 2, q_b]))
+    p = [T[joint, :3, :3] @ centre + T[joint, :3, 3] for T in F]
+    out = p[1] - (p[0] + p[2]) / 2  # away from the arc's chord
+    out /= np.linalg.norm(out)
+    taus = np.linspace(0.0, 1.0, 201)
+
+    def planted(offset):
+        box = Shape(shape="box", size=(0.02, 0.02, 0.02), name="graze",
+                    pose=Pose(xyz=tuple(float(x) for x in p[1] + offset * out)))
+        workcell = dataclasses.replace(scenario.workcell,
+                                       obstacles=(*scenario.workcell.obstacles, box))
+        world = build_world(dataclasses.replace(scenario, workcell=workcell))
+        coll = world.collision.exact()
+        return world, coll, min(coll.clearance((1 - t) * q_a + t * q_b).distance
+                                for t in taus)
+
+    lo, hi = 0.0, 0.3  # the box's offset: deeper than 2 mm at lo, shallower at hi
+    for _ in range(12):
+        mid = (lo + hi) / 2
+        if planted(mid)[2] < -0.002:
+            lo = mid
+        else:
+            hi = mid
+    world, coll, deepest = planted(hi)
+    assert -0.0025 <= deepest <= -0.0015
+    assert not coll.in_collision(q_a) and not coll.in_collision(q_b)  # the samples: clear
+    cert = _certifier(world)
+    cert.interval(cert.probe(0.0, q_a, ()), cert.probe(1.0, q_b, ()), Movers())
+    assert any({a, b} == {"master/rarm_hand", "obstacle/graze"}
+               for *_, a, b in cert.out.uncertified)
+    assert cert.out.minimum["robot_environment"] <= deepest + 1e-9
