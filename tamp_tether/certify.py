@@ -185,9 +185,10 @@ class Certifier:
             p.dist = np.full(self.n_pairs, np.nan)
             p.exact = np.zeros(self.n_pairs, dtype=bool)
 
-    def _gaps(self, p: Probe, pairs: NDArray[np.int64]) -> None:
+    def _gaps(self, p: Probe, pairs: NDArray[np.int64], exact: bool = True) -> None:
         """Bound the pairs ``pairs`` at a probe: by their boxes' gap where not yet known,
-        measured exactly where that is under ``within`` (and not measured yet)."""
+        measured exactly where that is under ``within`` (and not measured yet; not with
+        ``exact`` False)."""
         self._arrays(p)
         todo = pairs[np.isnan(p.dist[pairs])]
         placed = False
@@ -196,6 +197,8 @@ class Certifier:
         elif len(todo):
             _, p.dist[todo] = self.coll.pair_gaps(p.q, p.scene, todo)
             placed = True
+        if not exact:
+            return
         close = pairs[~p.exact[pairs] & (p.dist[pairs] < self.within)]
         if len(close):
             p.dist[close] = self.coll.pair_distances(p.q, p.scene, close, placed=placed)
@@ -491,7 +494,7 @@ class Certifier:
         for k in range(i, j + 1):
             if run[k] is None:
                 run[k] = probes[k]
-            self._gaps(run[k], pairs)
+            self._gaps(run[k], pairs, exact=False)
             seq.append(run[k])
         q = np.array([p.q for p in seq])
         dq = np.abs(np.diff(q, axis=0))
@@ -503,6 +506,14 @@ class Certifier:
                                      else None, pairs[same])
         m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
         m[:, same] = np.minimum(m[:, same], rel)
+        # a pair's distance at a sample is at least its bound at the one before less how
+        # far it can move in between: measured exactly only where that (and its boxes)
+        # leave it under ``within``
+        for x, p in enumerate(seq):
+            if x:
+                d, e = p.dist[pairs], p.exact[pairs]
+                p.dist[pairs] = np.where(e, d, np.maximum(d, seq[x - 1].dist[pairs] - m[x - 1]))
+            self._gaps(p, pairs)
 
         def bounds():
             D = np.array([p.dist[pairs] for p in seq])
