@@ -24,8 +24,8 @@ scenario's radius from where it leaves the tool (or a master hand) to the slider
 bottom, and from the slider's top to the gadget's source (the gadget plug-in's
 ``source`` at PyBullet's hand poses). Classes beyond the robots':
 - ``tool``: the tool against the robots' links (the hands holding it, and one closing
-  on it or opening from it, left out) and
-  the obstacles (not the table: it rests there); contact only;
+  on it or opening from it, left out), the obstacles, and the table while it is held
+  in the air (not while it rests, is lifted off or lowered onto it); contact only;
 - ``slider``: the slider against the robots' links (its hand left out), the tool, the
   table and the obstacles; contact only;
 - ``cable``: the cable beyond its first 6 cm from the tool (its exit zone, as the
@@ -297,6 +297,8 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
     tool_pairs = [(tb, body, ia, f"tool – {role}/{na}")
                   for tb, _ in tool for role, body, ia, na in links]
     tool_pairs += [(tb, body, -1, f"tool – {en}") for tb, _ in tool for body, en in obstacles]
+    table_pairs = [(tb, body, -1, "tool – table") for tb, _ in tool for body, en in env
+                   if en == "table"]
     # the slider and the cable
     slider = None
     slider_pairs, cable_targets = [], []
@@ -329,11 +331,12 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
     assistant_arms = [f"assistant.{side}" for side in robots["assistant"][5].arms] \
         if "assistant" in robots else []
 
-    def tool_pose(t: float, smp: dict) -> tuple[np.ndarray, tuple[str, ...]]:
-        """The tool's pose at t and the master hands touching it: those holding it and
-        one closing on or opening from it (its approach or depart)."""
+    def tool_pose(t: float, smp: dict) -> tuple[np.ndarray, tuple[str, ...], bool]:
+        """The tool's pose at t, the master hands touching it (those holding it and one
+        closing on or opening from it: its approach or depart) and whether it is in the
+        air (held, and not being lifted off or lowered onto the table)."""
         k = int(np.searchsorted(seg_t, t + 1e-9, side="right")) - 1
-        holders, touching_tool = (), ()
+        holders, touching_tool, kind = (), (), ""
         if k >= 0:
             _, end, holders, arm, kind = segs[k]
             touching_tool = holders
@@ -343,8 +346,9 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
             arm = holders[0]
             g = [gr for t0, a, gr in grasp_events if a == arm and t0 <= t + 1e-9]
             if g:
-                return tcp(arm) @ T_tcp_tool[g[-1]], touching_tool
-        return np.asarray(smp["T_world_tool"], dtype=float), touching_tool
+                return (tcp(arm) @ T_tcp_tool[g[-1]], touching_tool,
+                        kind not in ("lift", "lower"))
+        return np.asarray(smp["T_world_tool"], dtype=float), touching_tool, False
 
     def pose_robots(t: float) -> None:
         for role, (names, at, _) in trajectories.items():
@@ -365,7 +369,7 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
     worst = (0.0, 0.0, -1)  # tool [m], cable [m], the sample
     for i, smp in enumerate(samples):
         pose_robots(smp["time"])
-        T_tool, _ = tool_pose(smp["time"], smp)
+        T_tool, _, _ = tool_pose(smp["time"], smp)
         e_tool = float(np.linalg.norm(T_tool[:3, 3] - np.asarray(smp["T_world_tool"])[:3, 3]))
         e_cable = 0.0
         if assistant:
@@ -391,7 +395,7 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
             return boxes[key]
 
         smp = samples[max(0, int(np.searchsorted(s_times, t, side="right")) - 1)]
-        T_tool, holders = tool_pose(t, smp)
+        T_tool, holders, in_air = tool_pose(t, smp)
         for tb, T_shape in tool:
             T = T_tool @ T_shape
             pb.resetBasePositionAndOrientation(tb, T[:3, 3].tolist(), _quat(pb, T[:3, :3]))
@@ -400,6 +404,8 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
         held = {link_of(h, "hand") for h in holders}
         checks = [*pairs, *(("tool", tb, -1, body, ia, what)
                             for tb, body, ia, what in tool_pairs if (body, ia) not in held)]
+        if in_air:  # (resting, being lifted or lowered, it touches the table)
+            checks += [("tool", tb, -1, body, ia, what) for tb, body, ia, what in table_pairs]
         if slider is not None:
             T = tcp(slider_arm) @ T_tcp_slider @ T_slider_box
             pb.resetBasePositionAndOrientation(slider, T[:3, 3].tolist(), _quat(pb, T[:3, :3]))
