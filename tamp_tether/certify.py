@@ -619,6 +619,10 @@ class Certifier:
         if len(pairs) == 0:
             return
         lb = lb.reshape(-1, len(pairs))
+        better = lb.min(axis=0) < self._least(pairs)  # (only those can change a figure)
+        if not better.any():
+            return
+        pairs, lb = pairs[better], lb[:, better]
         cls = self._class[pairs]
         for c in np.unique(cls).tolist():
             k, x = np.unravel_index(np.argmin(np.where(cls == c, lb, np.inf)), lb.shape)

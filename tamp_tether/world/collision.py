@@ -648,8 +648,8 @@ class CollisionWorld:
 
         def boxes(gs, W):
             R = W[..., :3, :3]
-            centre = np.einsum("...ij,...j->...i", R, c_local[gs]) + W[..., :3, 3]
-            reach = np.einsum("...ij,...j->...i", np.abs(R), half[gs])
+            centre = (R @ c_local[gs][..., None])[..., 0] + W[..., :3, 3]
+            reach = (np.abs(R) @ half[gs][..., None])[..., 0]
             lo[:, gs], hi[:, gs] = centre - reach, centre + reach
 
         if self._fixed_geoms is None:
