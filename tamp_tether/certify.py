@@ -379,10 +379,10 @@ class Certifier:
     def _bounded(self, a: Probe, b: Probe, pairs: NDArray[np.int64], movers: Movers,
                  dq: NDArray[np.float64], lengths: tuple[float, ...], keep: float,
                  least: NDArray[np.float64] | None = None):
-        """The pairs' lower bounds over a -> b and which are good enough; the pairs not
-        good enough on their boxes measured exactly at both ends (two links of one robot
-        bounded by their relative motion) and tried again; with ``least`` (per pair),
-        good enough only at least that."""
+        """The pairs' lower bounds over a -> b and which are good enough (two links of
+        one robot also bounded by their relative motion); the pairs not good enough on
+        their boxes measured exactly at both ends and tried again; with ``least`` (per
+        pair), good enough only at least that."""
         same = np.flatnonzero(self._same_robot[pairs])
         body_m, _, rel = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None],
                                      movers, np.array([lengths]), pairs,
