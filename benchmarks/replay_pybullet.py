@@ -141,12 +141,27 @@ def _pose(pb, xyz, rpy) -> np.ndarray:
 
 
 def _quat(pb, R: np.ndarray):
-    """A rotation matrix as PyBullet's quaternion (x, y, z, w)."""
-    w = math.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2])) / 2, R[2, 1] - R[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2])) / 2, R[0, 2] - R[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2])) / 2, R[1, 0] - R[0, 1])
-    return (x, y, z, w)
+    """A rotation matrix as PyBullet's quaternion (x, y, z, w), from the largest of its
+    four components (exact at half turns too, where the other signs are in R's
+    off-diagonal sums, not its differences)."""
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > max(R[0, 0], R[1, 1], R[2, 2]):
+        w = math.sqrt(1.0 + t) / 2
+        x, y, z = (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w), \
+            (R[1, 0] - R[0, 1]) / (4 * w)
+    elif R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]:
+        x = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) / 2
+        w, y, z = (R[2, 1] - R[1, 2]) / (4 * x), (R[0, 1] + R[1, 0]) / (4 * x), \
+            (R[0, 2] + R[2, 0]) / (4 * x)
+    elif R[1, 1] >= R[2, 2]:
+        y = math.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2]) / 2
+        w, x, z = (R[0, 2] - R[2, 0]) / (4 * y), (R[0, 1] + R[1, 0]) / (4 * y), \
+            (R[1, 2] + R[2, 1]) / (4 * y)
+    else:
+        z = math.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2]) / 2
+        w, x, y = (R[1, 0] - R[0, 1]) / (4 * z), (R[0, 2] + R[2, 0]) / (4 * z), \
+            (R[1, 2] + R[2, 1]) / (4 * z)
+    return (float(x), float(y), float(z), float(w))
 
 
 def _interpolator(tr):
