@@ -382,10 +382,14 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
 
     # the plan's samples against the replay at their times: the tool, the cable's points
     worst = (0.0, 0.0, -1)  # tool [m], cable [m], the sample
+    e_turn = 0.0  # the tool's largest turn from the plan's [rad]
     for i, smp in enumerate(samples):
         pose_robots(smp["time"])
         T_tool, _, _ = tool_pose(smp["time"], smp)
-        e_tool = float(np.linalg.norm(T_tool[:3, 3] - np.asarray(smp["T_world_tool"])[:3, 3]))
+        T_plan = np.asarray(smp["T_world_tool"], dtype=float)
+        e_tool = float(np.linalg.norm(T_tool[:3, 3] - T_plan[:3, 3]))
+        cos = (np.trace(T_tool[:3, :3].T @ T_plan[:3, :3]) - 1.0) / 2.0
+        e_turn = max(e_turn, math.acos(min(1.0, max(-1.0, cos))))
         e_cable = 0.0
         if assistant:
             e_cable = max(float(np.linalg.norm(a - np.asarray(c, float)))
@@ -453,10 +457,10 @@ def replay(scenario_path: str, plan_path: str, step: float, within: float) -> in
     print(f"replayed {n} steps of {step * 1000:g} ms over {duration:.1f} s in PyBullet "
           f"({len(pairs)} link pairs, {wall:.1f} s)")
     e_tool, e_cable, i = worst
+    cable_line = f", the cable's points within {e_cable * 1000:.2f} mm" if assistant else ""
+    where = f" (largest at sample record {i}, t = {samples[i]['time']:.3f} s)" if i >= 0 else ""
     print(f"the plan's {len(samples)} samples against the replay at their times: the tool "
-          f"within {e_tool * 1000:.2f} mm" + (f", the cable's points within {e_cable * 1000:.2f} mm"
-                                              if assistant else "")
-          + (f" (largest at sample record {i}, t = {samples[i]['time']:.3f} s)" if i >= 0 else ""))
+          f"within {e_tool * 1000:.2f} mm and {e_turn * 1000:.2f} mrad{cable_line}{where}")
     ok = contacts == 0
     shown = (*CLASSES, "tool", *(("slider", "cable") if assistant else ()))
     for cls in shown:
