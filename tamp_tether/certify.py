@@ -225,27 +225,18 @@ class Certifier:
             self.out.measured += len(todo)
 
     # --- bounds --------------------------------------------------------------------
-    def moved(self, a: Probe, dq: NDArray[np.float64], movers: Movers,
-              lengths: tuple[float, ...], pairs: NDArray[np.int64] | None = None
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Per body index, a bound [m] on how far it moves from a along joint paths
-        whose length per joint is ``dq`` (the straight move's |dq|, or the sum over a
-        run of straight moves: the bounds hold for any path of those lengths), the
-        cable's segments never shorter than ``lengths``; only the bodies of ``pairs``
-        (default all; the others 0). With the joints' placements at a."""
-        out, Ts, _ = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None],
-                                 movers, np.array([lengths]), pairs,
-                                 None if a.frames is None else a.frames[None])
-        return out[0], Ts[0]
-
     def _moved(self, q: NDArray[np.float64], cables: NDArray[np.float64],
                dq: NDArray[np.float64], movers: Movers, lengths: NDArray[np.float64],
                pairs: NDArray[np.int64] | None, Ts: NDArray[np.float64] | None = None,
                relative: NDArray[np.int64] | None = None
                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
-        """:meth:`moved` for K moves at once: from ``q`` (K, nq) with the cable's points
-        ``cables`` (K, points, 3) by ``dq`` (K, nv), segments at least ``lengths`` (K,
-        segments); (K, bodies) bounds, the joints' placements (K, joints, 4, 4)
+        """Per move and body index, a bound [m] on how far the body moves, for K moves at
+        once: from ``q`` (K, nq) with the cable's points ``cables`` (K, points, 3) along
+        joint paths whose length per joint is ``dq`` (K, nv) (a straight move's |dq|, or
+        the sum over a run of straight moves: the bounds hold for any path of those
+        lengths), the cable's segments never shorter than ``lengths`` (K, segments);
+        only the bodies of ``pairs`` (None: all; the others 0). Returns the (K, bodies)
+        bounds, the joints' placements (K, joints, 4, 4)
         (``Ts``: those, when known) and, in the same pass, for the pairs ``relative``
         (links of one robot) (K, pairs) bounds on how far their two links move against
         each other (the joints that carry both do not change their distance; inf for a
@@ -368,6 +359,18 @@ class Certifier:
         best = np.array([np.inf if v is None else v for v in self.out.minimum.values()])
         return best[self._class[pairs]]
 
+    def _lower_measured(self, a: Probe, b: Probe, pairs: NDArray[np.int64],
+                        m: NDArray[np.float64], keep: float):
+        """:meth:`_lower` over a -> b, the pairs not good enough measured exactly at both
+        ends and tried again."""
+        lb, ok = self._lower(a, b, pairs, m, keep)
+        if not ok.all():
+            bad = pairs[~ok]
+            self._measure(a, bad)
+            self._measure(b, bad)
+            lb, ok = self._lower(a, b, pairs, m, keep)
+        return lb, ok
+
     @staticmethod
     def _contact(p: Probe, pairs: NDArray[np.int64]) -> NDArray[np.bool_]:
         """Which of ``pairs`` are in contact at a probe that is one of the validator's
@@ -390,12 +393,7 @@ class Certifier:
         body_m = body_m[0]
         m = body_m[self._pa[pairs]] + body_m[self._pb[pairs]]
         m[same] = np.minimum(m[same], rel[0])
-        lb, ok = self._lower(a, b, pairs, m, keep)
-        if not ok.all():
-            bad = pairs[~ok]
-            self._measure(a, bad)
-            self._measure(b, bad)
-            lb, ok = self._lower(a, b, pairs, m, keep)
+        lb, ok = self._lower_measured(a, b, pairs, m, keep)
         if least is not None:
             ok &= lb >= least
         return lb, ok
@@ -444,8 +442,7 @@ class Certifier:
             run[k - 1], run[e] = first, probes[e]
             edge = movers(probes[k - 1].context, ctx)
             inner = movers(ctx, ctx)
-            self._run(run, probes, k - 1, k - 1, e, probes[e].pairs, path, lengths, edge,
-                      inner)
+            self._run(run, probes, k - 1, k - 1, e, pairs, path, lengths, edge, inner)
             for s in range(k - 1, e):  # done with: free their measurements
                 probes[s].dist = probes[s].exact = probes[s].frames = probes[s].boxes = None
             k = e + 1
@@ -586,13 +583,8 @@ class Certifier:
             m = body_m[k, self._pa[pairs]] + body_m[k, self._pb[pairs]]
             own = self._same_robot[pairs]
             m[own] = np.minimum(m[own], rel[k, np.searchsorted(same, pairs[own])])
-            keep = KEEP if depth < KEEP_DEPTH else 0.0
-            lb, ok = self._lower(a, b, pairs, m, keep)
-            if not ok.all():
-                bad = pairs[~ok]
-                self._measure(a, bad)
-                self._measure(b, bad)
-                lb, ok = self._lower(a, b, pairs, m, keep)
+            lb, ok = self._lower_measured(a, b, pairs, m,
+                                          KEEP if depth < KEEP_DEPTH else 0.0)
             out.append((a, b, pairs, lb, ok, depth))
         return out
 

@@ -353,12 +353,13 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         if coll.in_collision(q, scene):
             for c in coll.contacts(q, scene):
                 out.append(Violation(t, "collision", str(c)))
+        past = None  # the scene with its cable beyond the exit zone, once asked for
         if clearance:
             close = coll.close_pairs(q, scene, CLEARANCE_WITHIN)
             if scene.cable and any(cls == "cable" for cls, _ in close):
+                past = _past_exit(scene)
                 close = [x for x in close if x[0] != "cable"] + [
-                    x for x in coll.close_pairs(q, _past_exit(scene), CLEARANCE_WITHIN)
-                    if x[0] == "cable"]
+                    x for x in coll.close_pairs(q, past, CLEARANCE_WITHIN) if x[0] == "cable"]
             for cls, c in close:
                 best = closest.get(cls)
                 if best is None or c.distance < best.distance:  # (the first, at a tie)
@@ -367,8 +368,9 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             ctx = (tuple((a, grasp_of[a]) for a in sorted(holders)),
                    None if holders else tuple(T_tool.ravel().tolist()), near_table,
                    touch_tool, touching)
-            probes[-1].append(cert.probe(float(t), q, ctx, _past_exit(scene), cable_pts,
-                                         lazy=True))
+            probes[-1].append(cert.probe(float(t), q, ctx,
+                                         _past_exit(scene) if past is None else past,
+                                         cable_pts, lazy=True))
         if holding_cable:
             d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
                                        cable_pts[-1])

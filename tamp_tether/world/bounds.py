@@ -62,6 +62,10 @@ class ChainBounds:
         self._axis = np.zeros(nv, dtype=np.int64)  # its axis in the joint frame (-1: prismatic)
         self._support = np.zeros((model.njoints, nv), dtype=bool)
         self._reach = np.zeros((model.njoints, nv))  # loose: |o_j -> o_J| along the chain
+        # per joint in the model's order (parents first): id, parent, placement in the
+        # parent, configuration index, axis (0-2 revolute about x-z; -1-k prismatic
+        # along k)
+        self._chain = []
         for j in range(1, model.njoints):
             jm = model.joints[j]
             kind = jm.shortname()
@@ -70,6 +74,9 @@ class ChainBounds:
                                  "(only one-axis revolute and prismatic joints)")
             self._v_joint[jm.idx_v] = j
             self._axis[jm.idx_v] = _AXES.get(kind, -1)
+            axis = _AXES[kind] if kind in _AXES else -1 - _PRISMATIC.index(kind)
+            self._chain.append((j, int(model.parents[j]), model.jointPlacements[j].homogeneous,
+                                jm.idx_q, axis))
         for J in range(model.njoints):
             chain = [int(j) for j in model.supports[J]][1:]  # from the root to J
             reach = 0.0
@@ -82,16 +89,6 @@ class ChainBounds:
                                  abs(model.upperPositionLimit[jm.idx_q]))
                 reach += float(np.linalg.norm(model.jointPlacements[j].translation))
         self._revolute = self._axis >= 0
-        # per joint in the model's order (parents first): id, parent, placement in the
-        # parent, configuration index, axis (0-2 revolute about x-z; -1-k prismatic
-        # along k)
-        self._chain = []
-        for j in range(1, model.njoints):
-            jm = model.joints[j]
-            kind = jm.shortname()
-            axis = _AXES[kind] if kind in _AXES else -1 - _PRISMATIC.index(kind)
-            self._chain.append((j, int(model.parents[j]), model.jointPlacements[j].homogeneous,
-                                jm.idx_q, axis))
         # strict ancestors per velocity index (the joints that turn its axis)
         self._ancestors = np.zeros((nv, nv), dtype=bool)
         for v in range(nv):

@@ -647,10 +647,8 @@ class CollisionWorld:
         hi = np.full((K, G, 3), -np.inf)
 
         def boxes(gs, W):
-            R = W[..., :3, :3]
-            centre = (R @ c_local[gs][..., None])[..., 0] + W[..., :3, 3]
-            reach = (np.abs(R) @ half[gs][..., None])[..., 0]
-            lo[:, gs], hi[:, gs] = centre - reach, centre + reach
+            lo[:, gs], hi[:, gs] = _turned_boxes(W[..., :3, :3], W[..., :3, 3], c_local[gs],
+                                                 half[gs])
 
         if self._fixed_geoms is None:
             moving = {*self._tool_geoms, self._slider_geom, *self._cable_geoms,
@@ -754,10 +752,8 @@ class CollisionWorld:
             oMg = gd.oMg
             M = [oMg[int(g)] for g in geoms]
             c_local, half = c_local[geoms], half[geoms]
-        R = np.array([m.rotation for m in M])
-        centre = np.einsum("nij,nj->ni", R, c_local) + np.array([m.translation for m in M])
-        reach = np.einsum("nij,nj->ni", np.abs(R), half)
-        return centre - reach, centre + reach
+        return _turned_boxes(np.array([m.rotation for m in M]),
+                             np.array([m.translation for m in M]), c_local, half)
 
     def _class_of(self, ia: int, ib: int) -> str:
         a, b = self._bodies[ia], self._bodies[ib]
@@ -887,3 +883,12 @@ class CollisionWorld:
 
     def n_active_pairs(self, scene: Scene = Scene()) -> int:
         return int(sum(self._data_for(self._mode(scene)).activeCollisionPairs))
+
+
+def _turned_boxes(R, t, c_local, half):
+    """Lower and upper corners of the world axis-aligned boxes holding local boxes
+    (centres ``c_local``, half extents ``half``) placed by rotations ``R`` and
+    translations ``t`` (any leading dimensions, broadcast)."""
+    centre = (R @ c_local[..., None])[..., 0] + t
+    reach = (np.abs(R) @ half[..., None])[..., 0]
+    return centre - reach, centre + reach
