@@ -28,11 +28,12 @@ bounds hold for any joint path of those lengths, and the distance still shrinks 
 most as they add up from either end); a range is enough for a pair it keeps
 ``within`` apart, or farther than the smallest bound certified so far in the pair's
 class (which it then cannot change). The other pairs are bounded over the two halves
-from the sample in the middle, and so on; parts of at most :data:`LEAVES` moves are
-bounded move by move, all moves at once, and the moves still not good enough as
-above. Far pairs are so bounded once per run or half-run, not at every sample. The
-joints' placements and every shape's world box are computed for all samples of a
-run at once (numpy); the pairs' exact distances only where asked for.
+from the sample in the middle, and so on (all ranges of one size at once); parts of
+at most :data:`LEAVES` moves are bounded move by move (the parts of one pair set all
+at once), and the moves still not good enough as above. Far pairs are so bounded
+once per run or half-run, not at every sample. The joints' placements and every
+shape's world box are computed for all samples of a run at once (numpy); the pairs'
+exact distances only where asked for.
 
 The certified minimum per class is the smallest bound over all intervals: a distance
 the plan keeps at every instant, not only at the samples.
@@ -382,21 +383,37 @@ class Certifier:
     def _bounded(self, a: Probe, b: Probe, pairs: NDArray[np.int64], movers: Movers,
                  dq: NDArray[np.float64], lengths: tuple[float, ...], keep: float,
                  least: NDArray[np.float64] | None = None):
-        """The pairs' lower bounds over a -> b and which are good enough (two links of
-        one robot also bounded by their relative motion); the pairs not good enough on
-        their boxes measured exactly at both ends and tried again; with ``least`` (per
-        pair), good enough only at least that."""
-        same = np.flatnonzero(self._same_robot[pairs])
-        body_m, _, rel = self._moved(a.q[None], np.asarray(a.cable, float)[None], dq[None],
-                                     movers, np.array([lengths]), pairs,
-                                     None if a.frames is None else a.frames[None], pairs[same])
-        body_m = body_m[0]
-        m = body_m[self._pa[pairs]] + body_m[self._pb[pairs]]
-        m[same] = np.minimum(m[same], rel[0])
-        lb, ok = self._lower_measured(a, b, pairs, m, keep)
-        if least is not None:
-            ok &= lb >= least
-        return lb, ok
+        """The pairs' lower bounds over a -> b and which are good enough (see
+        :meth:`_bounded_many`)."""
+        return self._bounded_many([(a, b, pairs, dq, lengths, keep, least)], movers)[0]
+
+    def _bounded_many(self, items: list, movers: Movers) -> list:
+        """For moves a -> b, items (a, b, pairs, dq, lengths, keep, least) (``dq``: the
+        joints' path lengths, ``lengths``: the cable segments' shortest), all bounded at
+        once: per item the pairs' lower bounds and which are good enough (two links of one
+        robot also bounded by their relative motion); the pairs not good enough on their
+        boxes measured exactly at both ends and tried again; with ``least`` (per pair,
+        or None), good enough only at least that."""
+        union = np.unique(np.concatenate([it[2] for it in items]))
+        same = union[self._same_robot[union]]
+        starts = [it[0] for it in items]
+        known = all(a.frames is not None for a in starts)
+        body_m, _, rel = self._moved(np.array([a.q for a in starts]),
+                                     np.array([a.cable for a in starts], float),
+                                     np.array([it[3] for it in items]), movers,
+                                     np.array([it[4] for it in items], float), union,
+                                     np.array([a.frames for a in starts]) if known else None,
+                                     same)
+        out = []
+        for k, (a, b, pairs, _, _, keep, least) in enumerate(items):
+            m = body_m[k, self._pa[pairs]] + body_m[k, self._pb[pairs]]
+            own = self._same_robot[pairs]
+            m[own] = np.minimum(m[own], rel[k, np.searchsorted(same, pairs[own])])
+            lb, ok = self._lower_measured(a, b, pairs, m, keep)
+            if least is not None:
+                ok &= lb >= least
+            out.append((lb, ok))
+        return out
 
     # --- intervals -----------------------------------------------------------------
     def interval(self, a: Probe, b: Probe, movers: Movers) -> None:
@@ -442,67 +459,113 @@ class Certifier:
             run[k - 1], run[e] = first, probes[e]
             edge = movers(probes[k - 1].context, ctx)
             inner = movers(ctx, ctx)
-            self._run(run, probes, k - 1, k - 1, e, pairs, path, lengths, edge, inner)
+            self._run(run, probes, k - 1, e, pairs, path, lengths, edge, inner)
             for s in range(k - 1, e):  # done with: free their measurements
                 probes[s].dist = probes[s].exact = probes[s].frames = probes[s].boxes = None
             k = e + 1
 
-    def _run(self, run: dict, probes: list[Probe], start: int, i: int, j: int, pairs, path,
+    def _run(self, run: dict, probes: list[Probe], start: int, end: int, pairs, path,
              lengths, edge: Movers, inner: Movers) -> None:
-        """Certify the pairs ``pairs`` over samples i..j of a run from sample ``start``
-        (``run``: its probes by sample, those measured so far; ``edge``: the movers of a
-        range holding the run's first move, ``inner``: of the others)."""
-        a, b = run[i], run[j]
-        first = i == start
-        if j - i <= LEAVES:
-            if first:  # the run's first move: its movers are the edge's
+        """Certify the pairs ``pairs`` over the samples start..end of a run (``run``: its
+        probes by sample, those measured so far; ``edge``: the movers of a range holding
+        the run's first move, ``inner``: of the others), range by range: all ranges of
+        one size bounded at once, the pairs not bounded well enough over a range passed
+        on to its two halves, down to parts of at most :data:`LEAVES` moves, which are
+        bounded move by move, all parts at once (:meth:`_leaves`)."""
+        ranges, parts = [(start, end, pairs)], []
+        while ranges:
+            wide = [r for r in ranges if r[1] - r[0] > LEAVES]
+            parts += [r for r in ranges if r[1] - r[0] <= LEAVES]
+            ranges = []
+            if not wide:
+                break
+            # a range is enough for a pair it keeps ``within`` apart, or farther than the
+            # smallest certified so far in the pair's class (which it then cannot change)
+            by_movers: dict[Movers, list[int]] = {}
+            for x, (i, _, _) in enumerate(wide):
+                by_movers.setdefault(_union(edge, inner) if i == start else inner,
+                                     []).append(x)
+            found: list = [None] * len(wide)
+            for movers, xs in by_movers.items():
+                items = [(run[i], run[j], ps, path[j] - path[i],
+                          lengths[i:j + 1].min(axis=0), KEEP,
+                          np.minimum(self._least(ps), self.within))
+                         for i, j, ps in (wide[x] for x in xs)]
+                for x, res in zip(xs, self._bounded_many(items, movers), strict=True):
+                    found[x] = res
+            for (i, j, ps), (lb, ok) in zip(wide, found, strict=True):
+                self._record(ps[ok], lb[ok], [run[i].t, run[j].t])
+                rest = ps[~ok]
+                if len(rest) == 0:
+                    continue
+                mid = (i + j) // 2
+                if run[mid] is None:
+                    run[mid] = probes[mid]
+                self._gaps(run[mid], rest)
+                ranges += [(i, mid, rest), (mid, j, rest)]
+        groups = []
+        for i, j, ps in sorted(parts, key=lambda r: r[0]):
+            if i == start:  # the run's first move: its movers are the edge's
                 if run[i + 1] is None:
                     run[i + 1] = probes[i + 1]
-                self._gaps(run[i + 1], pairs)
-                self._interval(a, run[i + 1], edge, pairs, 0)
+                self._gaps(run[i + 1], ps)
+                self._interval(run[i], run[i + 1], edge, ps, 0)
                 i += 1
             if i < j:
-                self._leaves(run, probes, i, j, pairs, lengths, inner)
-            return
-        movers = _union(edge, inner) if first else inner
-        dq = path[j] - path[i]
-        # a range is enough for a pair it keeps ``within`` apart, or farther than the
-        # smallest certified so far in the pair's class (which it then cannot change);
-        # the others are bounded over shorter ranges, down to single moves
-        lb, ok = self._bounded(a, b, pairs, movers, dq, tuple(lengths[i:j + 1].min(axis=0)),
-                               KEEP, np.minimum(self._least(pairs), self.within))
-        self._record(pairs[ok], lb[ok], [a.t, b.t])
-        rest = pairs[~ok]
-        if len(rest) == 0:
-            return
-        mid = (i + j) // 2
-        if run[mid] is None:
-            run[mid] = probes[mid]
-        self._gaps(run[mid], rest)
-        self._run(run, probes, start, i, mid, rest, path, lengths, edge, inner)
-        self._run(run, probes, start, mid, j, rest, path, lengths, edge, inner)
+                groups.append((i, j, ps))
+        if groups:
+            self._leaves(run, probes, groups, lengths, inner)
 
-    def _leaves(self, run: dict, probes: list[Probe], i: int, j: int,
-                pairs: NDArray[np.int64], lengths, movers: Movers) -> None:
-        """The single moves between samples i..j of a run for the pairs ``pairs``, bounded
-        all at once; those not good enough as in :meth:`interval` (measured exactly,
+    def _leaves(self, run: dict, probes: list[Probe], groups: list, lengths,
+                movers: Movers) -> None:
+        """The single moves between samples i..j of a run for the pairs ``pairs``, per
+        group (i, j, pairs) (in the order of the samples; no two share a move), all
+        bounded at once; those not good enough as in :meth:`interval` (measured exactly,
         split)."""
-        seq = []
-        for k in range(i, j + 1):
-            if run[k] is None:
-                run[k] = probes[k]
-            self._gaps(run[k], pairs, exact=False)
-            seq.append(run[k])
-        q = np.array([p.q for p in seq])
-        dq = np.abs(np.diff(q, axis=0))
-        known = all(p.frames is not None for p in seq[:-1])
-        same = np.flatnonzero(self._same_robot[pairs])
-        body_m, _, rel = self._moved(q[:-1], np.array([p.cable for p in seq[:-1]], float), dq,
-                                     movers, np.minimum(lengths[i:j], lengths[i + 1:j + 1]),
-                                     pairs, np.array([p.frames for p in seq[:-1]]) if known
-                                     else None, pairs[same])
-        m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
-        m[:, same] = np.minimum(m[:, same], rel)
+        seqs = []
+        for i, j, ps in groups:
+            seq = []
+            for k in range(i, j + 1):
+                if run[k] is None:
+                    run[k] = probes[k]
+                self._gaps(run[k], ps, exact=False)
+                seq.append(run[k])
+            seqs.append(seq)
+        # the groups of one pair set (a range's halves) bounded at once
+        by_pairs: dict[bytes, list[int]] = {}
+        for x, (_, _, ps) in enumerate(groups):
+            by_pairs.setdefault(ps.tobytes(), []).append(x)
+        moved: list = [None] * len(groups)
+        for xs in by_pairs.values():
+            pairs = groups[xs[0]][2]
+            same = np.flatnonzero(self._same_robot[pairs])
+            starts = [p for x in xs for p in seqs[x][:-1]]  # the groups' moves, in order
+            q = np.array([p.q for p in starts])
+            ends = np.array([p.q for x in xs for p in seqs[x][1:]])
+            known = all(p.frames is not None for p in starts)
+            shortest = np.concatenate([np.minimum(lengths[i:j], lengths[i + 1:j + 1])
+                                       for i, j, _ in (groups[x] for x in xs)])
+            body_m, _, rel = self._moved(q, np.array([p.cable for p in starts], float),
+                                         np.abs(ends - q), movers, shortest, pairs,
+                                         np.array([p.frames for p in starts]) if known
+                                         else None, pairs[same])
+            m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
+            m[:, same] = np.minimum(m[:, same], rel)
+            row = 0
+            for x in xs:
+                n = len(seqs[x]) - 1
+                moved[x] = m[row:row + n]
+                row += n
+        items = []
+        for (_, _, pairs), seq, m in zip(groups, seqs, moved, strict=True):
+            items += self._leaf_moves(seq, pairs, m)
+        self._settle(items, movers)
+
+    def _leaf_moves(self, seq: list[Probe], pairs: NDArray[np.int64],
+                    m: NDArray[np.float64]) -> list:
+        """The moves between the probes ``seq`` for the pairs ``pairs``, which together
+        move at most ``m`` (moves, pairs) over them: the bounds good enough noted, items
+        for :meth:`_settle` for the others."""
         # a pair's distance at a sample is at least its bound at the one before less how
         # far it can move in between: measured exactly only where that (and its boxes)
         # leave it under ``within``
@@ -531,8 +594,8 @@ class Certifier:
                     self._measure(seq[k], pairs[bad])
             lb, ok = bounds()
         self._record(pairs, np.where(ok, lb, np.inf), [p.t for p in seq])
-        self._settle([(seq[k], seq[k + 1], pairs[~ok[k]], lb[k][~ok[k]], ok[k][~ok[k]], 0)
-                      for k in np.flatnonzero(~ok.all(axis=1)).tolist()], movers)
+        return [(seq[k], seq[k + 1], pairs[~ok[k]], lb[k][~ok[k]], ok[k][~ok[k]], 0)
+                for k in np.flatnonzero(~ok.all(axis=1)).tolist()]
 
     def _interval(self, a: Probe, b: Probe, movers: Movers, pairs: NDArray[np.int64],
                   depth: int) -> None:
@@ -570,23 +633,11 @@ class Certifier:
         by one; items for :meth:`_settle`."""
         if not halves:
             return []
-        union = np.unique(np.concatenate([h[2] for h in halves]))
-        same = union[self._same_robot[union]]
-        dq = np.array([self.chain.step(a.q, b.q) for a, b, _, _ in halves])
-        lengths = np.array([np.minimum(self.lengths(a.cable), self.lengths(b.cable))
-                            for a, b, _, _ in halves])
-        body_m, _, rel = self._moved(np.array([a.q for a, _, _, _ in halves]),
-                                     np.array([a.cable for a, _, _, _ in halves], float), dq,
-                                     movers, lengths, union, None, same)
-        out = []
-        for k, (a, b, pairs, depth) in enumerate(halves):
-            m = body_m[k, self._pa[pairs]] + body_m[k, self._pb[pairs]]
-            own = self._same_robot[pairs]
-            m[own] = np.minimum(m[own], rel[k, np.searchsorted(same, pairs[own])])
-            lb, ok = self._lower_measured(a, b, pairs, m,
-                                          KEEP if depth < KEEP_DEPTH else 0.0)
-            out.append((a, b, pairs, lb, ok, depth))
-        return out
+        items = [(a, b, pairs, self.chain.step(a.q, b.q),
+                  np.minimum(self.lengths(a.cable), self.lengths(b.cable)),
+                  KEEP if depth < KEEP_DEPTH else 0.0, None) for a, b, pairs, depth in halves]
+        return [(a, b, pairs, lb, ok, depth) for (a, b, pairs, depth), (lb, ok)
+                in zip(halves, self._bounded_many(items, movers), strict=True)]
 
     def _finish(self, a: Probe, b: Probe, pairs: NDArray[np.int64],
                 lb: NDArray[np.float64]) -> None:

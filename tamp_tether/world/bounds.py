@@ -89,6 +89,16 @@ class ChainBounds:
                                  abs(model.upperPositionLimit[jm.idx_q]))
                 reach += float(np.linalg.norm(model.jointPlacements[j].translation))
         self._revolute = self._axis >= 0
+        # per joint J: the velocity indices of the joints from the root to J, in that
+        # order (padded with nv, a joint that never moves), and their loose reach
+        chains = [[model.joints[int(j)].idx_v for j in model.supports[J]][1:]
+                  for J in range(model.njoints)]
+        depth = max(1, max(len(c) for c in chains))
+        self._chain_v = np.full((model.njoints, depth), nv, dtype=np.int64)
+        self._chain_reach = np.zeros((model.njoints, depth))
+        for J, c in enumerate(chains):
+            self._chain_v[J, :len(c)] = c
+            self._chain_reach[J, :len(c)] = self._reach[J, c]
         # strict ancestors per velocity index (the joints that turn its axis)
         self._ancestors = np.zeros((nv, nv), dtype=bool)
         for v in range(nv):
@@ -165,39 +175,36 @@ class ChainBounds:
         K, n = len(Ts), len(joints)
         if n == 0:
             return np.zeros((K, 0))
-        cols = np.flatnonzero(np.any(dq != 0.0, axis=0))  # only the joints that move count
-        if len(cols) == 0:
-            return np.zeros((K, n))
-        d = dq[:, cols]
-        # per ball: (K, n, c)
-        dn = np.broadcast_to(d[:, None, :], (K, n, len(cols)))
+        nv = self.nv
+        # each ball's chain from the root (n, S) as velocity indices, nv past its end
+        chain = self._chain_v[joints]
+        d = np.concatenate([dq, np.zeros((K, 1))], axis=1)
+        dn = d[:, chain]  # (K, n, S)
         if still is not None:
-            dn = np.where(still[None, :, cols], 0.0, dn)
-        Tv = Ts[:, self._v_joint[cols]]
-        origins = Tv[:, :, :3, 3]  # (K, c, 3)
-        U = np.take_along_axis(Tv[:, :, :3, :3],
-                               np.maximum(self._axis[cols], 0)[None, :, None, None],
-                               axis=3)[..., 0]  # joint axes (K, c, 3)
-        # each centre's distance from each joint's origin and along its axis, (K, n, c),
-        # as products of (K, n, 3) and (K, 3, c) arrays
-        cc = np.einsum("kni,kni->kn", centres, centres)
-        oo = np.einsum("kci,kci->kc", origins, origins)
-        dist2 = np.maximum(cc[:, :, None] - 2.0 * (centres @ origins.transpose(0, 2, 1))
-                           + oo[:, None, :], 0.0)
-        along = centres @ U.transpose(0, 2, 1) - np.einsum("kci,kci->kc", origins, U)[:, None]
+            held = np.concatenate([still, np.ones((n, 1), dtype=bool)], axis=1)
+            dn = np.where(np.take_along_axis(held, chain, axis=1)[None], 0.0, dn)
+        Tv = Ts[:, self._v_joint]
+        origins = np.concatenate([Tv[:, :, :3, 3], np.zeros((K, 1, 3))], axis=1)
+        U = np.take_along_axis(Tv[:, :, :3, :3], np.maximum(self._axis, 0)[None, :, None, None],
+                               axis=3)[..., 0]  # joint axes (K, nv, 3)
+        U = np.concatenate([U, np.zeros((K, 1, 3))], axis=1)
+        # each centre's offset from each joint's origin along the ball's chain (K, n, S, 3)
+        off = centres[:, :, None, :] - origins[:, chain]
+        dist2 = np.einsum("knsi,knsi->kns", off, off)
+        along = np.einsum("knsi,knsi->kns", off, U[:, chain])
         perp = np.sqrt(np.maximum(dist2 - along * along, 0.0))  # from each joint's axis
         dist = np.sqrt(dist2)
         own = np.linalg.norm(centres - Ts[:, joints][:, :, :3, 3], axis=2)  # (K, n)
-        sup = self._support[joints][:, cols]
-        rev = self._revolute[cols]
-        loose_lever = np.where(sup & ~rev, 1.0, self._reach[joints][:, cols][None]
-                               + (own + radii)[:, :, None] * (sup & rev))
+        sup = chain < nv
+        rev = np.append(self._revolute, False)[chain]
+        loose_lever = np.where(sup & ~rev, 1.0, self._chain_reach[joints][None]
+                               + (own + radii)[:, :, None] * rev)
         loose = (loose_lever * dn).sum(axis=2)
-        # how far each axis turns
-        turn = dn @ self._ancestors[cols][:, cols].T.astype(float)
+        # how far each axis turns: the joints before it on the chain
+        turn = np.cumsum(dn, axis=2) - dn
         lever = (perp + radii[None, :, None] + 2.0 * loose[:, :, None]
                  + (dist + radii[None, :, None]) * turn)
-        lever = np.where(sup & rev, lever, np.where(sup, 1.0, 0.0))
+        lever = np.where(rev, lever, np.where(sup, 1.0, 0.0))
         # (for a long move the loose one can be less)
         return np.minimum((lever * dn).sum(axis=2), loose)
 
