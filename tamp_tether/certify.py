@@ -153,16 +153,15 @@ class Certifier:
         self._same_robot = np.array([robot_of[a] != "" and robot_of[a] == robot_of[b]
                                      for a, b in zip(self._pa, self._pb, strict=True)])
         self._ball_of = {int(b): i for i, b in enumerate(self._ball_body)}
-        # per pair: the balls of its two bodies (-1: a body without one) and the joints
-        # that carry both
+        # per pair: the balls of its two bodies (-1: a body without one) and how many
+        # joints carry both
         self._pair_balls = np.array([[self._ball_of.get(int(a), -1), self._ball_of.get(int(b), -1)]
                                      for a, b in zip(self._pa, self._pb, strict=True)],
                                     dtype=np.int64).reshape(-1, 2)
         self._pair_balls[(self._pair_balls < 0).any(axis=1)] = -1
-        self._pair_common = np.array(
-            [self.chain.common(self._joints[x], self._joints[y]) if x >= 0
-             else np.zeros(self.chain.nv, dtype=bool) for x, y in self._pair_balls],
-            dtype=bool).reshape(-1, self.chain.nv)
+        self._pair_shared = np.array(
+            [self.chain.shared(self._joints[x], self._joints[y]) if x >= 0 else 0
+             for x, y in self._pair_balls], dtype=np.int64)
         self.slider_radius = slider_radius
         self.trims = trims
         self.out = Certified(minimum={c: None for c in CLEARANCE_CLASSES})
@@ -268,12 +267,17 @@ class Certifier:
             balls = np.flatnonzero(wanted[self._ball_body])
         n, ne = len(balls), len(extra)
         xs = np.zeros(0, dtype=np.int64)
-        still = None
-        if relative is not None:  # the two balls of each pair, the joints carrying both still
+        still = inverse = None
+        if relative is not None:
+            # the two balls of each pair, the joints carrying both still (each ball with
+            # a number of those joints bounded once)
             xs = np.flatnonzero(self._pair_balls[relative, 0] >= 0)
-            common = np.repeat(self._pair_common[relative[xs]], 2, axis=0)
-            still = np.concatenate([np.zeros((n + ne, self.chain.nv), dtype=bool), common])
-            balls = np.concatenate([balls, self._pair_balls[relative[xs]].ravel()])
+            span = self.chain.nv + 1
+            key = (self._pair_balls[relative[xs]] * span
+                   + self._pair_shared[relative[xs]][:, None]).ravel()
+            key, inverse = np.unique(key, return_inverse=True)
+            still = np.concatenate([np.zeros(n + ne, dtype=np.int64), key % span])
+            balls = np.concatenate([balls, key // span])
         joints = self._joints[balls]
         ej = np.array([e[1] for e in extra], dtype=np.int64)
         ec = np.stack([e[2] for e in extra], axis=1) if extra else np.zeros((K, 0, 3))
@@ -289,7 +293,7 @@ class Certifier:
         rel = None
         if relative is not None:
             rel = np.full((K, len(relative)), np.inf)
-            v = both[:, n + ne:]
+            v = both[:, n + ne:][:, inverse]
             rel[:, xs] = v[:, 0::2] + v[:, 1::2]
         out[:, self._ball_body[balls[:n]]] = both[:, :n]
         named: dict[str, NDArray[np.float64]] = {}

@@ -105,9 +105,10 @@ class ChainBounds:
             j = int(self._v_joint[v])
             self._ancestors[v] = self._support[int(model.parents[j])]
 
-    def common(self, ja: int, jb: int) -> NDArray[np.bool_]:
-        """Over the velocity indices: the joints that carry both joint ja and joint jb."""
-        return self._support[ja] & self._support[jb]
+    def shared(self, ja: int, jb: int) -> int:
+        """How many joints carry both joint ja and joint jb: the first that many of
+        either's chain from the root (:meth:`moved`'s ``still``)."""
+        return int((self._support[ja] & self._support[jb]).sum())
 
     def step(self, q_a: NDArray[np.float64], q_b: NDArray[np.float64]) -> NDArray[np.float64]:
         """|dq| of the straight move q_a -> q_b over the velocity indices."""
@@ -158,7 +159,7 @@ class ChainBounds:
 
     def moved(self, Ts: NDArray[np.float64], joints: NDArray[np.int64],
               centres: NDArray[np.float64], radii: NDArray[np.float64],
-              dq: NDArray[np.float64], still: NDArray[np.bool_] | None = None
+              dq: NDArray[np.float64], still: NDArray[np.int64] | None = None
               ) -> NDArray[np.float64]:
         """Bounds [m] on how far any point of each ball (rigid with joint ``joints[i]``,
         centre ``centres[i]`` in the world at the move's start, where the joints'
@@ -168,8 +169,9 @@ class ChainBounds:
         Also for K moves at once: ``Ts`` (K, joints, 4, 4), ``centres`` (K, n, 3),
         ``dq`` (K, nv); then (K, n). ``dq`` may be the joints' path lengths along
         any path (a run of straight moves): the bounds hold for every path whose
-        joints travel no farther. ``still`` (n, nv): per ball, joints taken as not
-        moving (the motion relative to a frame those joints carry as well)."""
+        joints travel no farther. ``still`` (n,): per ball, how many joints of its chain
+        from the root are taken as not moving (the motion relative to a frame those
+        joints carry as well)."""
         if Ts.ndim == 3:
             return self.moved(Ts[None], joints, centres[None], radii, dq[None], still)[0]
         K, n = len(Ts), len(joints)
@@ -181,8 +183,7 @@ class ChainBounds:
         d = np.concatenate([dq, np.zeros((K, 1))], axis=1)
         dn = d[:, chain]  # (K, n, S)
         if still is not None:
-            held = np.concatenate([still, np.ones((n, 1), dtype=bool)], axis=1)
-            dn = np.where(np.take_along_axis(held, chain, axis=1)[None], 0.0, dn)
+            dn = np.where(np.arange(chain.shape[1])[None, None] < still[None, :, None], 0.0, dn)
         Tv = Ts[:, self._v_joint]
         origins = np.concatenate([Tv[:, :, :3, 3], np.zeros((K, 1, 3))], axis=1)
         U = np.take_along_axis(Tv[:, :, :3, :3], np.maximum(self._axis, 0)[None, :, None, None],
