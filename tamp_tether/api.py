@@ -201,7 +201,7 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
     the plan file's schema first). ``clearance``: also measure the smallest distance
     per class of pairs (``Report.clearances``; about doubles the time). ``certify``:
     bound the smallest distance per class over every instant between the samples
-    (``Report.certified``, :mod:`tamp_tether.certify`; about 2-2.5 times the time).
+    (``Report.certified``, :mod:`tamp_tether.certify`; about twice the time).
 
     Raises:
         PlanFileError: a plan that breaks the plan file's schema, or one made for
