@@ -602,8 +602,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "the pair and the time (about doubles the time)")
     s.add_argument("--certify", action="store_true",
                    help="also bound the smallest distance per class over every instant "
-                   "between the samples, from how far each body can move (about twice "
-                   "times the time)")
+                   "between the samples, from how far each body can move (about "
+                   "twice the time)")
     s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
                        "(--plan: of the plan file)")
