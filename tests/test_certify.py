@@ -83,6 +83,45 @@ def test_no_point_of_a_link_moves_farther_than_its_bound(world, tight):
         assert np.mean(ratios) < 0.8
 
 
+def test_a_link_moves_against_another_of_its_robot_no_farther_than_its_bound(world):
+    """Two links of one robot: with the joints carrying both held still (``still``: how
+    many of the link's chain from the root, ``ChainBounds.shared``), the bound holds
+    for how far the link's shape corners move in the frame of the last joint carrying
+    both, over 20 random moves of all four arms (up to 0.3 rad a joint, and up to
+    0.01 rad), at 21 points along the move; and it is below the bound in the world."""
+    rng = np.random.default_rng(5)
+    model = world.kin.model
+    chain = ChainBounds(model)
+    balls = world.collision.body_balls()
+    pairs = [("master/rarm_hand", "master/larm_hand"), ("master/rarm_hand", "master/RARM_J2"),
+             ("master/LARM_J4", "master/CHEST"), ("assistant/larm_hand", "assistant/LARM_J3")]
+    taus = np.linspace(0.0, 1.0, 21)
+    data = model.createData()
+    for k in range(20):
+        q_a, q_b = _random_move(world, rng, 0.3 if k % 2 else 0.01)
+        dq = chain.step(q_a, q_b)
+        Ts = chain.frames(q_a)
+        path = _corners_along(world, q_a, q_b, taus)
+        for name_a, name_b in pairs:
+            (ja, ca, ra), (jb, _, _) = balls[name_a], balls[name_b]
+            shared = chain.shared(ja, jb)
+            assert shared >= 1
+            frame = int(model.supports[ja][shared])  # the last joint carrying both
+            assert frame in [int(j) for j in model.supports[jb]]
+            centre = Ts[ja, :3, :3] @ ca + Ts[ja, :3, 3]
+            args = (Ts, np.array([ja]), centre[None], np.array([ra]), dq)
+            bound = chain.moved(*args, still=np.array([shared]))[0]
+            assert bound <= chain.moved(*args)[0] + 1e-12
+            rel = []
+            for tau, pts in zip(taus, path, strict=True):
+                pin.forwardKinematics(model, data, (1 - tau) * q_a + tau * q_b)
+                M = data.oMi[frame].inverse().homogeneous
+                rel.append(pts[name_a] @ M[:3, :3].T + M[:3, 3])
+            for tau, x in zip(taus, rel, strict=True):
+                assert np.linalg.norm(x - rel[0], axis=1).max() <= tau * bound + 1e-9, \
+                    (name_a, name_b, tau)
+
+
 def test_the_interval_bound_is_the_smallest_of_the_two_cones():
     assert interval_lower_bound(0.01, 0.01, 0.004) == pytest.approx(0.008)
     assert interval_lower_bound(0.01, 0.01, 0.03) == pytest.approx(-0.005)
