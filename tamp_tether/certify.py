@@ -229,15 +229,15 @@ class Certifier:
                dq: NDArray[np.float64], movers: Movers, lengths: NDArray[np.float64],
                pairs: NDArray[np.int64] | None, Ts: NDArray[np.float64] | None = None,
                relative: NDArray[np.int64] | None = None
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         """Per move and body index, a bound [m] on how far the body moves, for K moves at
         once: from ``q`` (K, nq) with the cable's points ``cables`` (K, points, 3) along
         joint paths whose length per joint is ``dq`` (K, nv) (a straight move's |dq|, or
         the sum over a run of straight moves: the bounds hold for any path of those
         lengths), the cable's segments never shorter than ``lengths`` (K, segments);
-        only the bodies of ``pairs`` (None: all; the others 0). Returns the (K, bodies)
-        bounds, the joints' placements (K, joints, 4, 4)
-        (``Ts``: those, when known) and, in the same pass, for the pairs ``relative``
+        only the bodies of ``pairs`` (None: all; the others 0); ``Ts``: the joints'
+        placements (K, joints, 4, 4), when known. Returns the (K, bodies) bounds and, in
+        the same pass, for the pairs ``relative``
         (links of one robot) (K, pairs) bounds on how far their two links move against
         each other (the joints that carry both do not change their distance; inf for a
         pair without balls; None without ``relative``)."""
@@ -312,7 +312,25 @@ class Certifier:
             turn = 2.0 * (e0 + e1) / np.maximum(lengths[:, k] - e0 - e1, 1e-3)
             out[:, self._body[f"cable/{k}"]] = (np.maximum(e0, e1)
                                                 + self.trims * np.minimum(turn, 2.0))
-        return out, Ts, rel
+        return out, rel
+
+    def _pair_moves(self, starts: list[Probe], dq: NDArray[np.float64],
+                    lengths: NDArray[np.float64], movers: Movers,
+                    pairs: NDArray[np.int64]) -> NDArray[np.float64]:
+        """For K moves from the probes ``starts`` (the joints' path lengths ``dq`` (K, nv),
+        the cable's segments never shorter than ``lengths`` (K, segments)): per move and
+        pair of ``pairs`` (K, pairs), a bound on how far its two bodies move together (two
+        links of one robot: no farther than against each other)."""
+        own = self._same_robot[pairs]
+        known = all(p.frames is not None for p in starts)
+        body_m, rel = self._moved(np.array([p.q for p in starts]),
+                                  np.array([p.cable for p in starts], float), dq, movers,
+                                  np.asarray(lengths, float), pairs,
+                                  np.array([p.frames for p in starts]) if known else None,
+                                  pairs[own])
+        m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
+        m[:, own] = np.minimum(m[:, own], rel)
+        return m
 
     @staticmethod
     def lengths(cable: NDArray[np.float64]) -> tuple[float, ...]:
@@ -399,20 +417,11 @@ class Certifier:
         boxes measured exactly at both ends and tried again; with ``least`` (per pair,
         or None), good enough only at least that."""
         union = np.unique(np.concatenate([it[2] for it in items]))
-        same = union[self._same_robot[union]]
-        starts = [it[0] for it in items]
-        known = all(a.frames is not None for a in starts)
-        body_m, _, rel = self._moved(np.array([a.q for a in starts]),
-                                     np.array([a.cable for a in starts], float),
-                                     np.array([it[3] for it in items]), movers,
-                                     np.array([it[4] for it in items], float), union,
-                                     np.array([a.frames for a in starts]) if known else None,
-                                     same)
+        moves = self._pair_moves([it[0] for it in items], np.array([it[3] for it in items]),
+                                 np.array([it[4] for it in items]), movers, union)
         out = []
         for k, (a, b, pairs, _, _, keep, least) in enumerate(items):
-            m = body_m[k, self._pa[pairs]] + body_m[k, self._pb[pairs]]
-            own = self._same_robot[pairs]
-            m[own] = np.minimum(m[own], rel[k, np.searchsorted(same, pairs[own])])
+            m = moves[k, np.searchsorted(union, pairs)]
             lb, ok = self._lower_measured(a, b, pairs, m, keep)
             if least is not None:
                 ok &= lb >= least
@@ -541,20 +550,12 @@ class Certifier:
             by_pairs.setdefault(ps.tobytes(), []).append(x)
         moved: list = [None] * len(groups)
         for xs in by_pairs.values():
-            pairs = groups[xs[0]][2]
-            same = np.flatnonzero(self._same_robot[pairs])
             starts = [p for x in xs for p in seqs[x][:-1]]  # the groups' moves, in order
             q = np.array([p.q for p in starts])
             ends = np.array([p.q for x in xs for p in seqs[x][1:]])
-            known = all(p.frames is not None for p in starts)
             shortest = np.concatenate([np.minimum(lengths[i:j], lengths[i + 1:j + 1])
                                        for i, j, _ in (groups[x] for x in xs)])
-            body_m, _, rel = self._moved(q, np.array([p.cable for p in starts], float),
-                                         np.abs(ends - q), movers, shortest, pairs,
-                                         np.array([p.frames for p in starts]) if known
-                                         else None, pairs[same])
-            m = body_m[:, self._pa[pairs]] + body_m[:, self._pb[pairs]]
-            m[:, same] = np.minimum(m[:, same], rel)
+            m = self._pair_moves(starts, np.abs(ends - q), shortest, movers, groups[xs[0]][2])
             row = 0
             for x in xs:
                 n = len(seqs[x]) - 1

@@ -99,11 +99,6 @@ class ChainBounds:
         for J, c in enumerate(chains):
             self._chain_v[J, :len(c)] = c
             self._chain_reach[J, :len(c)] = self._reach[J, c]
-        # strict ancestors per velocity index (the joints that turn its axis)
-        self._ancestors = np.zeros((nv, nv), dtype=bool)
-        for v in range(nv):
-            j = int(self._v_joint[v])
-            self._ancestors[v] = self._support[int(model.parents[j])]
 
     def shared(self, ja: int, jb: int) -> int:
         """How many joints carry both joint ja and joint jb: the first that many of
