@@ -212,6 +212,8 @@ class CollisionWorld:
             gm.addCollisionPair(pin.CollisionPair(a, b))
         self._pair_bodies = [(self._geom_body[a], self._geom_body[b]) for a, b in self._pairs]
         self._datas: dict[tuple, pin.GeometryData] = {}
+        #: per query data, its collision results as a Python list (see _results)
+        self._result_lists: dict[int, tuple[pin.GeometryData, list]] = {}
         # per pair: its two geometries; per pair mode: its active pairs as an array
         self._geom_a = np.array([a for a, _ in self._pairs], dtype=np.int64)
         self._geom_b = np.array([b for _, b in self._pairs], dtype=np.int64)
@@ -801,10 +803,20 @@ class CollisionWorld:
                 return found
         return self._marked(gd, self._active_pairs(mode))
 
+    def _results(self, gd: pin.GeometryData) -> list:
+        """``gd.collisionResults`` as a Python list of its elements (live views of the
+        vector that every query refills, not copies): reading a flag from it costs a
+        quarter of indexing the wrapped vector (0.20 against 0.78 ms over 1 016 pairs)."""
+        hit = self._result_lists.get(id(gd))
+        if hit is None or hit[0] is not gd:
+            hit = (gd, list(gd.collisionResults))
+            self._result_lists[id(gd)] = hit
+        return hit[1]
+
     def _marked(self, gd: pin.GeometryData, pairs: list[int]) -> list[Contact]:
         """The pairs among ``pairs`` the last broad phase marked that collide."""
         seen: dict[tuple[str, str], None] = {}
-        results = gd.collisionResults
+        results = self._results(gd)
         for k in pairs:
             if results[k].isCollision() and pin.computeCollision(self.geom_model, gd, k):
                 ia, ib = self._pair_bodies[k]
@@ -859,7 +871,7 @@ class CollisionWorld:
         self._place(q, scene, gd)
         pin.computeCollisions(self.geom_model, gd, False)
         out: dict[str, None] = {}
-        results = gd.collisionResults
+        results = self._results(gd)
         for k in self._active_pairs(mode):
             if results[k].isCollision():
                 ia, ib = self._pair_bodies[k]
