@@ -113,7 +113,7 @@ def master_problem(method: Method, world: World, gadget: Gadget,
                    options: TMSOptions | None = None) -> MasterProblem:
     """What the master's planner sees under ``method``."""
     opt = options or TMSOptions()
-    grasps = cached_grasps(world, "master.rarm")
+    grasps = cached_grasps(world, "master.rarm", opt.grasps)
     spec = world.scenario.planner.regrasp
     via = table_placements(world, spec) + handover_poses(world, spec)
     why = ""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from conftest import WORKCELL
@@ -56,3 +57,22 @@ def test_check_and_solve_agree_on_a_goal_only_non_roomy_grasps_reach(non_roomy, 
     doc = json.loads(plan.read_text())
     assert doc["status"] == "no_plan"
     assert "no master hand can grasp the tool at probe" in doc["reason"]
+
+
+def test_the_master_problem_samples_its_grasps_as_the_planner_options_say(world):
+    """TMSOptions.grasps reaches the grasp sampler (and its disk cache key): half the
+    turns about the jaw axis give fewer grasps, every one of them among the default's
+    (the sampler's turns at half the density are a subset of its turns at the full)."""
+    from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.methods import master_problem
+    from tamp_tether.task.grasps import GraspOptions
+    from tamp_tether.task.tms import TMSOptions
+
+    gadget = scenario_gadget(world.scenario)
+    tms = get_method("tms")
+    full = master_problem(tms, world, gadget).grasps
+    half = master_problem(tms, world, gadget,
+                          TMSOptions(grasps=GraspOptions(approach_steps=6))).grasps
+    assert 0 < len(half) < len(full)
+    poses = [g.T_tool_tcp for g in full]
+    assert all(any(np.allclose(g.T_tool_tcp, T, atol=1e-9) for T in poses) for g in half)

@@ -16,7 +16,7 @@ from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
 from tamp_tether.motion.rrt import MotionOptions
 from tamp_tether.task.actions import Action, SymbolicState, apply_all
-from tamp_tether.task.grasps import Grasp
+from tamp_tether.task.grasps import Grasp, GraspOptions
 from tamp_tether.task.ground import CarryLimits, Grounder, GroundingFailed, carry_test
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.task.regrasp import GraphOptions, Node, NoPath, RegraspGraph
@@ -33,6 +33,7 @@ class TMSOptions:
         paper's TMS baseline); the four-arm method sets them so the cable can go
         up and the assistant can follow.
     graph: Regrasp graph options; motion: free-move options.
+    grasps: The density of the master's grasp samples (the default is the planner's).
     hold_at_goals: The tool is placed at each goal but not let go (the CSH
         baseline: no placement under tension); the next goal starts from that grasp.
     """
@@ -42,6 +43,7 @@ class TMSOptions:
     carry: CarryLimits | None = None
     graph: GraphOptions = field(default_factory=GraphOptions)
     motion: MotionOptions = field(default_factory=MotionOptions)
+    grasps: GraspOptions = field(default_factory=GraspOptions)
 
 
 @dataclass(frozen=True)
