@@ -381,3 +381,41 @@ def test_close_pairs_are_every_pair_closer_than_the_bound_with_its_distance(worl
                 assert not bad, bad
                 found += len(got)
     assert found > 100
+
+
+def test_dropping_a_pair_mode_s_data_changes_no_answer(scenario):
+    """A collision world that holds the query data of two pair modes at a time (the
+    least recently used dropped, built again when met again) answers every query as
+    one that holds them all: in_collision, contacts, near, close_pairs and the
+    clearance, over scenes of seven pair modes asked in turn and random configurations."""
+    from tamp_tether.world.world import build_world
+
+    big = build_world(scenario).collision
+    big.max_pair_modes = 100
+    small = build_world(scenario).collision
+    small.max_pair_modes = 2
+    T = scenario.tool_pose("goal4")
+    seg = (np.array([0.45, -0.2, 1.2]), np.array([0.6, 0.0, 1.6]))
+    scenes = [Scene(), Scene(tool=T, tool_resting=True), Scene(tool=T),
+              Scene(tool=Attached("master.rarm", np.eye(4))),
+              Scene(tool=Attached("master.rarm", np.eye(4)), cable=(seg,)),
+              Scene(tool=T, tool_resting=True, cable=(seg,)),
+              Scene(tool=Attached("master.larm", np.eye(4)), tool_holders=frozenset(
+                  {"master.larm"}))]
+    kin = big.kin
+    rng = np.random.default_rng(5)
+    lo, hi = np.asarray(kin.lower), np.asarray(kin.upper)
+    hits = 0
+    for i in range(60):
+        q = np.clip(kin.home + rng.normal(0.0, 0.4, len(lo)), lo, hi)
+        s = scenes[i % len(scenes)]
+        a, b = big.in_collision(q, s), small.in_collision(q, s)
+        assert a == b
+        hits += a
+        assert big.contacts(q, s) == small.contacts(q, s)
+        assert big.near(q, s, 0.02, "master.rarm") == small.near(q, s, 0.02, "master.rarm")
+        assert big.close_pairs(q, s, 0.02) == small.close_pairs(q, s, 0.02)
+        ca, cb = big.clearance(q, s), small.clearance(q, s)
+        assert (ca.distance, ca.body_a, ca.body_b) == (cb.distance, cb.body_a, cb.body_b)
+    assert small.data_evictions > 50 and big.data_evictions == 0
+    assert 0 < hits < 60

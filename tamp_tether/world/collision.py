@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import warnings
 import xml.etree.ElementTree as ET
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import coal
@@ -37,6 +38,9 @@ from tamp_tether.world.robot_model import adjacent_links
 from tamp_tether.world.shapes import Solid
 
 N_CABLE = 2  # cable segment slots: tool -> slider, slider -> source
+#: Pair modes whose query data a collision world holds at once (the least recently used
+#: is dropped beyond it, :meth:`CollisionWorld._keep`).
+MAX_PAIR_MODES = 16
 
 
 @dataclass(frozen=True)
@@ -211,7 +215,12 @@ class CollisionWorld:
         for a, b in self._pairs:
             gm.addCollisionPair(pin.CollisionPair(a, b))
         self._pair_bodies = [(self._geom_body[a], self._geom_body[b]) for a, b in self._pairs]
-        self._datas: dict[tuple, pin.GeometryData] = {}
+        #: per pair mode, its query data, the most recently used last (see _keep)
+        self._datas: OrderedDict[tuple, pin.GeometryData] = OrderedDict()
+        #: query data built and dropped again (see _keep)
+        self.data_evictions = 0
+        #: pair modes whose query data this world holds at once (:data:`MAX_PAIR_MODES`)
+        self.max_pair_modes = MAX_PAIR_MODES
         #: per query data, its collision results as a Python list (see _results)
         self._result_lists: dict[int, tuple[pin.GeometryData, list]] = {}
         # per pair: its two geometries; per pair mode: its active pairs as an array
@@ -382,9 +391,27 @@ class CollisionWorld:
                 scene.cable_touching, probe,
                 (scene.margin_arms, scene.margin) if scene.margin > 0 else None)
 
+    def _keep(self, mode: tuple, gd: pin.GeometryData) -> None:
+        """Hold ``gd`` as the query data of ``mode``, dropping the least recently used
+        mode's data (and its broad phase) beyond ``max_pair_modes``: each holds
+        every pair's requests, results and narrow-phase solvers (5.4 MB with the
+        four-arm cell's 1 206 pairs), and a long plan meets a hundred modes. A mode
+        met again is built again; its answers do not depend on the queries before
+        (:meth:`_new_data`), so neither do the plans."""
+        self._datas[mode] = gd
+        self._datas.move_to_end(mode)
+        while len(self._datas) > self.max_pair_modes:
+            old, old_gd = self._datas.popitem(last=False)
+            bp = self._broadphase.pop(old, None)
+            if bp is not None and bp is self._last_bp:
+                self._last_scene, self._last_bp = None, None
+            self._result_lists.pop(id(old_gd), None)
+            self.data_evictions += 1
+
     def _data_for(self, mode: tuple) -> pin.GeometryData:
         gd = self._datas.get(mode)
         if gd is not None:
+            self._datas.move_to_end(mode)
             return gd
         gd = self._new_data()
         for req in gd.collisionRequests:
@@ -393,7 +420,7 @@ class CollisionWorld:
             # early-exit); with contacts on, every re-check agreed with a fresh query.
             req.enable_contact = True
         if mode == ("static",):
-            self._datas[mode] = gd
+            self._keep(mode, gd)
             return gd
         (tool_on, holders, resting, slider_on, slider_holder, n_cable, touching, probe,
          margin) = mode
@@ -413,7 +440,7 @@ class CollisionWorld:
                     # coal reports the pair colliding closer than this; the broad phase
                     # built on this data inflates the pair's boxes to match
                     gd.collisionRequests[k].security_margin = m
-        self._datas[mode] = gd
+        self._keep(mode, gd)
         return gd
 
     @staticmethod
@@ -550,7 +577,9 @@ class CollisionWorld:
         its own, (*base, key), whose broad phase inflates the boxes to match."""
         mode = (*base, key)
         bp = self._broadphase.get(mode)
-        if bp is None:
+        if bp is not None:
+            self._datas.move_to_end(mode)
+        else:
             gd = self._new_data()
             ref = self._data_for(base)
             gd.deactivateAllCollisionPairs()
@@ -562,8 +591,8 @@ class CollisionWorld:
                     gd.activateCollisionPair(k)
                     req.security_margin = pair_margin(k, req.security_margin)
             bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
+            self._keep(mode, gd)
             self._broadphase[mode] = bp
-            self._datas[mode] = gd
         return bp, self._datas[mode]
 
     def close_pairs(self, q: NDArray[np.float64], scene: Scene, within: float
@@ -772,10 +801,10 @@ class CollisionWorld:
         """The broad-phase manager of the scene's pair mode, movable bodies placed."""
         if scene is not self._last_scene or self._last_bp is None:
             mode = self._mode(scene)
+            gd = self._data_for(mode)  # the most recently used now
             bp = self._broadphase.get(mode)
             if bp is None:
-                bp = pin.BroadPhaseManager_SSaPCollisionManager(
-                    self.model, self.geom_model, self._data_for(mode))
+                bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
                 self._broadphase[mode] = bp
             self._place_movable(scene)
             self._last_bp = bp
