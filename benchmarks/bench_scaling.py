@@ -155,7 +155,7 @@ def plot(results, methods, goals, dens, path: Path) -> None:
         ax2.plot(xs, ys, "o-", label=m)
     ax1.set(xlabel="goals (first K of long_task.yaml)", ylabel="planning time [s]",
             title="Time against the number of goals", yscale="log")
-    ax2.set(xlabel="master grasps sampled (task i)", ylabel="planning time [s]",
+    ax2.set(xlabel="master grasps the method uses (task i)", ylabel="planning time [s]",
             title="Time against grasp samples", yscale="log")
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
