@@ -398,8 +398,7 @@ class CollisionWorld:
         four-arm cell's 1 206 pairs), and a long plan meets a hundred modes. A mode
         met again is built again; its answers do not depend on the queries before
         (:meth:`_new_data`), so neither do the plans."""
-        self._datas[mode] = gd
-        self._datas.move_to_end(mode)
+        self._datas[mode] = gd  # a new mode: the most recently used
         while len(self._datas) > self.max_pair_modes:
             old, old_gd = self._datas.popitem(last=False)
             bp = self._broadphase.pop(old, None)
