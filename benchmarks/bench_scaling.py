@@ -25,11 +25,15 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tamp_tether.task.grasps import GraspOptions
+
 ROOT = Path(__file__).resolve().parents[1]
 LONG = ROOT / "scenarios/balancer/long_task.yaml"
 TASK_I = ROOT / "scenarios/balancer/task_i.yaml"
-#: The default grasp sampler's settings (GraspOptions) and what each density scales.
-BASE_STEPS, BASE_POSITIONS = 12, 5
+#: The default grasp sampler's settings, which each density scales.
+BASE_STEPS, BASE_POSITIONS = GraspOptions().approach_steps, GraspOptions().positions
+#: A run's status when it made a plan (its planning time is a plan's).
+PLANNED = ("success", "cable_collision")
 
 CHILD = r"""
 import json, resource, sys, time
@@ -114,9 +118,9 @@ def main() -> None:
             print(line(f"{m} x{k:g} ({steps}x{pos})", r), flush=True)
 
     def ratio(group: str, m: str, hi, lo) -> str:
-        r_hi, r_lo = results[group].get(f"{m}/{hi}"), results[group].get(f"{m}/{lo}")
-        if not r_hi or not r_lo or not r_hi.get("planning") or not r_lo.get("planning"):
-            return "n/a"
+        r_hi, r_lo = results[group].get(f"{m}/{hi}", {}), results[group].get(f"{m}/{lo}", {})
+        if not (_planned(r_hi) and _planned(r_lo)):
+            return "n/a (no plan)"
         return f"{r_hi['planning'] / r_lo['planning']:.2f}x"
 
     for m in methods:
@@ -131,7 +135,12 @@ def main() -> None:
         plot(results, methods, goals, dens, Path(a.png))
 
 
+def _planned(r: dict) -> bool:
+    return r.get("status") in PLANNED and bool(r.get("planning"))
+
+
 def plot(results, methods, goals, dens, path: Path) -> None:
+    """Planning time of the runs that made a plan, against the goals and the grasps."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -142,14 +151,14 @@ def plot(results, methods, goals, dens, path: Path) -> None:
         xs, ys = [], []
         for k in goals:
             r = results["goals"].get(f"{m}/{k}", {})
-            if r.get("planning") is not None and r.get("status") != "no_plan":
+            if _planned(r):
                 xs.append(k)
                 ys.append(r["planning"])
         ax1.plot(xs, ys, "o-", label=m)
         xs, ys = [], []
         for k in dens:
             r = results["density"].get(f"{m}/{k}", {})
-            if r.get("planning") is not None and r.get("status") != "no_plan":
+            if _planned(r):
                 xs.append(r["grasps"])
                 ys.append(r["planning"])
         ax2.plot(xs, ys, "o-", label=m)
