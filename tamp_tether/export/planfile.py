@@ -282,7 +282,10 @@ def write_json(data: dict[str, Any], path: str | Path) -> Path:
     """Write ``data`` to ``path`` atomically (compact JSON); returns the path."""
 
     def dump(tmp: str) -> None:
+        # json.dumps, not json.dump: only the one-shot call takes the C encoder
+        # (json.dump streams through the pure-Python one, ~10x slower on a plan)
+        text = json.dumps(data, separators=(",", ":"), allow_nan=False)
         with open(tmp, "w") as f:
-            json.dump(data, f, separators=(",", ":"), allow_nan=False)
+            f.write(text)
 
     return write_atomically(path, dump)

@@ -83,7 +83,7 @@ def cached_grasps(world: World, arm: str, options: GraspOptions | None = None) -
                                "shape": g.shape} for g in grasps]}
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "w") as f:
-            json.dump(payload, f)
+            f.write(json.dumps(payload))
         os.replace(tmp, path)
     except OSError:
         pass  # a read-only home is fine: the grasps are recomputed next time
