@@ -57,7 +57,7 @@ POSE_TROUBLE_COST = REGRASP_COST
 #: lower bound of the joint-space length of a transfer.
 TCP_PER_RAD = 0.9
 Node = tuple[str, int, str]  # (pose name, grasp index, arm)
-State = tuple[Node, str]  # (node, how the tool got there: RegraspGraph._mode)
+State = tuple[Node, str]  # (node, "carried" into the air by a transfer, else "free")
 
 
 def _node_key(node: Node) -> int:
@@ -448,6 +448,7 @@ class RegraspGraph:
                          + ", ".join(f"{k}: {v}" for k, v in why.most_common()))
 
         to_goal = {name: self._transfer_estimate(name, goal) for name in self.poses}
+        kinds = {name: p.kind for name, p in self.poses.items()}
 
         def h(node: Node, mode: str = "free") -> float:
             # a tool carried into the air is handed over next: one more handover
@@ -470,68 +471,102 @@ class RegraspGraph:
         closed: set[State] = set()
         targets = [goal, *via]
         expansions = 0
-        while heap:
-            deadline.check(f"the regrasp graph's search from {start} to {goal}")
-            _f, _, c, state, prev, edge, exact = heapq.heappop(heap)
-            node = state[0]
-            if state in closed or self._read("blocked_nodes", node):
-                continue
-            if self.reach(node) is None:
-                continue
-            if edge == "handover" and not self.handover_ok(prev[0], node):
-                continue
-            if not exact:  # replace the optimistic estimate by the real cost
-                prev_c = c - self._estimate(prev[0], node, edge)
-                real = prev_c + self.edge_cost(prev[0], node, edge)
-                heapq.heappush(heap, (real + h(*state), counter, real, state, prev, edge, True))
-                counter += 1
-                continue
-            closed.add(state)
-            parents[state] = (prev, edge)
-            if node[0] == goal:
-                self.stats.expansions += expansions
-                return self._unwind(state, parents)
-            expansions += 1
-            if expansions > self.opt.max_expansions:
-                break
-            pose_name, gi, arm = node
-            kind = self.poses[pose_name].kind
-            if state[1] != "carried":
-                for other in targets:
-                    if other in (pose_name, start) or not self._turn_ok(pose_name, other):
+        # The loop below is the search's hot path (hundreds of thousands of pops in a
+        # four-arm solve's replans): it reads the blocks through local sets and records
+        # what it read in one go at the end, as _read would have, read for read.
+        where = f"the regrasp graph's search from {start} to {goal}"
+        blocked, blocked_nodes = self.blocked, self.blocked_nodes
+        read_blocked: set = set()
+        read_nodes: set = set()
+        memo, hands, estimates = self._reach, self._hands, self._estimates
+        grasp_ids = range(len(self.grasps))
+        arms = self.arms
+        pop, push, check = heapq.heappop, heapq.heappush, deadline.check
+        try:
+            while heap:
+                check(where)
+                _f, _, c, state, prev, edge, exact = pop(heap)
+                node = state[0]
+                if state in closed:
+                    continue
+                read_nodes.add(node)
+                if node in blocked_nodes:
+                    continue
+                r = memo.get(node)
+                if r is None:
+                    if self.reach(node) is None:
                         continue
-                    n2 = (other, gi, arm)
-                    s2 = (n2, self._mode(n2, "transfer"))
-                    if s2 in closed or self._read("blocked", (node, n2)):
-                        continue
-                    est = self._estimate(node, n2, "transfer")
-                    heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state,
-                                          "transfer", False))
+                elif isinstance(r, str):
+                    continue
+                if edge == "handover" and not self.handover_ok(prev[0], node):
+                    continue
+                if not exact:  # replace the optimistic estimate by the real cost
+                    prev_c = c - self._estimate(prev[0], node, edge)
+                    real = prev_c + self.edge_cost(prev[0], node, edge)
+                    push(heap, (real + h(*state), counter, real, state, prev, edge, True))
                     counter += 1
-            if pose_name in (start, goal):
-                continue
-            edge2 = "regrasp" if kind == "table" else "handover"
-            for gj in range(len(self.grasps)):
-                for arm2 in self.arms:
-                    if (gj, arm2) == (gi, arm) or (edge2 == "handover" and (
-                            arm2 == arm or not self.hands_clear(gi, arm, gj, arm2))):
-                        continue
-                    n2 = (pose_name, gj, arm2)
-                    s2 = (n2, self._mode(n2, edge2))
-                    if s2 in closed or self._read("blocked", (node, n2)):
-                        continue
-                    est = REGRASP_COST
-                    heapq.heappush(heap, (c + est + h(*s2), counter, c + est, s2, state, edge2,
-                                          False))
-                    counter += 1
+                    continue
+                closed.add(state)
+                parents[state] = (prev, edge)
+                if node[0] == goal:
+                    self.stats.expansions += expansions
+                    return self._unwind(state, parents)
+                expansions += 1
+                if expansions > self.opt.max_expansions:
+                    break
+                pose_name, gi, arm = node
+                kind = kinds[pose_name]
+                if state[1] != "carried":
+                    for other in targets:
+                        if other in (pose_name, start) or not self._turn_ok(pose_name, other):
+                            continue
+                        n2 = (other, gi, arm)
+                        s2 = (n2, "carried" if kinds[other] == "air" else "free")
+                        if s2 in closed:
+                            continue
+                        read_blocked.add((node, n2))
+                        if (node, n2) in blocked:
+                            continue
+                        est = estimates.get((pose_name, other))
+                        if est is None:
+                            est = self._transfer_estimate(pose_name, other)
+                        push(heap, (c + est + h(*s2), counter, c + est, s2, state,
+                                    "transfer", False))
+                        counter += 1
+                if pose_name in (start, goal):
+                    continue
+                handover = kind != "table"
+                edge2 = "handover" if handover else "regrasp"
+                for gj in grasp_ids:
+                    for arm2 in arms:
+                        if handover:
+                            if arm2 == arm:
+                                continue
+                            ok = hands.get((gi, arm, gj, arm2))
+                            if ok is None:
+                                ok = self.hands_clear(gi, arm, gj, arm2)
+                            if not ok:
+                                continue
+                        elif gj == gi and arm2 == arm:
+                            continue
+                        n2 = (pose_name, gj, arm2)
+                        s2 = (n2, "free")  # a regrasp or handover leaves the tool free
+                        if s2 in closed:
+                            continue
+                        read_blocked.add((node, n2))
+                        if (node, n2) in blocked:
+                            continue
+                        push(heap, (c + REGRASP_COST + h(*s2), counter, c + REGRASP_COST,
+                                    s2, state, edge2, False))
+                        counter += 1
+        finally:
+            if self._reads is not None:
+                self._reads.update((("blocked_nodes", k), k in blocked_nodes)
+                                   for k in read_nodes)
+                self._reads.update((("blocked", k), k in blocked) for k in read_blocked)
         self.stats.expansions += expansions
         raise NoPath(f"no sequence of transfers, regrasps and handovers from {start} to {goal} "
                      f"({expansions} expansions, {self.stats.evaluated} nodes evaluated)")
-
-    def _mode(self, node: Node, edge: str) -> str:
-        """How a search state holds its node: ``carried`` into the air (to hand over
-        there), else ``free``."""
-        return "carried" if edge == "transfer" and self.poses[node[0]].kind == "air" else "free"
 
     def _turn_ok(self, a: str, b: str) -> bool:
         limit = self.opt.max_transfer_turn
