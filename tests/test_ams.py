@@ -6,7 +6,7 @@ import pytest
 from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.candidates import nexti, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
-from tamp_tether.cable.slider import AMSOptions
+from tamp_tether.cable.slider import AMSOptions, SliderGrasp
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -343,3 +343,49 @@ def test_a_dead_end_is_bridged_from_a_sample_before_it(world, scenario, monkeypa
     # the last sample) depend on the samples through there
     marks = planner.memo[bridged.grasp.index]
     assert marks.upto == {4: 6, 5: 6, 6: 6}
+
+
+def test_the_slider_hand_s_reach_bound_never_refuses_a_pose_the_ik_reaches(scenario, world):
+    """``Kinematics.hand_reach`` bounds the hand's distance from the arm's first joint
+    over random configurations, and is no loose sum (within 20 % of the farthest seen);
+    a slider pose ``CableChecks.beyond_reach`` refuses (the yaw free or set) is one the
+    IK with restarts never reaches, and it refuses some of a box around the assistant."""
+    from tamp_tether.world import AxisTarget, IKOptions, PoseTarget
+
+    kin = world.kin
+    arm = "assistant.larm"
+    a = kin.arms[arm]
+    bound = kin.hand_reach(arm)
+    rng = np.random.default_rng(3)
+    q = world.home.copy()
+    far = 0.0
+    for _ in range(500):
+        q[a.q_index] = rng.uniform(a.lower, a.upper)
+        T0, Th = kin.frame_poses(q, [a.joints[0], a.hand_link])
+        far = max(far, float(np.linalg.norm(Th[:3, 3] - T0[:3, 3])))
+    assert far <= bound and far >= 0.8 * bound
+
+    ck = CableChecks(world, load_gadget(scenario.gadget.type, dict(scenario.gadget.params),
+                                        scenario.source), np.random.default_rng(0))
+    shoulder = kin.frame_pose(world.home, a.joints[0])[:3, 3]
+    refused = reached = 0
+    for k in range(60):
+        g = SliderGrasp(0, arm, 1.0 if k % 2 else -1.0, scenario.cable.slider.offset)
+        d = rng.normal(size=3)
+        centre = shoulder + d / np.linalg.norm(d) * rng.uniform(0.45, 0.8)
+        yaw = None if k % 3 else float(rng.uniform(-np.pi, np.pi))
+        if yaw is None:
+            target = AxisTarget(a.tcp_frame, centre, np.array([1.0, 0, 0]),
+                                np.array([0.0, 0.0, g.up]))
+        else:
+            T = np.eye(4)
+            x, z = np.array([0.0, 0.0, g.up]), np.array([np.cos(yaw), np.sin(yaw), 0.0])
+            T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, centre
+            target = PoseTarget(a.tcp_frame, T)
+        res = world.ik.solve(world.home, [target], [arm], IKOptions(restarts=6),
+                             np.random.default_rng(k))
+        if ck.beyond_reach(centre, g, yaw):
+            refused += 1
+            assert not res.converged, (centre, yaw)
+        reached += res.converged
+    assert refused >= 10 and reached >= 5

@@ -73,6 +73,7 @@ class CableChecks:
         self.cable_margin = sc.planner.clearance.cable
         self._tcp_box: dict[int, Mat4] = {}
         self._shoulders: dict[str, NDArray[np.float64]] = {}
+        self._reach: dict[str, tuple[NDArray[np.float64], float, NDArray[np.float64]]] = {}
 
     # --- geometry ---------------------------------------------------------------
     def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -106,6 +107,30 @@ class CableChecks:
         """Azimuth [rad] of the slider hand's approach axis at ``q``."""
         z = self.w.kin.tcp_pose(q, g.arm)[:3, 2]
         return math.atan2(float(z[1]), float(z[0]))
+
+    def beyond_reach(self, centre: NDArray[np.float64], g: SliderGrasp,
+                     yaw: float | None) -> bool:
+        """The slider hand's TCP at ``centre`` (held upright; its approach at azimuth
+        ``yaw``, None: any) puts the hand link's origin farther from the arm's first
+        joint than the arm ever reaches (:meth:`Kinematics.hand_reach`, plus 1 mm for
+        the IK's tolerances): no IK can solve it. With the yaw free, the hand's origin
+        lies on a horizontal circle about the TCP's vertical; the nearest point counts."""
+        r = self._reach.get(g.arm)
+        if r is None:
+            kin = self.w.kin
+            a = kin.arms[g.arm]
+            T_j0, T_hand, T_tcp = kin.frame_poses(self.w.home, [a.joints[0], a.hand_link,
+                                                                a.tcp_frame])
+            v = inv(T_tcp)[:3, :3] @ (T_hand[:3, 3] - T_tcp[:3, 3])  # the hand in the TCP
+            r = self._reach[g.arm] = (T_j0[:3, 3], kin.hand_reach(g.arm) + 1e-3, v)
+        shoulder, radius, v = r
+        if yaw is not None:
+            hand = centre + _tcp_pose(centre, g.up, yaw)[:3, :3] @ v
+            return float(np.linalg.norm(hand - shoulder)) > radius
+        # the TCP's x axis is vertical: v's x component is the hand's height over it
+        d = centre + np.array([0.0, 0.0, g.up * v[0]]) - shoulder
+        rho = math.hypot(float(v[1]), float(v[2]))
+        return math.hypot(math.hypot(float(d[0]), float(d[1])) - rho, float(d[2])) > radius
 
     def cable_shape(self, t, s, h) -> CableShape:
         """The gadget's cable from the attach point t through the slider at s to h."""
@@ -169,6 +194,10 @@ class CableChecks:
             return Check(True)
         if q_arm is None:
             centre = s_pt + np.array([0.0, 0.0, self.b / 2])
+            # not with restarts (``first``): they draw from the rng, which later
+            # checks read, whether the attempts succeed or not
+            if not first and self.beyond_reach(centre, g, yaw):
+                return Check(False, "no IK for the slider hand")
             if yaw is None:
                 target = AxisTarget(arm.tcp_frame, centre, _X, np.array([0.0, 0.0, g.up]))
             else:

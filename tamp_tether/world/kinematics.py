@@ -194,3 +194,21 @@ class Kinematics:
     def tcp_pose(self, q: Q, arm: str) -> Mat4:
         """T_world_tcp of an arm (``master.rarm``)."""
         return self.frame_pose(q, self.arms[arm].tcp_frame)
+
+    def hand_reach(self, arm: str) -> float:
+        """A distance [m] the hand link's origin is never farther than from the arm's
+        first joint's origin, whatever the joints: the sum of the lengths of the
+        joint-to-joint offsets from that joint to the hand (the triangle inequality;
+        exact, not sampled). With the torso locked, that origin does not move."""
+        a = self.arms[arm]
+        joints = [self.model.getJointId(j) for j in a.joints]
+        hand = self.model.frames[self.frame_id(a.hand_link)]
+        chain: list[int] = []
+        j = hand.parentJoint
+        while j != joints[0]:  # the joints between the first joint and the hand
+            if j == 0:
+                raise RobotModelError(f"{a.hand_link} does not hang from {a.joints[0]}")
+            chain.append(j)
+            j = self.model.parents[j]
+        return float(sum(np.linalg.norm(self.model.jointPlacements[k].translation)
+                         for k in chain) + np.linalg.norm(hand.placement.translation))
