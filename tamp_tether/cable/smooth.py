@@ -40,6 +40,10 @@ is averaged with a Gaussian over the master's way (:data:`ROUNDING`, widest firs
 reflected about both ends so that they stay where they are; the rounded samples
 pass the same checks as a shortcut's, else a narrower Gaussian is tried, and where
 one sample fails, the stretches before and after it are rounded on their own.
+A short stretch rounded on its own bunches its samples towards its middle (the
+Gaussian is wider than the stretch), and a timed move then slows down and speeds
+up through it; so the rounded path is re-paced once more, as above (task iii,
+seed 2: 20.7 -> 19.2 s with both robots).
 Everything is deterministic: no IK, no random numbers.
 """
 
@@ -116,6 +120,10 @@ def smooth_slider(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sa
         if end - i >= 3:
             sm.repace(i, end)
             sm.round(i, end)
+            # where the rounding failed, the stretches either side were rounded on
+            # their own, each by a Gaussian wider than itself: their samples bunch
+            # towards their middles. The whole stretch is paced as the master again.
+            sm.repace(i, end)
         i = end
     out = tuple(st for k in range(n) for st in sm.steps_at[k])
     log.info("slider smoothing: %d shortcuts over %d samples, %d stretches re-paced and %d "
