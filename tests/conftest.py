@@ -22,8 +22,9 @@ WORKCELL = SCENARIOS / "balancer" / "workcell.yaml"
 #: The paper's Table I tasks (no table spot both hands reach: the tool crosses the
 #: table by handovers in the air; minutes each with tms+ams).
 PAPER_TASKS = {t: SCENARIOS / "balancer" / f"task_{t}.yaml" for t in ("i", "ii", "iii", "iv", "v")}
-#: The same tasks with a regrasp spot in the middle of the table (seconds each): the
-#: suite's shared benchmark fixture.
+#: The same tasks with a regrasp spot in the middle of the table (no handover in the
+#: air; still up to a minute and a half each with tms+ams: task ii seed 0 89-94 s on
+#: 2026-12-24): the suite's shared benchmark fixture.
 TASKS = {t: SCENARIOS / "balancer" / "mid_spot" / f"task_{t}.yaml" for t in PAPER_TASKS}
 
 
