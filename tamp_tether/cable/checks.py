@@ -73,7 +73,7 @@ class CableChecks:
         self.cable_margin = sc.planner.clearance.cable
         self._tcp_box: dict[int, Mat4] = {}
         self._shoulders: dict[str, NDArray[np.float64]] = {}
-        self._reach: dict[str, tuple[NDArray[np.float64], float, NDArray[np.float64]]] = {}
+        self._reach: dict[str, tuple[float, NDArray[np.float64]]] = {}
 
     # --- geometry ---------------------------------------------------------------
     def attach(self, s: Sample) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -96,12 +96,16 @@ class CableChecks:
         (from the horizontal direction shoulder -> slider), None for a free roll."""
         if roll is None:
             return None
-        sh = self._shoulders.get(g.arm)
-        if sh is None:
-            sh = self.w.kin.frame_pose(self.w.home, self.w.kin.arms[g.arm].joints[0])[:3, 3]
-            self._shoulders[g.arm] = sh
-        d = s_pt - sh
+        d = s_pt - self._shoulder(g.arm)
         return math.atan2(float(d[1]), float(d[0])) + roll
+
+    def _shoulder(self, arm: str) -> NDArray[np.float64]:
+        """The origin of the arm's first joint (fixed: the torso is locked)."""
+        sh = self._shoulders.get(arm)
+        if sh is None:
+            sh = self.w.kin.frame_pose(self.w.home, self.w.kin.arms[arm].joints[0])[:3, 3]
+            self._shoulders[arm] = sh
+        return sh
 
     def hand_yaw(self, q: NDArray[np.float64], g: SliderGrasp) -> float:
         """Azimuth [rad] of the slider hand's approach axis at ``q``."""
@@ -119,11 +123,11 @@ class CableChecks:
         if r is None:
             kin = self.w.kin
             a = kin.arms[g.arm]
-            T_j0, T_hand, T_tcp = kin.frame_poses(self.w.home, [a.joints[0], a.hand_link,
-                                                                a.tcp_frame])
+            T_hand, T_tcp = kin.frame_poses(self.w.home, [a.hand_link, a.tcp_frame])
             v = inv(T_tcp)[:3, :3] @ (T_hand[:3, 3] - T_tcp[:3, 3])  # the hand in the TCP
-            r = self._reach[g.arm] = (T_j0[:3, 3], kin.hand_reach(g.arm) + 1e-3, v)
-        shoulder, radius, v = r
+            r = self._reach[g.arm] = (kin.hand_reach(g.arm) + 1e-3, v)
+        radius, v = r
+        shoulder = self._shoulder(g.arm)
         if yaw is not None:
             hand = centre + _tcp_pose(centre, g.up, yaw)[:3, :3] @ v
             return float(np.linalg.norm(hand - shoulder)) > radius

@@ -201,11 +201,11 @@ class Kinematics:
         joint-to-joint offsets from that joint to the hand (the triangle inequality;
         exact, not sampled). With the torso locked, that origin does not move."""
         a = self.arms[arm]
-        joints = [self.model.getJointId(j) for j in a.joints]
+        first = self.model.getJointId(a.joints[0])
         hand = self.model.frames[self.frame_id(a.hand_link)]
         chain: list[int] = []
         j = hand.parentJoint
-        while j != joints[0]:  # the joints between the first joint and the hand
+        while j != first:  # the joints between the first joint and the hand
             if j == 0:
                 raise RobotModelError(f"{a.hand_link} does not hang from {a.joints[0]}")
             chain.append(j)
