@@ -11,7 +11,8 @@ Run: .venv/bin/python benchmarks/bench_scaling.py [--methods tms,tms+ams] [--see
 
 Every run is a fresh process running the whole job (plan, time, validate: what
 ``tamp-tether solve`` does, without writing a file) with the grasp cache warm (one
-untimed run of each density first). Printed per run: planning time (the plan's
+untimed run of each density first) and the regrasp graph's node verdicts computed,
+not read from disk (``TMSOptions.node_cache`` off). Printed per run: planning time (the plan's
 ``planning_time_total``) and the process's peak resident memory (``ru_maxrss``), and
 the ratios the speed issue asks about. Asserts nothing.
 """
@@ -50,7 +51,8 @@ if args.get("goals"):
     data["task"]["goals"] = data["task"]["goals"][:args["goals"]]
 sc = load_scenario(data, Path(args["scenario"]).parent)
 grasps = GraspOptions(approach_steps=args["steps"], positions=args["positions"])
-opt = SolveOptions(method=args["method"], seed=args["seed"], tms=TMSOptions(grasps=grasps))
+opt = SolveOptions(method=args["method"], seed=args["seed"],
+                   tms=TMSOptions(grasps=grasps, node_cache=False))
 t0 = time.perf_counter()
 job = run_job(sc, None, opt)
 wall = time.perf_counter() - t0

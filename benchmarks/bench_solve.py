@@ -1,8 +1,10 @@
 """Planning time per benchmark task (median of N runs) of one method.
 
-Run: .venv/bin/python benchmarks/bench_solve.py [--method tms+ams] [--runs 5]
-Each run is a fresh process (`tamp-tether solve`) with seed = run index; the
-grasp cache is warm after the first run of the first task.
+Run: .venv/bin/python benchmarks/bench_solve.py [--method tms+ams] [--runs 5] [--warm]
+Each run is a fresh process (`tamp-tether solve`) with seed = run index and its own
+empty cache folder (TAMP_TETHER_CACHE): the grasps and the regrasp graph's node
+verdicts are computed (cold). With --warm the same solve runs once before, untimed,
+in that folder: the timed run reads them from disk (warm).
 Prints figures (a failed run is counted and its message shown); asserts nothing.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -27,10 +30,15 @@ PHASES = {
 }
 
 
-def run(task: str, method: str, seed: int, out: Path) -> dict:
-    r = subprocess.run([sys.executable, "-m", "tamp_tether.cli", "solve",
-                        str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", method,
-                        "--seed", str(seed), "--out", str(out)], capture_output=True, text=True)
+def run(task: str, method: str, seed: int, out: Path, warm: bool = False) -> dict:
+    cache = out.with_suffix(".cache")
+    env = {**os.environ, "TAMP_TETHER_CACHE": str(cache)}
+    cmd = [sys.executable, "-m", "tamp_tether.cli", "solve",
+           str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", method,
+           "--seed", str(seed), "--out", str(out)]
+    if warm:
+        subprocess.run(cmd, capture_output=True, text=True, env=env)
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
     plan = json.loads(out.read_text()) if out.exists() else {}
     if "metrics" not in plan:  # no plan (a Δ plan of tms exits 1 but is a plan)
         return {"error": r.stderr.strip().splitlines()[-1] if r.stderr else f"exit {r.returncode}"}
@@ -41,15 +49,17 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--method", choices=sorted(PHASES), default="tms+ams")
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--warm", action="store_true",
+                    help="time a second solve, its grasps and node verdicts read from disk")
     args = ap.parse_args()
     phases = PHASES[args.method]
     print(f"{args.method} planning time, median of {args.runs} runs "
-          f"(seeds 0..{args.runs - 1}) [s]")
+          f"(seeds 0..{args.runs - 1}), {'warm' if args.warm else 'cold'} caches [s]")
     print(f"{'task':5} {'total':>6} " + " ".join(f"{p:>17}" for p in phases)
           + "  handovers regrasps holds replans  min clearance [mm]  status")
     with tempfile.TemporaryDirectory() as d:
         for task in TASKS:
-            results = [run(task, args.method, s, Path(d) / f"{task}_{s}.json")
+            results = [run(task, args.method, s, Path(d) / f"{task}_{s}.json", args.warm)
                        for s in range(args.runs)]
             ok = [r for r in results if "error" not in r]
             for s, r in enumerate(results):

@@ -15,7 +15,9 @@ in, the load of the machine or the number of parallel jobs. A run counts as
 
 The planning time of a run is the sum of its planning phases [s] (building the
 world included, timing and validation not); a cell's time is the mean over
-its runs that produced a plan (○ or Δ), as in the paper.
+its runs that produced a plan (○ or Δ), as in the paper. Runs are timed cold: the
+regrasp graph's node verdicts are computed, not read from the disk cache a solve
+before may have left (:mod:`tamp_tether.task.node_cache`; the plans are the same).
 
 Outputs in ``--out``: ``bench.json`` (every run, the table), ``bench.csv`` (one
 row per run), ``ompl/<task>.log`` (OMPL's benchmark log format: the task is the
@@ -126,9 +128,12 @@ def _record(scenario: str, method: str, seed: int, plan_path: str) -> dict:
         from tamp_tether.job import run_job
         from tamp_tether.scenario import load_scenario
         from tamp_tether.solver import SolveOptions
+        from tamp_tether.task.tms import TMSOptions
 
         sc = load_scenario(scenario)
-        job = run_job(sc, plan_path, SolveOptions(method=method, seed=seed))
+        # timed cold: the node verdicts computed, not read from an earlier run's cache
+        job = run_job(sc, plan_path, SolveOptions(method=method, seed=seed,
+                                                  tms=TMSOptions(node_cache=False)))
         out.update(status=job.status, reason=job.reason, plan_file=str(job.path))
         sol, report = job.solution, job.report
         if sol is not None and report is not None:

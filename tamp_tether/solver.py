@@ -160,6 +160,18 @@ def _solve(scenario: Scenario, opt: SolveOptions, world: World | None) -> Soluti
 
     graph = build_graph(world, problem.grasps, task_poses(scenario), problem.via, rng, tms_opt,
                         problem.arms)
+    try:
+        return _planned(scenario, opt, world, method, seed, timings, gadget, rng, tms_opt,
+                        graph)
+    finally:
+        graph.nodes.save()  # the node verdicts found, for the next solve of this world
+        log.info("regrasp graph: %d node verdicts read from the disk cache, %d evaluated",
+                 graph.nodes.hits, graph.stats.evaluated - graph.nodes.hits)
+
+
+def _planned(scenario, opt, world, method, seed, timings, gadget, rng, tms_opt, graph
+             ) -> Solution:
+    """The plan on the master's regrasp graph: the master alone, or with the slider."""
     if not method.has_slider:  # the master alone: the cable is judged afterwards
         task = plan_task(graph, tms_opt)
         timings.update(task.timings)

@@ -4,7 +4,7 @@ The key covers everything the grasps depend on: the tool's shapes as built (a
 mesh's vertices and triangles, not only its file name), the hand's collision
 geometry (from the URDF), the end effector and its numbers (the jaw's opening)
 and the sampling options. The cache folder
-is ``$TAMP_TETHER_CACHE`` or ``~/.cache/tamp-tether``; an unreadable or stale
+is ``$TAMP_TETHER_CACHE`` or ``~/.cache/tamp-tether`` (``off``: none); an unreadable or stale
 entry is recomputed, and entries are written to a temporary file and renamed.
 """
 
@@ -27,11 +27,16 @@ FORMAT = "tamp-tether-grasps/1"
 SAMPLER_VERSION = 2
 
 
-def cache_dir() -> Path:
-    return Path(os.environ.get("TAMP_TETHER_CACHE", Path.home() / ".cache" / "tamp-tether"))
+def cache_dir() -> Path | None:
+    """The disk caches' folder: ``$TAMP_TETHER_CACHE``, else ``~/.cache/tamp-tether``;
+    None (no disk cache) when that variable is ``off``."""
+    value = os.environ.get("TAMP_TETHER_CACHE")
+    if value == "off":
+        return None
+    return Path(value) if value else Path.home() / ".cache" / "tamp-tether"
 
 
-def _geometry(h, geom) -> None:
+def feed_geometry(h, geom) -> None:
     """Feed a coal geometry's content to the hash ``h``: its type, its dimensions and,
     for a mesh, its vertices and triangles."""
     h.update(type(geom).__name__.encode())
@@ -53,13 +58,13 @@ def grasp_key(world: World, arm: str, options: GraspOptions) -> str:
     for solid in world.tool.solids:
         h.update(f"{solid.name}|{solid.graspable}".encode())
         h.update(np.round(solid.T_parent_shape, 9).tobytes())
-        _geometry(h, solid.geometry)
+        feed_geometry(h, solid.geometry)
     a = world.kin.arms[arm]
     model = world.models[a.robot]
     h.update(json.dumps([a.end_effector, sorted(model.ee_params.items())]).encode())
     for geom, T in hand_solids(world, arm):
         h.update(np.round(T, 9).tobytes())
-        _geometry(h, geom)
+        feed_geometry(h, geom)
     h.update(json.dumps(asdict(options), sort_keys=True).encode())
     return h.hexdigest()[:24]
 
@@ -67,7 +72,10 @@ def grasp_key(world: World, arm: str, options: GraspOptions) -> str:
 def cached_grasps(world: World, arm: str, options: GraspOptions | None = None) -> list[Grasp]:
     """sample_grasps, memoised on disk."""
     opt = options or GraspOptions()
-    path = cache_dir() / "grasps" / f"{grasp_key(world, arm, opt)}.json"
+    folder = cache_dir()
+    if folder is None:
+        return sample_grasps(world, arm, opt)
+    path = folder / "grasps" / f"{grasp_key(world, arm, opt)}.json"
     try:
         data = json.loads(path.read_text())
         if data.get("format") == FORMAT:

@@ -38,6 +38,7 @@ from tamp_tether import deadline
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import inv, rotation_angle
 from tamp_tether.task.grasps import Grasp, hand_points, hand_solids, hands_collide
+from tamp_tether.task.node_cache import NodeCache, entry_key
 from tamp_tether.task.placements import ToolPose
 from tamp_tether.world.collision import Attached, Scene
 from tamp_tether.world.ik import IKOptions, PoseTarget
@@ -149,7 +150,8 @@ class RegraspGraph:
 
     def __init__(self, world: World, grasps: list[Grasp], poses: list[ToolPose],
                  arms: list[str], rng: np.random.Generator,
-                 options: GraphOptions | None = None, node_test=None) -> None:
+                 options: GraphOptions | None = None, node_test=None,
+                 cache_setting: str | None = None) -> None:
         self.world = world
         self.node_test = node_test
         self.grasps = grasps
@@ -158,6 +160,10 @@ class RegraspGraph:
         # every node draws its IK restarts from its own generator, seeded from this
         self._seed_base = int(rng.integers(0, 2**63))
         self.opt = options or GraphOptions()
+        #: node verdicts on disk (:mod:`tamp_tether.task.node_cache`); ``cache_setting``
+        #: names what the node test depends on (None: no disk cache)
+        self.nodes = NodeCache(None) if cache_setting is None else NodeCache.open(
+            world, f"{self.opt!r}|{cache_setting}|{sorted(arms)}|{self._seed_base}")
         self._reach: dict[Node, NodeReach | str] = {}
         self._pairs: dict[tuple[Node, Node], bool] = {}
         self._hands: dict[tuple[int, str, int, str], bool] = {}
@@ -205,7 +211,7 @@ class RegraspGraph:
             if self.stats.evaluated >= self.opt.max_evaluations:
                 raise BudgetSpent(f"the regrasp graph's work budget is spent "
                                   f"({self.opt.max_evaluations} nodes evaluated)")
-            r = self._evaluate(node)
+            r = self._cached(node)
             self._reach[node] = r
             self.stats.evaluated += 1
             if isinstance(r, str):
@@ -213,6 +219,33 @@ class RegraspGraph:
             else:
                 self.stats.feasible += 1
         return None if isinstance(r, str) else r
+
+    def _cached(self, node: Node) -> NodeReach | str:
+        """The node's verdict from the disk cache, else evaluated (and kept there when
+        the arm's joints alone tell it: the other joints at home, bit for bit)."""
+        tp, g = self.poses[node[0]], self.grasps[node[1]]
+        key = entry_key(repr(node), tp.T_world_tool, tp.kind, g.T_tool_tcp)
+        idx = self.world.kin.arms[node[2]].q_index
+        home = self.world.home
+        hit = self.nodes.get(key)
+        if isinstance(hit, str):
+            return hit
+        if isinstance(hit, list) and len(hit) == 3:
+            def full(v):
+                q = home.copy()
+                q[idx] = v
+                return q
+            return NodeReach(full(hit[0]), full(hit[1]), None if hit[2] is None else full(hit[2]))
+        r = self._evaluate(node)
+        if isinstance(r, str):
+            self.nodes.put(key, r)
+            return r
+        qs = [r.q_grasp, r.q_pre, r.q_lift]
+        rest = np.ones(len(home), dtype=bool)
+        rest[idx] = False
+        if all(q is None or np.array_equal(q[rest], home[rest]) for q in qs):
+            self.nodes.put(key, [None if q is None else q[idx].tolist() for q in qs])
+        return r
 
     def failure(self, node: Node) -> str:
         r = self._reach.get(node)
@@ -473,7 +506,9 @@ class RegraspGraph:
         expansions = 0
         # The loop below is the search's hot path (hundreds of thousands of pops in a
         # four-arm solve's replans): it reads the blocks through local sets and records
-        # what it read in one go at the end, as _read would have, read for read.
+        # what it read in one go at the end, as _read would have, read for read. A
+        # node already known to be infeasible is not pushed: popped, it would be
+        # dropped unread (the other entries keep their order: the counter only grows).
         where = f"the regrasp graph's search from {start} to {goal}"
         blocked, blocked_nodes = self.blocked, self.blocked_nodes
         read_blocked: set = set()
@@ -522,7 +557,7 @@ class RegraspGraph:
                             continue
                         n2 = (other, gi, arm)
                         s2 = (n2, "carried" if kinds[other] == "air" else "free")
-                        if s2 in closed:
+                        if s2 in closed or isinstance(memo.get(n2), str):
                             continue
                         read_blocked.add((node, n2))
                         if (node, n2) in blocked:
@@ -551,7 +586,7 @@ class RegraspGraph:
                             continue
                         n2 = (pose_name, gj, arm2)
                         s2 = (n2, "free")  # a regrasp or handover leaves the tool free
-                        if s2 in closed:
+                        if s2 in closed or isinstance(memo.get(n2), str):
                             continue
                         read_blocked.add((node, n2))
                         if (node, n2) in blocked:

@@ -36,10 +36,13 @@ class TMSOptions:
     grasps: The density of the master's grasp samples (the default is the planner's).
     hold_at_goals: The tool is placed at each goal but not let go (the CSH
         baseline: no placement under tension); the next goal starts from that grasp.
+    node_cache: Keep the regrasp graph's node verdicts on disk
+        (:mod:`tamp_tether.task.node_cache`; the plan is the same either way).
     """
 
     max_repairs: int = 30
     hold_at_goals: bool = False
+    node_cache: bool = True
     carry: CarryLimits | None = None
     graph: GraphOptions = field(default_factory=GraphOptions)
     motion: MotionOptions = field(default_factory=MotionOptions)
@@ -79,11 +82,13 @@ def build_graph(world: World, grasps: list[Grasp], named: list[ToolPose],
                 arms: list[str] | None = None) -> RegraspGraph:
     """The master's regrasp graph over the task poses and the intermediate ones, for
     the master arms that may hold the tool (default: both); with carry limits, nodes
-    must keep them too (a node that breaks them cannot be carried to or from)."""
+    must keep them too (a node that breaks them cannot be carried to or from). Its
+    node verdicts are cached on disk unless ``options.node_cache`` is off."""
     opt = options or TMSOptions()
     test = carry_test(world, opt.carry) if opt.carry is not None else None
     return RegraspGraph(world, grasps, [*named, *via], arms or world.arms_of("master"), rng,
-                        opt.graph, test)
+                        opt.graph, test,
+                        cache_setting=repr(opt.carry) if opt.node_cache else None)
 
 
 def plan_task(graph: RegraspGraph, options: TMSOptions | None = None) -> TaskPlan:
