@@ -347,3 +347,42 @@ def test_a_tied_move_starts_and_stops_smoothly_where_the_master_moves():
         assert e[0] == 0.0 and e[-1] == pytest.approx(1.0) and np.all(np.diff(e) >= 0)
         assert np.max(slope) <= _PEAK[eased] + 1e-3
         assert (slope[0] < 1e-2) == eased[0] and (slope[-1] < 1e-2) == eased[1]
+
+
+@pytest.mark.tasks("iii")
+def test_a_transition_right_after_a_hold_is_made_while_the_master_goes_on(raw_iii,
+                                                                           monkeypatch):
+    """Where Alg. 1 moves the slider on its own at the first sample after a tension
+    hold (no samples before it to move along), the blend keeps the slider there and
+    lets it catch up with Alg. 1's poses over the samples after: no transition is
+    left there, the slider meets Alg. 1's own pose a few samples on, every changed
+    step passes the checks of a reused pose with the sweep from the step before, and
+    the master stops less often than with that transition kept."""
+    from tamp_tether.cable import blend
+
+    sol, checks, samples, held, raw = raw_iii
+    n = len(samples)
+    after_hold = sorted({st.sample for st in raw.steps if st.transition
+                         and held[st.sample - 1] and not held[st.sample]})
+    assert after_hold, "task iii's raw slider plan has no transition right after a hold"
+    blended = blend.blend_transitions(checks, raw, samples, held)
+    by, raw_by = blended.by_sample(), raw.by_sample()
+    g = blended.grasp
+    arm = checks.w.kin.arms[g.arm]
+    for k in after_hold:
+        assert not any(st.transition for st in by[k])
+        assert np.array_equal(by[k][-1].q_arm, by[k - 1][-1].q_arm)  # kept as it was
+        e = next(j for j in range(k + 1, n) if by[j][-1] is raw_by[j][-1])
+        assert e > k + 1
+        for j in range(k + 1, e):
+            st, s = by[j][-1], samples[j]
+            prev = checks.q_from(by[j - 1][-1], samples[j - 1], g)
+            q = checks.q_from(st, s, g)
+            c = checks.check(checks.slider_point(q, g), s, g, prev, q_arm=st.q_arm,
+                             margin=False)
+            assert c.ok, (j, c.why)
+            assert not checks.sweep_collides(prev, q, arm, checks.scene(s, g, c.cable))
+    monkeypatch.setattr(blend, "_after", lambda *a: (None, "not tried"))
+    kept = blend.blend_transitions(checks, raw, samples, held)
+    assert sum(st.transition for st in blended.steps) < sum(st.transition for st in kept.steps)
+    assert _alone(sol, blended).moves < _alone(sol, kept).moves

@@ -18,8 +18,16 @@ the slider within ``UPRIGHT`` of vertical, and, with a gadget that winds the
 cable on command, change the cable's length by at most ``WINDING_SLACK`` per step
 (commands are made at the steps, not within them). Samples the slider must keep (inside
 a tension hold, the sample before one, the first sample, samples changed for
-an earlier transition) are never used; a transition that cannot be spread
-over the samples available stays as it was.
+an earlier transition) are never used.
+
+A transition with no samples before it to move along (the commonest: the first
+sample after a tension hold, where the slider had to stay) is made over the
+samples after it instead (:func:`_after`): the slider stays where it was as the
+master arrives, then follows its joint path (through Alg. 1's transition steps
+and on through Alg. 1's own steps after it) about ``BLEND_STEP`` per sample,
+until it meets Alg. 1's pose a few samples on; each step is checked as above.
+A transition that can be spread neither way stays as it was, and the plan says
+why the master waits there.
 """
 
 from __future__ import annotations
@@ -87,8 +95,17 @@ def blend_transitions(checks: CableChecks, plan: AssistantPlan, samples: Sequenc
             for st in new:
                 steps_at[st.sample] = [st]
             steps_at[k] = [steps[-1]]
-        else:  # the master waits here: say why
-            steps_at[k] = [replace(steps[0], wait_why=why), *steps[1:]]
+            busy_until = k + 1
+            continue
+        after, why_after = _after(checks, plan, samples, steps_at, held, keep, k)
+        if after is not None:  # the slider stays at k and catches up while the master goes on
+            for st in after:
+                steps_at[st.sample] = [st]
+            busy_until = after[-1].sample + 1
+            continue
+        # the master waits here: say why
+        why = f"{why}; after it: {why_after}"
+        steps_at[k] = [replace(steps[0], wait_why=why), *steps[1:]]
         busy_until = k + 1
     out = tuple(st for k in range(n) for st in steps_at[k])
     return replace(plan, steps=out, min_clearance=min(st.clearance for st in out))
@@ -151,6 +168,51 @@ def _moved_along(checks: CableChecks, plan: AssistantPlan, samples, steps_at, he
     if out is not None:
         return out, why_follow
     return None, f"{why}; {why_follow}"
+
+
+def _after(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, keep, k: int
+           ) -> tuple[list[AssistantSample] | None, str]:
+    """The transition at k made over the samples after it: the slider kept at k where
+    it was before (as the master arrives there), then moving along its joint path
+    through Alg. 1's transition steps and its own steps after k, about
+    ``BLEND_STEP`` per sample, so that it meets Alg. 1's pose at a later sample e
+    (``_moved_along`` over k + 1 .. e - 1); the steps from k to e - 1, or None and why
+    not. Only over samples that are free (no hold, not the sample before one, no
+    transition of their own); twice as many samples when the first spread fails."""
+    n = len(samples)
+    steps = steps_at[k]
+    if k < 1 or k + 2 >= n:
+        return None, "no master samples after it"
+    g = plan.grasp
+    before = steps_at[k - 1][-1]
+    touching = frozenset({plan.free_arm}) if held[k] and plan.free_arm else frozenset()
+    s = samples[k]
+    kept = checks.check(before.slider, s, g, checks.q_from(before, s, g), q_arm=before.q_arm,
+                        touching=touching, margin=False)
+    if not kept.ok:
+        return None, f"the slider kept at sample {k}: {kept.why}"
+    stay = AssistantSample(k, False, before.q_arm, before.slider, kept.cable, -1,
+                           checks.clearance_of(kept, s, g, touching))
+    last = k
+    while last + 1 < n and not keep[last + 1] and not any(st.transition
+                                                          for st in steps_at[last + 1]):
+        last += 1
+    if last - k < 2:
+        return None, f"{last - k} free master samples after it"
+    path = [before.q_arm, *(st.q_arm for st in steps)]
+    own = np.vstack([path, *(steps_at[j][-1].q_arm for j in range(k + 1, last + 1))])
+    length = joint_arclength(own)
+    e = next((j for j in range(k + 2, last + 1)
+              if length[len(path) - 1 + j - k] <= BLEND_STEP * (j - k)), last)
+    why = ""
+    for end in dict.fromkeys((e, min(k + 2 * (e - k), last))):
+        at = dict(steps_at)
+        at[k] = [stay]
+        out, why = _moved_along(checks, plan, samples, at, held, k + 1, end,
+                                own[:len(path) + end - k])
+        if out is not None:
+            return [stay, *out], ""
+    return None, why
 
 
 def _follow(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, lo: int, k: int
