@@ -105,12 +105,66 @@ def test_the_written_plan_file_passes_the_plan_reader(plan_iii, tmp_path):
     assert read_plan(path) == plan
 
 
-def test_every_sample_is_the_cable_at_its_time(plan_iii):
+def _with_a_transition(sol, steps: int = 3):
+    """The solution with its slider's largest step between two samples (outside the
+    tension holds and the free hand's moves tied to the master) made a transition: the
+    master arrives at the later sample with the slider where it was and waits while
+    the slider moves there in ``steps`` steps along the straight joint line. The
+    planner makes such moves where it cannot spread them over the master's motion
+    (Table I task ii has some); task iii's plan has none left, and this tests how
+    the plan file and the timing show one. Returns (solution, slider step [m])."""
+    from dataclasses import replace
+
+    from tamp_tether.cable.checks import CableChecks
+    from tamp_tether.gadgets.registry import load_gadget
+    from tamp_tether.solver import AMS_SAMPLE_STEP
+    from tamp_tether.task.trajectory import walk
+
+    w, sc, task, plan = sol.world, sol.scenario, sol.task, sol.assistant
+    checks = CableChecks(w, load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source),
+                         np.random.default_rng(0))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    busy = set()
+    for h in sol.holds:
+        busy.update(range(h.start - 1, h.end + 2))
+        for tied in (h.lead, h.trail, h.approach, h.depart):
+            busy.update(range(min(tied, default=0) - 1, max(tied, default=-1) + 2))
+    by = plan.by_sample()
+    assert not any(st.transition for st in plan.steps)
+    g = plan.grasp
+
+    def step(k):
+        return float(np.linalg.norm(by[k][-1].slider - by[k - 1][-1].slider))
+
+    k = max((k for k in range(2, len(samples)) if k not in busy and k - 1 not in busy),
+            key=step)
+    a, b, s = by[k - 1][-1], by[k][-1], samples[k]
+    t = checks.attach(s)[0]
+
+    def pose(q_arm, transition):
+        q = checks.q_from(replace(b, q_arm=q_arm), s, g)
+        pt = checks.slider_point(q, g)
+        cable = checks.cable_shape(t, pt, checks.source(q)).points
+        return replace(b, transition=transition, q_arm=q_arm, slider=pt, cable=cable,
+                       candidate=-1)
+
+    moving = [pose(a.q_arm + (b.q_arm - a.q_arm) * (j / (steps + 1)), True)
+              for j in range(1, steps + 1)]
+    moving[0] = replace(moving[0], cable_before=pose(a.q_arm, True).cable,
+                        wait_why="made a transition by the test")
+    new = tuple(st for j in sorted(by) for st in ([*moving, b] if j == k else by[j]))
+    return replace(sol, assistant=replace(plan, steps=new)), step(k)
+
+
+def test_every_sample_is_the_cable_at_its_time(plan_iii, tmp_path):
     """Each sample's slider point is where the plan's trajectory puts the slider at the
     sample's time (FK of the slider arm, 1 mm); where the slider moves while the master
     waits, the master's arrival and every step of the move are samples of their own,
     with the tool standing still meanwhile."""
-    sol, plan = plan_iii
+    sol, d = _with_a_transition(plan_iii[0])
+    assert d > 1e-3
+    plan = json.loads(write_plan(sol, tmp_path / "iii.json", time_plan(sol)).read_text())
     w = sol.world
     t_all, Q, _, _ = joint_table(plan, w.kin.joint_names)
     arm = plan["assistant"]["slider_arm"]
@@ -131,5 +185,5 @@ def test_every_sample_is_the_cable_at_its_time(plan_iii):
         assert all(s["T_world_tool"] == own["T_world_tool"] for s in trans)
         far = max(far, float(np.linalg.norm(np.subtract(trans[0]["slider"], own["slider"]))))
     # the slider really travels while the master waits (at the arrival it is not
-    # where the sample's own cable says)
-    assert far > 0.01
+    # where the sample's own cable says): the first of the 3 steps is 3/4 of the way off
+    assert far > 0.7 * d
