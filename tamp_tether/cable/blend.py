@@ -187,8 +187,10 @@ def _after(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, ke
     before = steps_at[k - 1][-1]
     touching = frozenset({plan.free_arm}) if held[k] and plan.free_arm else frozenset()
     s = samples[k]
-    kept = checks.check(before.slider, s, g, checks.q_from(before, s, g), q_arm=before.q_arm,
-                        touching=touching, margin=False)
+    # what Alg. 1 asked of the master's arrival there (isReusable, the cable's length)
+    kept = checks.no_jump(checks.kept(before.slider, s, g,
+                                      checks.q_from(before, samples[k - 1], g), touching),
+                          [before])
     if not kept.ok:
         return None, f"the slider kept at sample {k}: {kept.why}"
     stay = AssistantSample(k, False, before.q_arm, before.slider, kept.cable, -1,

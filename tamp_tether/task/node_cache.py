@@ -63,7 +63,7 @@ def world_digest(world: World) -> str:
     """A content hash of what a node verdict depends on in ``world``."""
     h = hashlib.sha256()
     h.update(f"{FORMAT}|{EVALUATION_VERSION}|{__version__}|{_package_versions()}".encode())
-    h.update(world.kin.urdf.encode() if isinstance(world.kin.urdf, str) else world.kin.urdf)
+    h.update(world.kin.urdf.encode())
     h.update(np.ascontiguousarray(world.kin.home, dtype=float).tobytes())
     for go in world.collision.geom_model.geometryObjects:
         h.update(f"{go.name}|{int(go.parentJoint)}|{int(go.parentFrame)}".encode())
