@@ -37,6 +37,7 @@ from tamp_tether.task.actions import Action, Regrasp
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
 from tamp_tether.task.trajectory import walk
+from tamp_tether.timing.stops import stop_costs
 from tamp_tether.world.world import World, build_world
 
 log = logging.getLogger(__name__)
@@ -197,7 +198,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     hold_test = HoldTest(checks)  # one for all replans: it keeps its answers by content
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "smoothing": 0.0,
-                    "holds": 0.0})
+                    "holds": 0.0, "winding": 0.0})
     last: PlanningFailed | None = None
     grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
     failed: dict[tuple, PlanningFailed] = {}  # master plan (its edges) -> where it failed
@@ -246,7 +247,10 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         t = time.perf_counter()
         holds = tie_free_moves(checks, plan, samples, holds)
         timings["holds"] += time.perf_counter() - t
-        state0, commands = plan_commands(gadget, plan)
+        t = time.perf_counter()
+        state0, commands = plan_commands(gadget, plan, _stop_costs(gadget, world, task, samples,
+                                                                   plan))
+        timings["winding"] = time.perf_counter() - t
         actions = tuple(merge_holds(task.actions, holds))
         clearance = plan.min_clearance
         status = "success" if clearance > 0.0 else "cable_collision"
@@ -258,6 +262,15 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                         assistant_samples=ams.evaluated)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
+
+
+def _stop_costs(gadget, world: World, task: TaskPlan, samples, plan: AssistantPlan
+                ) -> list[float] | None:
+    """What a stop costs at each slider step, for a gadget that may wind early
+    (None otherwise: its commands run where it asks, nothing to choose)."""
+    if "over_extension" not in gadget.policies or "concurrent_winding" in gadget.policies:
+        return None
+    return stop_costs(world.kin, task.actions, samples, plan)
 
 
 def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: HoldTest | None,

@@ -1,18 +1,25 @@
-"""The pulley in a plan: motor commands exactly where the cable's length and the length
-paid out part by the threshold, the budget kept, the validator replaying them."""
+"""The pulley in a plan: motor commands wherever the cable's length and the length paid
+out part by the threshold (and early where a stop costs less), the budget kept, the
+validator replaying them."""
 
 import copy
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
+from tamp_tether_pulley import Pulley
 
 from conftest import SCENARIOS
 from tamp_tether.cable.ends import WINDING_SLACK
+from tamp_tether.cable.winding import plan_commands
 from tamp_tether.export.planfile import plan_to_dict
+from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solver import SolveOptions, solve
+from tamp_tether.solver import AMS_SAMPLE_STEP, SolveOptions, solve
+from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import time_plan
+from tamp_tether.timing.stops import stop_costs
 from tamp_tether.validator import validate_plan
 
 pytestmark = pytest.mark.slow
@@ -33,38 +40,82 @@ def _length(points) -> float:
     return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
 
 
-def test_winding_commands_come_exactly_when_the_mismatch_crosses_the_threshold(pulley_plan):
-    sc, sol, plan = pulley_plan
-    assert sol.status == "success"
-    g = sc.gadget.params
-    thr, budget = g["threshold"], g["cable_length"] - g["min_on_reel"]
-    # the slider is in the hand that does not hold the pulley; no tension holds
-    assert plan["assistant"]["slider_arm"] == "assistant.larm" and sol.n_holds == 0
+def _replay(plan, thr, budget):
+    """Replay the paid-out length over the slider steps from the plan file alone: at
+    every step where it is ``thr`` off the cable there is a command that straightens
+    the cable; commands elsewhere are early ones. The file's polylines are rounded to
+    1 µm, so a mismatch within TOL of the threshold may go either way. Returns the
+    master samples of the early commands."""
     events = [e for e in plan["gadget"]["events"] if e["kind"] in ("wind", "unwind")]
     assert events, "the tool's moves need the cable wound and paid out"
-    # replay the paid-out length over the slider steps from the plan file alone; the
-    # file's polylines are rounded to 1 µm, so a mismatch within TOL of the threshold
-    # may go either way, and lengths agree within TOL
     paid = plan["gadget"]["initial_state"]
     pending = list(events)
+    early = []
     for st in plan["assistant"]["samples"]:
         length = _length(st["cable"])
         assert length <= budget + TOL
         mismatch = abs(length - paid)
         here = bool(pending) and pending[0]["master_sample"] == st["master_sample"] and \
             pending[0]["length"] == pytest.approx(mismatch, abs=TOL)
-        if mismatch >= thr + TOL or (mismatch > thr - TOL and here):
+        if mismatch >= thr + TOL:
             assert here, f"no motor command at master sample {st['master_sample']}"
+        if here:
             e = pending.pop(0)
             assert e["kind"] == ("unwind" if length > paid else "wind")
+            if mismatch < thr - TOL:
+                early.append(e["master_sample"])
             paid = length
         assert abs(length - paid) < thr + TOL
-    assert not pending, f"commands at no threshold crossing: {pending[:3]}"
+    assert not pending, f"commands the replay did not meet: {pending[:3]}"
+    times = [e["time"] for e in events]
+    assert all(b >= a for a, b in itertools.pairwise(times))
+    return early
+
+
+def test_winding_commands_come_wherever_the_mismatch_reaches_the_threshold(pulley_plan):
+    sc, sol, plan = pulley_plan
+    assert sol.status == "success"
+    g = sc.gadget.params
+    thr, budget = g["threshold"], g["cable_length"] - g["min_on_reel"]
+    # the slider is in the hand that does not hold the pulley; no tension holds
+    assert plan["assistant"]["slider_arm"] == "assistant.larm" and sol.n_holds == 0
+    early = _replay(plan, thr, budget)
+    assert early == [c.sample for c in sol.commands if c.early]
     # commands are made at the steps: no step changes the cable by more than the slack
     lengths = [_length(st["cable"]) for st in plan["assistant"]["samples"]]
     assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) <= WINDING_SLACK + 1e-9
-    times = [e["time"] for e in events]
-    assert all(b >= a for a, b in itertools.pairwise(times))
+
+
+def test_planned_stops_cost_less_than_stopping_at_the_threshold(pulley_plan):
+    """The same slider plan with the paper's rule (wind_at: threshold): the motor runs
+    exactly where the cable first is the threshold off; the planned stops (the
+    default) cost no more by the schedule's own estimate, and the timed plan is
+    shorter."""
+    sc, sol, plan = pulley_plan
+    assert _replay(plan, sc.gadget.params["threshold"], 10.0)
+    g = scenario_gadget(sc)
+    paper = Pulley.from_params({**sc.gadget.params, "wind_at": "threshold"}, "test")
+    costs = stop_costs(sol.world.kin, sol.task.actions, _samples(sol), sol.assistant)
+    state0, literal = plan_commands(paper, sol.assistant, costs)
+    assert state0 == sol.gadget_state and not any(c.early for c in literal)
+    at_threshold = replace(sol, commands=literal)
+    g_params = sc.gadget.params
+    assert _replay(plan_to_dict(at_threshold, time_plan(at_threshold)), g_params["threshold"],
+                   g_params["cable_length"] - g_params["min_on_reel"]) == []
+
+    def estimate(commands):
+        return sum(c.command.duration + costs[c.step] for c in commands)
+
+    assert any(c.early for c in sol.commands)
+    assert estimate(sol.commands) <= estimate(literal) + 1e-9
+    assert plan_commands(g, sol.assistant, costs)[1] == sol.commands
+    assert time_plan(sol).duration < time_plan(at_threshold).duration
+
+
+def _samples(sol):
+    task = sol.task
+    return list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                     max_step=AMS_SAMPLE_STEP))
 
 
 def test_the_robots_wait_while_the_motor_runs(pulley_plan):

@@ -24,7 +24,9 @@ group ``tamp_tether.gadgets`` with its scenario name, and implements:
   planned slider step the core asks for a command (the ``over_extension``
   policy: the master and the slider wait while it runs), replays the commands
   to know the state at any time, and lets the validator check the state
-  against the cable;
+  against the cable; :meth:`Gadget.early_command` (optional): the same command
+  ahead of the step that needs it, so the core can choose where the robots
+  stop;
 - :meth:`Gadget.motor_limits` (optional, with the ``concurrent_winding``
   policy): the motor's top cable speed and how far the cable paid out may be
   from the cable's length; the core then runs the motor while the robots move
@@ -34,8 +36,8 @@ group ``tamp_tether.gadgets`` with its scenario name, and implements:
 Version 2 added ``holding_arm``, ``command``, ``apply``, ``check_state``,
 ``GadgetCommand`` and the ``over_extension`` policy, and ``initial_state``
 now receives the cable at the start. ``motor_limits``, ``MotorLimits`` and the
-``concurrent_winding`` policy were added later within version 2: optional, a
-plugin without them works as before.
+``concurrent_winding`` policy were added later within version 2, and then
+``early_command``: optional, a plugin without them works as before.
 
 The core never imports a plugin by name; it only calls these methods.
 """
@@ -202,6 +204,16 @@ class Gadget(ABC):
         the cable there: the state after this step and the command to run before
         the motion continues (None: nothing to do)."""
         return state, None
+
+    def early_command(self, state: Any, shape: CableShape) -> tuple[Any, GadgetCommand] | None:
+        """The command that would bring the state to the cable at a step where
+        :meth:`command` asks for none yet (the cable not yet far enough off), and the
+        state after it; None (the default) when the gadget does not run early. The
+        ``over_extension`` policy may run it where the robots stop anyway, or where
+        stopping a little early saves a later stop: it plans where the robots stop
+        (:mod:`tamp_tether.cable.winding`); a command :meth:`command` asks for still
+        runs where it asks."""
+        return None
 
     def motor_limits(self) -> MotorLimits | None:
         """The motor's limits, for a gadget with the ``concurrent_winding`` policy

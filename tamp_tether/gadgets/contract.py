@@ -83,6 +83,14 @@ def check_gadget_contract(cls: type[Gadget], params: Mapping[str, Any],
             assert cmd.length > 0 and cmd.speed > 0 and cmd.duration > 0
             assert g.check_state(g.apply(state, cmd), longer) is None, \
                 "after its command the state agrees with the cable"
+        early = g.early_command(state, longer)
+        if early is not None:
+            e_state, e_cmd = early
+            json.dumps(e_state)
+            assert isinstance(e_cmd, GadgetCommand) and e_cmd.kind in ("wind", "unwind")
+            assert e_cmd.length > 0 and e_cmd.speed > 0
+            assert g.check_state(g.apply(state, e_cmd), longer) is None, \
+                "after an early command the state agrees with the cable"
         state = new
     shapes = g.viewer_shapes(hands)
     assert shapes and all(isinstance(v, ViewerShape) for v in shapes)

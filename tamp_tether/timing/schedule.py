@@ -430,9 +430,11 @@ class _Waits:
         c = self.commands[k]
         t0 = clock.t_now
         self.done[k] = clock.wait(c.command.duration, "motor")
+        early = (" (before the gadget needs it: a stop here saves time later)"
+                 if c.early else "")
         clock.note("motor", t0, c.sample, f"the gadget's motor: {c.command.kind} "
-                   f"{c.command.length * 100:.1f} cm of cable at {c.command.speed:g} m/s, the "
-                   "robots stand still meanwhile")
+                   f"{c.command.length * 100:.1f} cm of cable at {c.command.speed:g} m/s{early}, "
+                   "the robots stand still meanwhile")
         return True
 
     def __contains__(self, step) -> bool:

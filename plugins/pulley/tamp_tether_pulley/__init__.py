@@ -15,10 +15,19 @@ with the cable paid out within ``threshold`` of the cable's length, and slows
 the moves the motor cannot keep up with. The cable budget: at most
 ``cable_length - min_on_reel`` may be paid out.
 
+With ``winding: stop`` the pulley can also straighten the cable before it is
+``threshold`` off (:meth:`Pulley.early_command`): the core then chooses where the
+robots stop to wind, at the fewest seconds in all (a stop where the robots stand
+still anyway costs only the motor's time), and the motor still runs at every
+step where the cable is ``threshold`` off (``wind_at: planned``, the default). With
+``wind_at: threshold`` the robots stop exactly where the cable first is
+``threshold`` off, as the paper words it.
+
 Scenario keys (``gadget:``): ``hand`` (the assistant arm holding it,
 ``assistant.larm`` or ``assistant.rarm``), ``outlet`` [m] (the cable outlet in
 that hand's TCP frame), ``threshold`` [m], ``speed`` [m/s], ``cable_length``
-[m], ``min_on_reel`` [m], ``winding`` (``stop``, the default, or ``concurrent``).
+[m], ``min_on_reel`` [m], ``winding`` (``stop``, the default, or ``concurrent``),
+``wind_at`` (``planned``, the default, or ``threshold``; with ``winding: stop``).
 """
 
 from __future__ import annotations
@@ -45,6 +54,12 @@ __version__ = "0.1.0"
 HANDS = ("assistant.larm", "assistant.rarm")
 #: ``gadget.winding``: stop and wind (the paper's), or wind while the robots move
 WINDINGS = ("stop", "concurrent")
+#: ``gadget.wind_at``: where the robots stop to wind (with ``winding: stop``)
+WIND_AT = ("planned", "threshold")
+
+
+#: The least cable an early command moves [m]: below it the cable is straight.
+EARLY_MIN = 1e-4
 
 
 def _number(params: Mapping[str, Any], key: str, file: str, default: float, lo: float,
@@ -64,13 +79,14 @@ class Pulley(Gadget):
     api_version: ClassVar[int] = 2
     policies: ClassVar[frozenset[str]] = frozenset({"over_extension"})
     KEYS: ClassVar[tuple[str, ...]] = ("hand", "outlet", "threshold", "speed", "cable_length",
-                                       "min_on_reel", "winding")
+                                       "min_on_reel", "winding", "wind_at")
     #: ``stop`` or ``concurrent``
     winding: ClassVar[str] = "stop"
 
     def __init__(self, hand: str, outlet: NDArray[np.float64], threshold: float, speed: float,
-                 cable_length: float, min_on_reel: float) -> None:
+                 cable_length: float, min_on_reel: float, wind_at: str = "planned") -> None:
         self.hand = hand
+        self.wind_at = wind_at
         self.outlet = np.asarray(outlet, dtype=float)
         self.threshold = threshold
         self.speed = speed
@@ -108,8 +124,13 @@ class Pulley(Gadget):
         if winding not in WINDINGS:
             raise ScenarioError(file, "gadget.winding", f"one of {', '.join(WINDINGS)}",
                                 repr(winding))
+        wind_at = params.get("wind_at", "planned")
+        if wind_at not in WIND_AT:
+            raise ScenarioError(file, "gadget.wind_at", f"one of {', '.join(WIND_AT)}",
+                                repr(wind_at))
         kind = ConcurrentPulley if winding == "concurrent" else Pulley
-        return kind(hand, np.array(outlet, dtype=float), threshold, speed, length, float(keep))
+        return kind(hand, np.array(outlet, dtype=float), threshold, speed, length, float(keep),
+                    wind_at)
 
     def source(self, T_world_hands: Mapping[str, NDArray[np.float64]]) -> NDArray[np.float64]:
         T = np.asarray(T_world_hands[self.hand], dtype=float)
@@ -126,6 +147,14 @@ class Pulley(Gadget):
         d = shape.length - float(state)
         if abs(d) < self.threshold:
             return state, None
+        return shape.length, GadgetCommand("unwind" if d > 0 else "wind", abs(d), self.speed)
+
+    def early_command(self, state: Any, shape: CableShape) -> tuple[Any, GadgetCommand] | None:
+        """Straighten the cable now, though it is less than ``threshold`` off
+        (``wind_at: planned``; None with ``wind_at: threshold`` or when it is straight)."""
+        d = shape.length - float(state)
+        if self.wind_at != "planned" or abs(d) < EARLY_MIN:
+            return None
         return shape.length, GadgetCommand("unwind" if d > 0 else "wind", abs(d), self.speed)
 
     def apply(self, state: Any, command: GadgetCommand, fraction: float = 1.0) -> float:

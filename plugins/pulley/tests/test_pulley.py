@@ -18,6 +18,7 @@ def test_pulley_meets_the_gadget_contract():
         "gadget.speed": {"speed": "fast"},
         "gadget.min_on_reel": {"cable_length": 1.0, "min_on_reel": 2.0},
         "gadget.reel": {"reel": 1},
+        "gadget.wind_at": {"wind_at": "early"},
     })
     assert not g.tension_on_release and g.holding_arm() == "assistant.larm"
     assert "over_extension" in g.policies
@@ -82,3 +83,14 @@ def test_concurrent_winding_is_a_policy_with_the_motor_limits():
     # stop-and-wind stays the default: the paper's, no motor running with the moves
     stop = Pulley.from_params(GOOD, "s.yaml")
     assert "concurrent_winding" not in stop.policies and stop.motor_limits() is None
+
+
+def test_early_commands_straighten_the_cable_only_with_wind_at_planned():
+    planned = Pulley.from_params(GOOD, "s.yaml")
+    paper = Pulley.from_params({**GOOD, "wind_at": "threshold"}, "s.yaml")
+    state, cmd = planned.early_command(1.0, _line(1.012))
+    assert (cmd.kind, state) == ("unwind", pytest.approx(1.012))
+    assert cmd.length == pytest.approx(0.012)
+    assert planned.check_state(planned.apply(1.0, cmd), _line(1.012)) is None
+    assert planned.early_command(1.0, _line(1.0)) is None  # straight already
+    assert paper.early_command(1.0, _line(1.012)) is None
