@@ -209,7 +209,9 @@ def _report_job(args: argparse.Namespace, scenario, job) -> int:
               f"({sum(c.command.kind == 'wind' for c in sol.commands)} wind, "
               f"{sum(c.command.kind == 'unwind' for c in sol.commands)} unwind, "
               f"{moved:.3f} m of cable moved, "
-              f"{sum(c.command.duration for c in sol.commands):.1f} s)")
+              f"{sum(c.command.duration for c in sol.commands):.1f} s; "
+              f"{sum(c.early for c in sol.commands)} before the cable is threshold off, "
+              "where a stop costs less)")
     if timed.motor:
         runs = timed.motor
         wound = sum(r.length for r in runs if r.kind == "wind")
