@@ -40,7 +40,7 @@ from tamp_tether.world.shapes import Solid
 N_CABLE = 2  # cable segment slots: tool -> slider, slider -> source
 #: Pair modes whose query data a collision world holds at once (the least recently used
 #: is dropped beyond it, :meth:`CollisionWorld._keep`).
-MAX_PAIR_MODES = 16
+MAX_PAIR_MODES = 12
 
 
 @dataclass(frozen=True)
