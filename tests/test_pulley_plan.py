@@ -81,6 +81,7 @@ def test_winding_commands_come_wherever_the_mismatch_reaches_the_threshold(pulle
     assert plan["assistant"]["slider_arm"] == "assistant.larm" and sol.n_holds == 0
     early = _replay(plan, thr, budget)
     assert early == [c.sample for c in sol.commands if c.early]
+    assert early == [e["master_sample"] for e in plan["gadget"]["events"] if e.get("early")]
     # commands are made at the steps: no step changes the cable by more than the slack
     lengths = [_length(st["cable"]) for st in plan["assistant"]["samples"]]
     assert max(abs(b - a) for a, b in itertools.pairwise(lengths)) <= WINDING_SLACK + 1e-9

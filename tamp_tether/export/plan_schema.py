@@ -160,7 +160,12 @@ _MOTOR_EVENT = _obj({"kind": {"enum": ["wind", "unwind"]}, "time": _TIME,
                      "length": _NUM, "speed": {"type": "number", "exclusiveMinimum": 0,
                                                "description": "a speed > 0 [m/s]"},
                      "master_sample": _INDEX, "state": {},
-                     "cable_length": _NUM},
+                     "cable_length": _NUM,
+                     "early": {"type": "boolean",
+                               "description": "stop-and-wind: run before the cable was "
+                                              "the gadget's threshold off, where a stop "
+                                              "costs less (absent in older files and "
+                                              "for the runs of concurrent winding)"}},
                     required=["kind", "time", "duration", "length", "speed", "state"],
                     description="a motor command (with concurrent winding: a run of the "
                                 "motor while the robots move)")

@@ -140,7 +140,7 @@ def _events(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
         out.append({"kind": c.command.kind, "time": None if t0 is None else _r(t0),
                     "duration": _r(c.command.duration), "length": _r(c.command.length),
                     "speed": c.command.speed, "master_sample": c.sample, "state": c.state,
-                    "cable_length": _r(c.length)})
+                    "cable_length": _r(c.length), "early": c.early})
     for r in timed.motor if timed is not None else ():  # the motor running with the moves
         out.append({"kind": r.kind, "time": _r(r.start), "duration": _r(r.duration),
                     "length": _r(r.length), "speed": _r(r.speed), "master_sample": r.sample,

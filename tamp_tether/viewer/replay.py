@@ -304,16 +304,18 @@ def _motor_rows(gadget: dict) -> list[tuple[float, float, str]]:
     runs = sorted((e for e in gadget.get("events", []) if e["kind"] in ("wind", "unwind")
                    and e.get("time") is not None), key=lambda e: e["time"])
     moving = (gadget.get("params") or {}).get("winding") == "concurrent"
-    rows: list[list] = []  # [start, end, kind, length, runs]
+    rows: list[list] = []  # [start, end, kind, length, runs, early]
     for e in runs:
         last = rows[-1] if rows else None
         if moving and last and last[2] == e["kind"] and e["time"] - last[1] <= RUN_GAP:
             last[1], last[3], last[4] = e["time"] + e["duration"], last[3] + e["length"], \
                 last[4] + 1
         else:
-            rows.append([e["time"], e["time"] + e["duration"], e["kind"], e["length"], 1])
-    return [(b, f, f"pulley: {k} {n * 1000:.0f} mm" + (" while moving" if moving else ""))
-            for b, f, k, n, _ in rows]
+            rows.append([e["time"], e["time"] + e["duration"], e["kind"], e["length"], 1,
+                         bool(e.get("early"))])
+    return [(b, f, f"pulley: {k} {n * 1000:.0f} mm" + (" while moving" if moving else "")
+             + (" (early: a stop that costs less)" if early else ""))
+            for b, f, k, n, _, early in rows]
 
 
 def write_replay(scenario: Scenario, plan: dict, path: str | Path, fps: float = 10.0) -> Path:
