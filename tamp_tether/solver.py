@@ -266,8 +266,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
 
 def _stop_costs(gadget, world: World, task: TaskPlan, samples, plan: AssistantPlan
                 ) -> list[float] | None:
-    """What a stop costs at each slider step, for a gadget that may wind early
-    (None otherwise: its commands run where it asks, nothing to choose)."""
+    """What a stop costs at each slider step, for a gadget the robots stop for
+    (``over_extension`` without ``concurrent_winding``; None otherwise)."""
     if "over_extension" not in gadget.policies or "concurrent_winding" in gadget.policies:
         return None
     return stop_costs(world.kin, task.actions, samples, plan)
