@@ -113,6 +113,30 @@ def test_planned_stops_cost_less_than_stopping_at_the_threshold(pulley_plan):
     assert time_plan(sol).duration < time_plan(at_threshold).duration
 
 
+def test_the_stop_cost_estimate_is_what_the_stops_cost(pulley_plan):
+    """timing/stops.py's estimate against the timing stage: the paper-rule plan timed
+    with its commands, less their motor time, less the plan timed without any, is
+    what the stops cost in braking and speeding up again."""
+    sc, sol, _ = pulley_plan
+    samples = _samples(sol)
+    costs = stop_costs(sol.world.kin, sol.task.actions, samples, sol.assistant)
+    # where a segment starts or ends the robots stand still: stopping there is free
+    steps = sol.assistant.steps
+    ends = {s.index for a, b in itertools.pairwise(samples)
+            if (a.action, a.segment) != (b.action, b.segment) for s in (a, b)}
+    last = {st.sample: k for k, st in enumerate(steps)}
+    assert all(costs[last[i]] == pytest.approx(0.0, abs=1e-3) for i in ends)
+    assert max(costs) > 0.1
+    paper = Pulley.from_params({**sc.gadget.params, "wind_at": "threshold"}, "test")
+    _, literal = plan_commands(paper, sol.assistant, costs)
+    with_stops = time_plan(replace(sol, commands=literal)).duration
+    without = time_plan(replace(sol, commands=())).duration
+    braking = with_stops - without - sum(c.command.duration for c in literal)
+    estimate = sum(costs[c.step] for c in literal)
+    assert braking > 1.0  # 4.7 s on this plan
+    assert 0.7 < estimate / braking < 1.3  # 1.09 measured
+
+
 def _samples(sol):
     task = sol.task
     return list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
