@@ -37,6 +37,32 @@ def test_a_move_respects_the_limits_and_ends_at_rest(n_waypoints, smooth):
     assert np.max(np.abs(q_int - m.q)) < 0.02
 
 
+def test_a_move_asked_again_is_the_one_timed_before():
+    """time_move's memo: the same waypoints (near repeats aside) and limits give the
+    move timed the first time, with each given waypoint's own time; anything else is
+    timed afresh."""
+    s = np.linspace(0.0, 1.0, 30)[:, None]
+    wp = np.hstack([np.sin(2.0 * s + k) for k in range(6)])
+    vmax = np.array([1.0, 1.5, 2.0, 2.5, 3.0, 1.2])
+    amax = 2.0 * vmax
+    memo: dict = {}
+    fresh = time_move(wp, vmax, amax)
+    first = time_move(wp, vmax, amax, memo=memo)
+    # the same move with its first waypoint repeated (a move starting where it is)
+    again = time_move(np.vstack([wp[:1], wp]), vmax, amax, memo=memo)
+    assert len(memo) == 1
+    for m in (first, again):
+        np.testing.assert_array_equal(m.t, fresh.t)
+        np.testing.assert_array_equal(m.qd, fresh.qd)
+    np.testing.assert_array_equal(first.waypoint_times, fresh.waypoint_times)
+    np.testing.assert_array_equal(again.waypoint_times[1:], fresh.waypoint_times)
+    assert again.waypoint_times[0] == 0.0
+    slower = time_move(wp, 0.5 * vmax, amax, memo=memo)
+    assert len(memo) == 2 and slower.duration > fresh.duration
+    first.qd[:] = 0.0  # a caller changing its copy changes no other
+    np.testing.assert_array_equal(time_move(wp, vmax, amax, memo=memo).qd, fresh.qd)
+
+
 def test_a_still_move_takes_no_time():
     m = time_move(np.zeros((3, 4)), np.ones(4), np.ones(4))
     assert m.duration == 0.0 and m.method == "still"

@@ -92,7 +92,8 @@ def _dedupe(waypoints: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[i
 def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
               amax: NDArray[np.float64], dt: float = 0.02,
               lower: NDArray[np.float64] | None = None,
-              upper: NDArray[np.float64] | None = None) -> TimedMove:
+              upper: NDArray[np.float64] | None = None,
+              memo: dict | None = None) -> TimedMove:
     """Time a move through ``waypoints`` (K, n), at rest at both ends.
 
     Args:
@@ -101,8 +102,26 @@ def time_move(waypoints: NDArray[np.float64], vmax: NDArray[np.float64],
         lower, upper: Joint position limits [rad]: where the timed move would leave
             them, it stops at every waypoint instead (straight ruckig pieces stay
             inside). The waypoints are never moved: they are what was checked.
+        memo: The moves timed so far by the caller, by their exact inputs: a move
+            asked again (the same waypoints once near repeats are dropped, the same
+            limits, bit for bit) is the one timed before, not timed again.
     """
     wp, where = _dedupe(np.asarray(waypoints, dtype=float))
+    if memo is None:
+        return _time_deduped(wp, where, vmax, amax, dt, lower, upper)
+    key = tuple(None if a is None else (np.asarray(a, dtype=float).tobytes(), np.shape(a))
+                for a in (wp, vmax, amax, lower, upper)) + (dt,)
+    hit = memo.get(key)
+    if hit is None:
+        hit = memo[key] = _time_deduped(wp, list(range(len(wp))), vmax, amax, dt, lower, upper)
+    return TimedMove(hit.t.copy(), hit.q.copy(), hit.qd.copy(), hit.qdd.copy(), hit.method,
+                     hit.waypoint_times[np.array(where)])
+
+
+def _time_deduped(wp: NDArray[np.float64], where: list[int], vmax, amax, dt: float,
+                  lower, upper) -> TimedMove:
+    """:func:`time_move` once the near repeats are dropped (``where``: each given
+    waypoint's index among ``wp``)."""
     n = wp.shape[1]
     if len(wp) == 1:
         z = np.zeros((1, n))

@@ -148,8 +148,12 @@ class _Clock:
 
     def __init__(self, q0: NDArray[np.float64], vmax, amax, lower, upper, dt: float,
                  slowed: dict[int, float] | None = None, cable=None, motor_speed: float = 0.0,
-                 tool_of: dict[int, NDArray[np.float64]] | None = None) -> None:
+                 tool_of: dict[int, NDArray[np.float64]] | None = None,
+                 memo: dict | None = None) -> None:
         self.q = np.array(q0, dtype=float, copy=True)
+        #: the moves timed so far, by their exact inputs (shared with the master-alone
+        #: timing: a master-only plan's moves are its segments)
+        self.memo = memo
         #: move index -> k: the move is slowed down so that the cable's length changes
         #: at most at ``motor_speed / k`` (``cable(q, T_world_tool)``: the length)
         self.slowed = slowed or {}
@@ -213,7 +217,7 @@ class _Clock:
             vmax = np.append(vmax, self.motor_speed / k)
             amax = np.append(amax, CABLE_ACCELERATION)
             lower, upper = np.append(lower, -np.inf), np.append(upper, np.inf)
-        m: TimedMove = time_move(path, vmax, amax, self.dt, lower, upper)
+        m: TimedMove = time_move(path, vmax, amax, self.dt, lower, upper, self.memo)
         if m.q.shape[1] > len(moving):
             m = TimedMove(m.t, m.q[:, :len(moving)], m.qd[:, :len(moving)],
                           m.qdd[:, :len(moving)], m.method, m.waypoint_times)
@@ -298,11 +302,13 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
         q0[slider_idx] = steps_at[0][-1].q_arm
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
                         max_step=AMS_SAMPLE_STEP))
+    memo: dict = {}  # moves by their exact inputs, for this timing only
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
-                   dt, slowed, cable, motor_speed, {s.index: s.T_world_tool for s in samples})
+                   dt, slowed, cable, motor_speed, {s.index: s.T_world_tool for s in samples},
+                   memo)
     free_at, tied = _tied_moves(sol, kin)
     waits = _Waits(sol)
-    master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt)
+    master_only = _master_alone(samples, task.actions, kin, vmax, amax, dt, memo)
     by_action: dict[int, list] = defaultdict(list)
     for s in samples:
         by_action[s.action].append(s)
@@ -373,7 +379,8 @@ def _spans(spans: list[tuple[float, float, bool]]) -> Spans:
     return Spans(a[:, 0], a[:, 1], a[:, 2] > 0.5)
 
 
-def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
+def _master_alone(samples, actions, kin, vmax, amax, dt: float, memo: dict | None = None
+                  ) -> float:
     """The master's segments timed alone, through the same samples as in the plan
     (so both durations follow the same checked path)."""
     by_segment: dict[tuple[int, int], list] = defaultdict(list)
@@ -384,7 +391,7 @@ def _master_alone(samples, actions, kin, vmax, amax, dt: float) -> float:
         idx = kin.arms[actions[ai].segments[si].arm].q_index
         path = np.array([s.q[idx] for s in seg_samples])
         total += time_move(path, vmax[idx], amax[idx], dt, np.asarray(kin.lower)[idx],
-                           np.asarray(kin.upper)[idx]).duration
+                           np.asarray(kin.upper)[idx], memo).duration
     return total
 
 
