@@ -238,6 +238,9 @@ class CollisionWorld:
                                     self.model.frames[kin.frame_id(a.tcp_frame)].placement.homogeneous)
                            for a in kin.arms.values()}
         self._broadphase: dict[tuple, pin.BroadPhaseManager_SSaPCollisionManager] = {}
+        #: per pair mode met so far, its active pairs and their margins (small: kept
+        #: when the mode's query data is dropped)
+        self._mode_pairs: dict[tuple, list[tuple[int, float]]] = {}
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
         #: (pair mode, arm) -> indices of the mode's active pairs with a body of the arm
         self._active_arm: dict[tuple, list[int]] = {}
@@ -421,26 +424,36 @@ class CollisionWorld:
         if mode == ("static",):
             self._keep(mode, gd)
             return gd
+        pairs = self._mode_pairs.get(mode)
+        if pairs is None:  # a mode met again (its data dropped) reuses its pairs
+            pairs = self._mode_pairs[mode] = self._pairs_of(mode)
+        gd.deactivateAllCollisionPairs()
+        for k, m in pairs:
+            gd.activateCollisionPair(k)
+            if m > 0.0:
+                # coal reports the pair colliding closer than this; the broad phase
+                # built on this data inflates the pair's boxes to match
+                gd.collisionRequests[k].security_margin = m
+        self._keep(mode, gd)
+        return gd
+
+    def _pairs_of(self, mode: tuple) -> list[tuple[int, float]]:
+        """The active pairs of a pair mode and their margins [m]."""
         (tool_on, holders, resting, slider_on, slider_holder, n_cable, touching, probe,
          margin) = mode
-        gd.deactivateAllCollisionPairs()
+        out = []
         for k, (ia, ib) in enumerate(self._pair_bodies):
             ba, bb = self._bodies[ia], self._bodies[ib]
             if self._pair_active(ba, bb, tool_on, holders, resting, slider_on, slider_holder,
                                  n_cable, touching, probe):
-                gd.activateCollisionPair(k)
                 m = self._pair_margin[k]  # the planner's clearance margin of the pair
                 if margin and ba.kind == bb.kind == "robot":
                     arms, m_scene = margin
                     a, b = self._arm_of[ia], self._arm_of[ib]
                     if a != b and (a in arms or b in arms):
                         m = max(m, m_scene)
-                if m > 0.0:
-                    # coal reports the pair colliding closer than this; the broad phase
-                    # built on this data inflates the pair's boxes to match
-                    gd.collisionRequests[k].security_margin = m
-        self._keep(mode, gd)
-        return gd
+                out.append((k, float(m)))
+        return out
 
     @staticmethod
     def _pair_active(ba: _Body, bb: _Body, tool_on, holders, resting, slider_on, slider_holder,
