@@ -66,7 +66,7 @@ def plan_commands(gadget: Gadget, plan: AssistantPlan,
     if not plan.steps:
         return gadget.initial_state(None), ()
     # each step carries the cable the slider planner predicted there
-    shapes = [_Shape(st.cable) for st in plan.steps]
+    shapes = [CableShape(st.cable) for st in plan.steps]
     initial = gadget.initial_state(shapes[0])
     if "concurrent_winding" in gadget.policies:
         return initial, ()
@@ -78,19 +78,6 @@ def plan_commands(gadget: Gadget, plan: AssistantPlan,
         out.append(StepCommand(k, plan.steps[k].sample, cmd, state, float(shapes[k].length),
                                early))
     return initial, tuple(out)
-
-
-@dataclass(frozen=True)
-class _Shape(CableShape):
-    """A step's cable with its length worked out once (the schedule asks for it at
-    every step of every stretch it explores)."""
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_length", CableShape(self.points).length)
-
-    @property
-    def length(self) -> float:
-        return self._length  # type: ignore[attr-defined]
 
 
 def schedule(gadget: Gadget, initial: Any, shapes: Sequence[CableShape],

@@ -44,6 +44,7 @@ The core never imports a plugin by name; it only calls these methods.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -129,8 +130,10 @@ class CableShape:
     points: NDArray[np.float64]
     state: Any = None
 
-    @property
+    @functools.cached_property
     def length(self) -> float:
+        """Worked out once per shape (a shape is frozen; the stop-and-wind schedule
+        asks for it at every step of every stretch it explores)."""
         return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
 
 

@@ -147,7 +147,7 @@ class Pulley(Gadget):
         d = shape.length - float(state)
         if abs(d) < self.threshold:
             return state, None
-        return shape.length, GadgetCommand("unwind" if d > 0 else "wind", abs(d), self.speed)
+        return self._straighten(shape, d)
 
     def early_command(self, state: Any, shape: CableShape) -> tuple[Any, GadgetCommand] | None:
         """Straighten the cable now, though it is less than ``threshold`` off
@@ -155,6 +155,11 @@ class Pulley(Gadget):
         d = shape.length - float(state)
         if self.wind_at != "planned" or abs(d) < EARLY_MIN:
             return None
+        return self._straighten(shape, d)
+
+    def _straighten(self, shape: CableShape, d: float) -> tuple[float, GadgetCommand]:
+        """Pay out (d > 0) or wind in the cable's mismatch ``d`` [m]: then as much is
+        paid out as the cable is long."""
         return shape.length, GadgetCommand("unwind" if d > 0 else "wind", abs(d), self.speed)
 
     def apply(self, state: Any, command: GadgetCommand, fraction: float = 1.0) -> float:
