@@ -16,6 +16,14 @@ candidate passes, the previous assistant pose is kept if it still passes
 (reasonGrasp). Between two chosen slider positions more than ``step`` apart the
 slider moves on a straight line in IK steps, each checked the same way.
 
+Beyond the paper, with a gadget that winds on command (the pulley; its motor's time
+is the cable's length change) and ``cable.keep_length``, two poses off the
+candidates are tried first at every sample: the last slider point carried with the
+tool's attach frame and turned about the attach point until the cable is as long as
+at the last step (by at most a slider step), then the point carried without the turn
+(:meth:`AMSPlanner._steady`). The slider then takes the cable up as the tool goes
+down instead of going down with it.
+
 The slider is held upright: the cable enters at its bottom ``s`` and leaves at
 its top ``s + b z``. It is symmetric about the vertical, so a slider grasp is
 (arm, which way the hand is turned): the TCP sits at the slider centre with its
@@ -44,6 +52,7 @@ from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.cable.resume import Digests, Marks, digests
 from tamp_tether.cable.slider import AssistantPlan, AssistantSample, SliderGrasp, slider_grasps
 from tamp_tether.errors import PlanningFailed
+from tamp_tether.gadgets.api import CableShape
 from tamp_tether.task.trajectory import Sample
 
 log = logging.getLogger(__name__)
@@ -66,6 +75,11 @@ class AssistantBudgetSpent(PlanningFailed):
     """Alg. 1's work budget (:attr:`AMSOptions.max_samples`) is spent: the solve ends
     (the master's replans do not go on)."""
 
+
+#: AssistantSample.candidate of a step whose pose was kept from the step before
+KEPT = -1
+#: AssistantSample.candidate of a step off the candidates (:meth:`AMSPlanner._steady`)
+STEADY = -2
 
 #: Largest turn of the slider hand about the vertical between two steps of a slider
 #: move [rad] (a candidate with a roll farther than this from the hand is moved to).
@@ -126,6 +140,10 @@ class AMSPlanner:
         self.memo: dict[int, Marks] = {}
         #: master samples Alg. 1 has gone through (resumed runs count from where they resume)
         self.evaluated = 0
+        #: the slider poses off the candidates that keep the cable's length are tried
+        #: first (:meth:`_steady`): with a gadget that winds on command and
+        #: ``cable.keep_length``
+        self.keep_length = checks.winds and self.w.scenario.cable.keep_length
 
     def candidate(self, i: int) -> tuple[Candidates, int]:
         """Candidate ``i`` of Alg. 1's numbering: the preset's, then the hold extras."""
@@ -169,7 +187,7 @@ class AMSPlanner:
             steps, why_fail = self._attempt(g, samples, q_start, frozen, touching, hold_ok, dig)
             if steps is not None:
                 clear = min(s.clearance for s in steps)
-                reused = sum(s.candidate < 0 and not s.transition for s in steps)
+                reused = sum(s.candidate == KEPT and not s.transition for s in steps)
                 return AssistantPlan(g, free, tuple(steps), reused, tried, clear)
             if why_fail[0] > worst[0]:
                 worst = (*why_fail, g)
@@ -274,11 +292,16 @@ class AMSPlanner:
                 order: Iterable[int] = self.candidates.order(i_last)
                 if entering:  # the slider stays through the window: more places to try
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
+                steady = self._steady(here, samples, steps) if self.keep_length else []
+                order = itertools.chain(range(-2, -2 - len(steady), -1), order)
                 for i in order:
-                    cs, j = self.candidate(i)
-                    s_pt = cs.point(j, here.t, here.R)
-                    c, trans = self._move(here, s_pt, ck.candidate_yaw(s_pt, g, cs.rolls[j]),
-                                          steps)
+                    if i < 0:  # a pose off the candidates that keeps the cable's length
+                        s_pt, yaw = steady[-2 - i], None
+                    else:
+                        cs, j = self.candidate(i)
+                        s_pt = cs.point(j, here.t, here.R)
+                        yaw = ck.candidate_yaw(s_pt, g, cs.rolls[j])
+                    c, trans = self._move(here, s_pt, yaw, steps)
                     if c.ok and entering:
                         if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
                             fallback = fallback or (c, i, s_pt, trans)
@@ -292,8 +315,8 @@ class AMSPlanner:
                         continue
                     if c.ok:
                         steps.extend(trans)
-                        found, chosen = c, i
-                        i_last = i if i < n else i_last
+                        found, chosen = c, max(i, STEADY)
+                        i_last = self._last(i, i_last, s_pt, here)
                         s_cur = s_pt
                         break
                     tally[c.why] += 1
@@ -302,8 +325,8 @@ class AMSPlanner:
                         return self._stuck(marks, k, NO_HOLD + self._summary(tally))
                     c, i, s_cur, trans = fallback
                     steps.extend(trans)
-                    found, chosen = c, i
-                    i_last = i if i < n else i_last
+                    found, chosen = c, max(i, STEADY)
+                    i_last = self._last(i, i_last, s_cur, here)
             if found is None:
                 if s_prev is None:
                     return self._stuck(marks, k, self._summary(tally))
@@ -342,6 +365,65 @@ class AMSPlanner:
         idx = self.w.kin.arms[here.g.arm].q_index
         return AssistantSample(here.k, False, c.q[idx].copy(), s_pt.copy(), c.cable, chosen,
                                self.checks.clearance_of(c, here.sample, here.g, here.touching))
+
+    def _steady(self, here: _Here, samples: Sequence[Sample],
+                steps: Sequence[AssistantSample]) -> list[NDArray[np.float64]]:
+        """Slider points off the candidates for a gadget that winds on command (its
+        motor's time is the cable's length change): the last slider point carried with
+        the tool's attach frame (as a candidate moves), then turned on its sphere about
+        the attach point, towards the source or away from it, until the cable is as
+        long as at the last step, by at most what keeps it within ``step`` of the last
+        point (no transition). [the turned point, the carried one] where they differ;
+        [] at the first sample."""
+        if here.s_prev is None or not steps or here.k == 0:
+            return []
+        ck = self.checks
+        t_prev, R_prev = ck.attach(samples[here.k - 1])
+        rel = here.s_prev - t_prev
+        base = here.t + here.R @ (R_prev.T @ rel)
+        radius = float(np.linalg.norm(rel))
+        h = ck.source(here.sample.q)
+        length = functools.partial(self._length_at, here.t, h)
+        target = CableShape(steps[-1].cable).length
+        out = [base]
+        reach = self.opt.step * 0.9 - float(np.linalg.norm(base - here.s_prev))
+        l0 = length(base)
+        if reach <= 1e-4 or abs(l0 - target) < 1e-4:
+            return out
+        n = (base - here.t) / radius
+        d = h - base
+        e = d - (d @ n) * n
+        if float(np.linalg.norm(e)) < 1e-9:
+            return out
+        e /= np.linalg.norm(e)
+        if l0 < target:
+            e = -e  # away from the source: a longer cable
+        phi_max = reach / radius
+
+        def at(phi: float):
+            return here.t + radius * (math.cos(phi) * n + math.sin(phi) * e)
+
+        lo, hi = 0.0, phi_max
+        if (length(at(hi)) - target) * (l0 - target) > 0:
+            return [at(hi), base]  # the whole turn allowed still falls short
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if (length(at(mid)) - target) * (l0 - target) > 0:
+                lo = mid
+            else:
+                hi = mid
+        return [at(hi), base]
+
+    def _last(self, i: int, i_last: int, s_pt, here: _Here) -> int:
+        """Alg. 1's i_last after candidate ``i`` was taken at ``s_pt``: i itself; the
+        last one after a hold extra; the candidate nearest the slider after a pose off
+        the candidates (the next sample tries the candidates nearest the slider first)."""
+        if i < 0:
+            return self.candidates.nearest(s_pt, here.t, here.R)
+        return i if i < len(self.candidates) else i_last
+
+    def _length_at(self, t, h, s_pt) -> float:
+        return self.checks.cable_shape(t, s_pt, h).length
 
     def _move(self, here: _Here, s_pt, yaw: float | None,
               steps: Sequence[AssistantSample]) -> tuple[Check, list[AssistantSample]]:

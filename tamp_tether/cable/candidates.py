@@ -135,6 +135,16 @@ class Candidates:
         """Slider bottom point of candidate ``i`` for the attach point t, rotation R [m]."""
         return t + self.omegas[i] * (R @ self.directions[i])
 
+    def nearest(self, s_pt: NDArray[np.float64], t: NDArray[np.float64],
+                R: NDArray[np.float64]) -> int:
+        """The candidate whose slider point (for the attach point t, rotation R) is
+        nearest ``s_pt``; a refining one only when no other is as near (first wins)."""
+        rel = R.T @ (np.asarray(s_pt) - t)
+        d = np.linalg.norm(self.offsets - rel, axis=1)
+        if self.refine:
+            d = d + np.where(np.array(self.refine), 1e-9, 0.0)
+        return int(np.argmin(d))
+
     def thetas(self) -> NDArray[np.float64]:
         """Angle of each direction from the exit axis [rad]."""
         return np.arccos(np.clip(self.directions[:, 2], -1.0, 1.0))

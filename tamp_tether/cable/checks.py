@@ -71,6 +71,8 @@ class CableChecks:
         self.b = sc.cable.slider.offset
         #: cable clearance every slider pose keeps [m] (``planner.clearance.cable``)
         self.cable_margin = sc.planner.clearance.cable
+        #: the gadget winds on command: a change of the cable's length costs motor time
+        self.winds = "over_extension" in gadget.policies
         self._tcp_box: dict[int, Mat4] = {}
         self._shoulders: dict[str, NDArray[np.float64]] = {}
         self._reach: dict[str, tuple[float, NDArray[np.float64]]] = {}
@@ -145,7 +147,7 @@ class CableChecks:
         to the next (polylines), with a gadget that winds on command
         (``over_extension``): its commands are made at the steps only, so within such
         a step the cable would go slack or over-extend past what a command fixes."""
-        if "over_extension" not in self.gadget.policies:
+        if not self.winds:
             return False
         return abs(CableShape(after).length - CableShape(before).length) > WINDING_SLACK
 

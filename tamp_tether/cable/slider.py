@@ -50,7 +50,7 @@ class AssistantSample:
         slider: Slider bottom point s [m].
         cable: Cable polyline tool -> slider bottom, slider top -> source [m].
         candidate: Candidate index (:attr:`AMSPlanner.candidates`, then its hold extras;
-            -1 when reused).
+            -1 when reused, -2 off the candidates keeping the cable's length).
         clearance: Cable clearance at this step [m].
         cable_before: On the first transition step of a sample: the cable when the
             master has arrived there and the slider has not moved yet (checked as the

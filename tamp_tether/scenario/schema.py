@@ -154,6 +154,11 @@ class CableSpec:
         "wide preset: smallest and largest tool -> slider distance of the candidates, within "
         "omega -+ omega_tolerance (default omega -+ omega_tolerance / 2)", default=None,
         unit="m", gt=0.0, le=2.0)
+    keep_length: bool = spec(
+        "with a gadget that winds on command (the pulley): Alg. 1 first tries, at every "
+        "sample, the slider carried with the tool and turned about it so that the cable "
+        "keeps its length, before the candidates (beyond the paper: the motor winds less); "
+        "false: the candidates only, as in the paper", default=True)
     hand: CableHand | None = spec("the cable leaves a master end effector instead of the tool "
                                   "(then tool.cable_attach is null)", default=None)
 

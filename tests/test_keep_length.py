@@ -1,0 +1,89 @@
+"""Alg. 1 with a gadget that winds on command: the slider turns about the tool as it
+moves so that the cable keeps its length (beyond the paper: the motor then winds less)."""
+
+import numpy as np
+import pytest
+
+from conftest import SCENARIOS
+from tamp_tether.cable.ams import STEADY, AMSPlanner
+from tamp_tether.cable.checks import CableChecks
+from tamp_tether.gadgets.api import CableShape
+from tamp_tether.gadgets.registry import scenario_gadget
+from tamp_tether.scenario import load_scenario
+from tamp_tether.task.trajectory import Sample
+from tamp_tether.world import build_world
+
+POWER_CORD = SCENARIOS / "pulley" / "power_cord.yaml"
+#: the tool lowered by this much per master sample [m] (12 cm over 30 samples)
+DROP = 0.004
+
+
+@pytest.fixture(scope="module")
+def worlds(tmp_path_factory):
+    """power_cord's world, and the same with ``cable.keep_length: false``."""
+    paper = tmp_path_factory.mktemp("keep") / "paper.yaml"
+    paper.write_text(f"extends: {POWER_CORD}\nname: paper\ncable: {{keep_length: false}}\n")
+    return {keep: build_world(load_scenario(p)) for keep, p in ((True, POWER_CORD),
+                                                                (False, paper))}
+
+
+def _descent(world, scenario, n=30):
+    """The tool in the air over the table's right side, going straight down."""
+    T0 = scenario.tool_pose(scenario.task.start).copy()
+    T0[2, 3] += 0.16
+    out = []
+    for k in range(n):
+        T = T0.copy()
+        T[2, 3] -= DROP * k
+        out.append(Sample(k, 0, 0, world.home, T, frozenset(), "free"))
+    return out
+
+
+def _plan(world):
+    sc = world.scenario
+    ams = AMSPlanner(CableChecks(world, scenario_gadget(sc), np.random.default_rng(0)))
+    return ams, ams.plan(_descent(world, sc), world.home)
+
+
+def _lengths(plan):
+    return np.array([CableShape(np.asarray(s.cable)).length for s in plan.steps])
+
+
+def test_the_slider_keeps_the_cable_s_length_as_the_tool_goes_down(worlds):
+    world = worlds[True]
+    sc = world.scenario
+    ams, plan = _plan(world)
+    steps = [s for s in plan.steps if not s.transition]
+    assert len(steps) == 30
+    steady = [k for k, s in enumerate(plan.steps) if s.candidate == STEADY]
+    assert len(steady) >= 20, "the slider leaves the candidates to keep the length"
+    L = _lengths(plan)
+    samples = _descent(world, sc)
+    for k in steady:
+        s, before = plan.steps[k], plan.steps[k - 1]
+        t, _ = ams.checks.attach(samples[s.sample])
+        # on a sphere about the attach point, within a slider step of the step before
+        assert abs(np.linalg.norm(s.slider - t) - sc.cable.omega) <= sc.cable.omega_tolerance
+        move = np.linalg.norm(s.slider - before.slider)
+        assert move <= ams.opt.step
+        # the length of the step before, or the slider turning as fast as a step allows
+        assert abs(L[k] - L[k - 1]) < 1e-4 or move > 0.5 * ams.opt.step
+    # the paper's Alg. 1 carries its candidate down with the tool: the cable lengthens
+    _, paper = _plan(worlds[False])
+    assert all(s.candidate != STEADY for s in paper.steps)
+    Lp = _lengths(paper)
+    assert Lp[-1] - Lp[0] > 0.03
+    assert np.abs(np.diff(L)).sum() < 0.25 * np.abs(np.diff(Lp)).sum()
+
+
+def test_the_nearest_candidate_to_a_candidate_s_point_is_at_that_point(worlds):
+    """After a pose off the candidates Alg. 1 tries the candidates nearest the slider
+    first: the candidate nearest a candidate's own point sits at that point."""
+    ams, _ = _plan(worlds[True])
+    cs = ams.candidates
+    t, R = np.array([0.4, -0.3, 1.1]), np.eye(3)[[1, 2, 0]]
+    for i in range(len(cs)):
+        p = cs.point(i, t, R)
+        j = cs.nearest(p, t, R)
+        np.testing.assert_allclose(cs.point(j, t, R), p, atol=1e-12)
+        assert j <= i
