@@ -88,6 +88,20 @@ def main() -> None:
         warm.append(time.perf_counter() - t)
         ok_warm += r.converged
 
+    # A pair mode's query data, made when the mode is met (again, once dropped): a
+    # copy of the never-queried template against building it afresh
+    cw._mode_data()
+    t = time.perf_counter()
+    for _ in range(50):
+        cw._mode_data()
+    mode_copy_ms = (time.perf_counter() - t) / 50 * 1e3
+    t = time.perf_counter()
+    for _ in range(50):
+        gd = cw._new_data()
+        for req in gd.collisionRequests:
+            req.enable_contact = True
+    mode_build_ms = (time.perf_counter() - t) / 50 * 1e3
+
     print(f"machine: {platform.processor() or platform.machine()}, python "
           f"{platform.python_version()}, pinocchio {pin.__version__}")
     print(f"world build: {build_s * 1e3:.0f} ms, {kin.nq} joints, "
@@ -99,6 +113,8 @@ def main() -> None:
           f"capsules), cable fixed: {full_us:.1f} us/check ({len(free)} free configurations)")
     print(f"collision, full scene, cable moved every check: {moving_us:.1f} us/check")
     print(f"minimum distance, full scene: {clear_us:.1f} us/query")
+    print(f"a pair mode's query data ({len(cw.geom_model.collisionPairs)} pairs): "
+          f"{mode_copy_ms:.2f} ms copied from the template, {mode_build_ms:.2f} ms built")
     print(f"IK 1 arm from home (<= 8 restarts): median {statistics.median(cold) * 1e3:.3f} ms, "
           f"converged {ok_cold}/300")
     print(f"IK 1 arm warm start (0.05 rad away): median {statistics.median(warm) * 1e3:.3f} ms, "

@@ -419,3 +419,25 @@ def test_dropping_a_pair_mode_s_data_changes_no_answer(scenario):
         assert (ca.distance, ca.body_a, ca.body_b) == (cb.distance, cb.body_a, cb.body_b)
     assert small.data_evictions > 50 and big.data_evictions == 0
     assert 0 < hits < 60
+
+
+def test_a_pair_mode_s_data_is_a_fresh_copy_of_the_template(world):
+    """Every pair mode's query data is copied from one never-queried template: the
+    cached GJK guess off and contacts on in every request, and a mode that changes its
+    own data (its pairs, their margins) leaves the template and the other modes as
+    they were."""
+    import warnings
+
+    cw = world.collision
+    a, b = cw._mode_data(), cw._mode_data()
+    assert a is not b and a is not cw._template
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        assert not any(r.enable_cached_gjk_guess for r in (*a.collisionRequests,
+                                                            *a.distanceRequests))
+    assert all(r.enable_contact for r in a.collisionRequests)
+    a.deactivateAllCollisionPairs()
+    a.collisionRequests[3].security_margin = 0.25
+    for gd in (b, cw._template):
+        assert all(gd.activeCollisionPairs)
+        assert gd.collisionRequests[3].security_margin == 0.0

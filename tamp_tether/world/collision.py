@@ -241,6 +241,8 @@ class CollisionWorld:
         #: per pair mode met so far, its active pairs and their margins (small: kept
         #: when the mode's query data is dropped)
         self._mode_pairs: dict[tuple, list[tuple[int, float]]] = {}
+        #: never-queried query data every pair mode's own is copied from (:meth:`_mode_data`)
+        self._template: pin.GeometryData | None = None
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
         #: (pair mode, arm) -> indices of the mode's active pairs with a body of the arm
         self._active_arm: dict[tuple, list[int]] = {}
@@ -307,6 +309,21 @@ class CollisionWorld:
             for req in (*gd.collisionRequests, *gd.distanceRequests):
                 req.enable_cached_gjk_guess = False
         return gd
+
+    def _mode_data(self) -> pin.GeometryData:
+        """New query data for a pair mode: :meth:`_new_data` with every collision
+        request reporting contacts (see :meth:`_data_for`), all pairs active, no margin.
+        A copy of one never queried (setting the 3 600 request flags one by one in
+        Python took three times as long as the copy)."""
+        if self._template is None:
+            gd = self._new_data()
+            for req in gd.collisionRequests:
+                # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
+                # box-box overlap depending on the pair's previous query (a stale
+                # early-exit); with contacts on, every re-check agreed with a fresh query.
+                req.enable_contact = True
+            self._template = gd
+        return self._template.copy()
 
     def exact(self) -> CollisionWorld:
         """This world without clearance margins (built once): contact is distance 0."""
@@ -415,12 +432,7 @@ class CollisionWorld:
         if gd is not None:
             self._datas.move_to_end(mode)
             return gd
-        gd = self._new_data()
-        for req in gd.collisionRequests:
-            # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
-            # box-box overlap depending on the pair's previous query (a stale
-            # early-exit); with contacts on, every re-check agreed with a fresh query.
-            req.enable_contact = True
+        gd = self._mode_data()
         if mode == ("static",):
             self._keep(mode, gd)
             return gd
@@ -592,12 +604,11 @@ class CollisionWorld:
         if bp is not None:
             self._datas.move_to_end(mode)
         else:
-            gd = self._new_data()
+            gd = self._mode_data()
             ref = self._data_for(base)
             gd.deactivateAllCollisionPairs()
             for k, active in enumerate(ref.activeCollisionPairs):
                 req = gd.collisionRequests[k]
-                req.enable_contact = True  # see _data_for
                 req.security_margin = ref.collisionRequests[k].security_margin
                 if active:
                     gd.activateCollisionPair(k)
