@@ -441,3 +441,22 @@ def test_a_pair_mode_s_data_is_a_fresh_copy_of_the_template(world):
     for gd in (b, cw._template):
         assert all(gd.activeCollisionPairs)
         assert gd.collisionRequests[3].security_margin == 0.0
+
+
+def test_tcp_poses_are_the_tcp_poses_worked_out_when_read(world, monkeypatch):
+    """A gadget's source is given every assistant hand; each pose is computed only when
+    the gadget reads it (a fixed anchor reads none), at the configuration asked for."""
+    kin = world.kin
+    q = world.home
+    arms = world.arms_of("assistant")
+    calls = []
+    real = kin.tcp_pose
+    monkeypatch.setattr(kin, "tcp_pose", lambda q_, a: calls.append(a) or real(q_, a))
+    hands = kin.tcp_poses(q, arms)
+    q[:] += 0.1  # the caller's array changes afterwards
+    assert calls == [] and list(hands) == list(arms) and len(hands) == 2
+    np.testing.assert_array_equal(hands[arms[1]], real(world.home, arms[1]))
+    hands[arms[1]]
+    assert calls == [arms[1]]
+    with pytest.raises(KeyError):
+        hands["master.rarm"]

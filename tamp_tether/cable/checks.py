@@ -71,6 +71,7 @@ class CableChecks:
         self.b = sc.cable.slider.offset
         #: cable clearance every slider pose keeps [m] (``planner.clearance.cable``)
         self.cable_margin = sc.planner.clearance.cable
+        self._assistant = tuple(world.arms_of("assistant"))
         #: the gadget winds on command: a change of the cable's length costs motor time
         self.winds = "over_extension" in gadget.policies
         self._tcp_box: dict[int, Mat4] = {}
@@ -83,8 +84,7 @@ class CableChecks:
         return T[:3, 3], T[:3, :3]
 
     def source(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        hands = {a: self.w.kin.tcp_pose(q, a) for a in self.w.arms_of("assistant")}
-        return self.gadget.source(hands)
+        return self.gadget.source(self.w.kin.tcp_poses(q, self._assistant))
 
     def slider_point(self, q: NDArray[np.float64], g: SliderGrasp) -> NDArray[np.float64]:
         """The slider's bottom point s with the slider hand at ``q`` (the box hangs

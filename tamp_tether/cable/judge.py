@@ -74,7 +74,7 @@ def straight_cable_clear(world: World, gadget: Gadget):
     kin = world.kin
 
     def ok(q, T_world_tool, holder: str) -> bool:
-        hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
+        hands = kin.tcp_poses(q, world.arms_of("assistant"))
         attach = world.attach_frame(q, T_world_tool)[:3, 3]
         p0, p1 = trim_segment(attach, gadget.source(hands), TRIM_TOOL, TRIM_SOURCE)
         scene = Scene(tool=T_world_tool, tool_holders=frozenset({holder}))
@@ -91,7 +91,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
     state, uncommanded = None, 0
     for s in samples:
         n += 1
-        hands = {a: world.kin.tcp_pose(s.q, a) for a in world.arms_of("assistant")}
+        hands = world.kin.tcp_poses(s.q, world.arms_of("assistant"))
         source = gadget.source(hands)
         attach = world.attach_frame(s.q, s.T_world_tool)[:3, 3]
         if motor:  # the plan makes no motor command: count those the cable needs

@@ -275,7 +275,7 @@ def _cable_length(sol: Solution, gadget):
 
     def length(q, T_world_tool) -> float:
         t = w.attach_frame(q, T_world_tool)[:3, 3]
-        h = gadget.source({a: kin.tcp_pose(q, a) for a in assistant})
+        h = gadget.source(kin.tcp_poses(q, assistant))
         s = kin.tcp_pose(q, arm)[:3, 3] - up / 2
         return gadget.predict(t, (s, s + up), h).length
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import xml.etree.ElementTree as ET
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -195,6 +196,12 @@ class Kinematics:
         """T_world_tcp of an arm (``master.rarm``)."""
         return self.frame_pose(q, self.arms[arm].tcp_frame)
 
+    def tcp_poses(self, q: Q, arms: Sequence[str]) -> Mapping[str, Mat4]:
+        """T_world_tcp of each of ``arms`` at ``q``, each worked out when first read (a
+        gadget's ``source`` is given every assistant hand; a fixed anchor reads none,
+        a hand-held one only its own)."""
+        return _TcpPoses(self, np.array(q, dtype=float, copy=True), tuple(arms))
+
     def hand_reach(self, arm: str) -> float:
         """A distance [m] the hand link's origin is never farther than from the arm's
         first joint's origin, whatever the joints: the sum of the lengths of the
@@ -212,3 +219,25 @@ class Kinematics:
             j = self.model.parents[j]
         return float(sum(np.linalg.norm(self.model.jointPlacements[k].translation)
                          for k in chain) + np.linalg.norm(hand.placement.translation))
+
+
+class _TcpPoses(Mapping):
+    """:meth:`Kinematics.tcp_poses`: arm name -> T_world_tcp, computed on first read."""
+
+    def __init__(self, kin: Kinematics, q: NDArray[np.float64], arms: tuple[str, ...]) -> None:
+        self._kin, self._q, self._arms = kin, q, arms
+        self._got: dict[str, Mat4] = {}
+
+    def __getitem__(self, arm: str) -> Mat4:
+        T = self._got.get(arm)
+        if T is None:
+            if arm not in self._arms:
+                raise KeyError(arm)
+            T = self._got[arm] = self._kin.tcp_pose(self._q, arm)
+        return T
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._arms)
+
+    def __len__(self) -> int:
+        return len(self._arms)
