@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from conftest import SCENARIOS
-from tamp_tether.cable.ams import STEADY, AMSPlanner
+from tamp_tether.cable.ams import CARRIED, STEADY, AMSPlanner
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.gadgets.api import CableShape
 from tamp_tether.gadgets.registry import scenario_gadget
@@ -55,22 +55,31 @@ def test_the_slider_keeps_the_cable_s_length_as_the_tool_goes_down(worlds):
     ams, plan = _plan(world)
     steps = [s for s in plan.steps if not s.transition]
     assert len(steps) == 30
-    steady = [k for k, s in enumerate(plan.steps) if s.candidate == STEADY]
-    assert len(steady) >= 20, "the slider leaves the candidates to keep the length"
+    off = [k for k, s in enumerate(plan.steps) if s.candidate in (STEADY, CARRIED)]
+    turned = [k for k in off if plan.steps[k].candidate == STEADY]
+    assert len(turned) >= 20, "the slider leaves the candidates to keep the length"
     L = _lengths(plan)
     samples = _descent(world, sc)
-    for k in steady:
+    for k in off:
         s, before = plan.steps[k], plan.steps[k - 1]
-        t, _ = ams.checks.attach(samples[s.sample])
-        # on a sphere about the attach point, within a slider step of the step before
+        assert not before.transition  # a slider step's move, no transition
+        t, R = ams.checks.attach(samples[s.sample])
+        t0, R0 = ams.checks.attach(samples[before.sample])
+        # on a sphere about the attach point, within 90 % of a slider step of the last
         assert abs(np.linalg.norm(s.slider - t) - sc.cable.omega) <= sc.cable.omega_tolerance
-        move = np.linalg.norm(s.slider - before.slider)
-        assert move <= ams.opt.step
-        # the length of the step before, or the slider turning as fast as a step allows
-        assert abs(L[k] - L[k - 1]) < 1e-4 or move > 0.5 * ams.opt.step
+        limit = 0.9 * ams.opt.step
+        assert np.linalg.norm(s.slider - before.slider) <= limit + 1e-9
+        carried = t + R @ R0.T @ (before.slider - t0)  # the last point, moved with the tool
+        turn = np.linalg.norm(s.slider - carried)
+        if k in turned:
+            # the length of the step before, or the slider turned as far as it may
+            room = limit - np.linalg.norm(carried - before.slider)
+            assert abs(L[k] - L[k - 1]) < 1e-4 or turn > room - 1e-4
+        else:
+            assert turn < 1e-9
     # the paper's Alg. 1 carries its candidate down with the tool: the cable lengthens
     _, paper = _plan(worlds[False])
-    assert all(s.candidate != STEADY for s in paper.steps)
+    assert all(s.candidate >= -1 for s in paper.steps)
     Lp = _lengths(paper)
     assert Lp[-1] - Lp[0] > 0.03
     assert np.abs(np.diff(L)).sum() < 0.25 * np.abs(np.diff(Lp)).sum()
@@ -79,8 +88,9 @@ def test_the_slider_keeps_the_cable_s_length_as_the_tool_goes_down(worlds):
 def test_the_nearest_candidate_to_a_candidate_s_point_is_at_that_point(worlds):
     """After a pose off the candidates Alg. 1 tries the candidates nearest the slider
     first: the candidate nearest a candidate's own point sits at that point."""
-    ams, _ = _plan(worlds[True])
-    cs = ams.candidates
+    world = worlds[True]
+    cs = AMSPlanner(CableChecks(world, scenario_gadget(world.scenario),
+                                np.random.default_rng(0))).candidates
     t, R = np.array([0.4, -0.3, 1.1]), np.eye(3)[[1, 2, 0]]
     for i in range(len(cs)):
         p = cs.point(i, t, R)

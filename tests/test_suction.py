@@ -296,7 +296,11 @@ def test_a_transition_the_joint_line_cannot_spread_moves_with_the_tool(stack, mo
     checks = CableChecks(sol.world, scenario_gadget(sc), np.random.default_rng(0))
     samples = _samples(sol)
     held = [False] * len(samples)
-    raw = AMSPlanner(checks).plan(samples, sol.task.q_start, held)
+    ams = AMSPlanner(checks)
+    # the paper's candidates only: carried rigidly with the cup, the slider then needs
+    # transitions of this kind (with the cable's length kept it needs none here)
+    ams.keep_length = False
+    raw = ams.plan(samples, sol.task.q_start, held)
     followed = []
     follow = blend._follow
 

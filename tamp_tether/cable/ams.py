@@ -78,8 +78,11 @@ class AssistantBudgetSpent(PlanningFailed):
 
 #: AssistantSample.candidate of a step whose pose was kept from the step before
 KEPT = -1
-#: AssistantSample.candidate of a step off the candidates (:meth:`AMSPlanner._steady`)
+#: AssistantSample.candidate of a step off the candidates (:meth:`AMSPlanner._steady`):
+#: the slider carried with the tool and turned to keep the cable's length
 STEADY = -2
+#: the same, carried without the turn
+CARRIED = -3
 
 #: Largest turn of the slider hand about the vertical between two steps of a slider
 #: move [rad] (a candidate with a roll farther than this from the hand is moved to).
@@ -292,11 +295,11 @@ class AMSPlanner:
                 order: Iterable[int] = self.candidates.order(i_last)
                 if entering:  # the slider stays through the window: more places to try
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
-                steady = self._steady(here, samples, steps) if self.keep_length else []
-                order = itertools.chain(range(-2, -2 - len(steady), -1), order)
+                steady = self._steady(here, samples, steps) if self.keep_length else {}
+                order = itertools.chain(steady, order)
                 for i in order:
                     if i < 0:  # a pose off the candidates that keeps the cable's length
-                        s_pt, yaw = steady[-2 - i], None
+                        s_pt, yaw = steady[i], None
                     else:
                         cs, j = self.candidate(i)
                         s_pt = cs.point(j, here.t, here.R)
@@ -315,7 +318,7 @@ class AMSPlanner:
                         continue
                     if c.ok:
                         steps.extend(trans)
-                        found, chosen = c, max(i, STEADY)
+                        found, chosen = c, i
                         i_last = self._last(i, i_last, s_pt, here)
                         s_cur = s_pt
                         break
@@ -325,7 +328,7 @@ class AMSPlanner:
                         return self._stuck(marks, k, NO_HOLD + self._summary(tally))
                     c, i, s_cur, trans = fallback
                     steps.extend(trans)
-                    found, chosen = c, max(i, STEADY)
+                    found, chosen = c, i
                     i_last = self._last(i, i_last, s_cur, here)
             if found is None:
                 if s_prev is None:
@@ -367,34 +370,38 @@ class AMSPlanner:
                                self.checks.clearance_of(c, here.sample, here.g, here.touching))
 
     def _steady(self, here: _Here, samples: Sequence[Sample],
-                steps: Sequence[AssistantSample]) -> list[NDArray[np.float64]]:
+                steps: Sequence[AssistantSample]) -> dict[int, NDArray[np.float64]]:
         """Slider points off the candidates for a gadget that winds on command (its
-        motor's time is the cable's length change): the last slider point carried with
-        the tool's attach frame (as a candidate moves), then turned on its sphere about
-        the attach point, towards the source or away from it, until the cable is as
-        long as at the last step, by at most what keeps it within ``step`` of the last
-        point (no transition). [the turned point, the carried one] where they differ;
-        [] at the first sample."""
+        motor's time is the cable's length change), by their candidate label, in the
+        order to try them: the last slider point carried with the tool's attach frame
+        (as a candidate moves) and turned on its sphere about the attach point, towards
+        the source or away from it, until the cable is as long as at the last step, by
+        at most 90 % of ``step`` from the last point (no transition) (:data:`STEADY`);
+        the carried point without the turn (:data:`CARRIED`). The turned point only
+        where it differs; none at the first sample."""
         if here.s_prev is None or not steps or here.k == 0:
-            return []
+            return {}
         ck = self.checks
         t_prev, R_prev = ck.attach(samples[here.k - 1])
         rel = here.s_prev - t_prev
         base = here.t + here.R @ (R_prev.T @ rel)
         radius = float(np.linalg.norm(rel))
-        h = ck.source(here.sample.q)
+        carried = {CARRIED: base}
+        q = here.sample.q.copy()  # the assistant as check() sees it before the IK
+        idx = self.w.kin.arms[here.g.arm].q_index
+        q[idx] = here.q_prev[idx]
+        h = ck.source(q)
         length = functools.partial(self._length_at, here.t, h)
         target = CableShape(steps[-1].cable).length
-        out = [base]
         reach = self.opt.step * 0.9 - float(np.linalg.norm(base - here.s_prev))
         l0 = length(base)
         if reach <= 1e-4 or abs(l0 - target) < 1e-4:
-            return out
+            return carried
         n = (base - here.t) / radius
-        d = h - base
-        e = d - (d @ n) * n
+        d = h - (base + np.array([0.0, 0.0, ck.b]))  # the cable leaves the slider's top
+        e = d - (d @ n) * n  # on the sphere, the way the slider -> source part shortens
         if float(np.linalg.norm(e)) < 1e-9:
-            return out
+            return carried
         e /= np.linalg.norm(e)
         if l0 < target:
             e = -e  # away from the source: a longer cable
@@ -403,16 +410,18 @@ class AMSPlanner:
         def at(phi: float):
             return here.t + radius * (math.cos(phi) * n + math.sin(phi) * e)
 
+        # the turn is at most a few degrees, well short of the point nearest the source:
+        # the length changes one way along it, and bisection finds where it meets target
         lo, hi = 0.0, phi_max
         if (length(at(hi)) - target) * (l0 - target) > 0:
-            return [at(hi), base]  # the whole turn allowed still falls short
+            return {STEADY: at(hi), **carried}  # the whole turn allowed still falls short
         for _ in range(30):
             mid = 0.5 * (lo + hi)
             if (length(at(mid)) - target) * (l0 - target) > 0:
                 lo = mid
             else:
                 hi = mid
-        return [at(hi), base]
+        return {STEADY: at(hi), **carried}
 
     def _last(self, i: int, i_last: int, s_pt, here: _Here) -> int:
         """Alg. 1's i_last after candidate ``i`` was taken at ``s_pt``: i itself; the

@@ -173,6 +173,9 @@ class Candidates:
     def order(self, i_last: int) -> Sequence[int]:
         """The candidate indices in the order Alg. 1 tries them after ``i_last``."""
         n = len(self)
+        if not 0 <= i_last < n:
+            raise ValueError(f"i_last {i_last} is not a candidate of the {self.preset} preset "
+                             f"(0..{n - 1})")
         if self.order_kind == "paper":
             return tuple(nexti(i_last, n))
         return self._nearest[i_last % n]

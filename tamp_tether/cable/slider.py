@@ -50,7 +50,8 @@ class AssistantSample:
         slider: Slider bottom point s [m].
         cable: Cable polyline tool -> slider bottom, slider top -> source [m].
         candidate: Candidate index (:attr:`AMSPlanner.candidates`, then its hold extras;
-            -1 when reused, -2 off the candidates keeping the cable's length).
+            -1 when reused; off the candidates, -2 turned to keep the cable's length, -3
+            carried with the tool without the turn).
         clearance: Cable clearance at this step [m].
         cable_before: On the first transition step of a sample: the cable when the
             master has arrived there and the slider has not moved yet (checked as the

@@ -119,8 +119,8 @@ SAMPLE = _obj({
 ASSISTANT_STEP = _obj({
     "master_sample": _INDEX, "transition": {"type": "boolean"},
     "q": _NUMS, "slider": _VEC3, "cable": _array(_VEC3, "a polyline: an array of points"),
-    "candidate": {"type": "integer", "minimum": -2,
-                  "description": "a candidate index (an integer ≥ -2)"},
+    "candidate": {"type": "integer", "minimum": -3,
+                  "description": "a candidate index (an integer ≥ -3)"},
     "clearance": _NUM}, description="an assistant step")
 
 _ASSISTANT = _obj({

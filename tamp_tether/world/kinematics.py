@@ -236,6 +236,9 @@ class _TcpPoses(Mapping):
             T = self._got[arm] = self._kin.tcp_pose(self._q, arm)
         return T
 
+    def __contains__(self, arm: object) -> bool:
+        return arm in self._arms  # without computing the pose
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._arms)
 
