@@ -90,6 +90,7 @@ def main() -> None:
 
     # A pair mode's query data, made when the mode is met (again, once dropped): a
     # copy of the never-queried template against building it afresh
+    cw.data_evictions = max(cw.data_evictions, 1)  # as in a world that has dropped one
     cw._mode_data()
     t = time.perf_counter()
     for _ in range(50):

@@ -421,16 +421,26 @@ def test_dropping_a_pair_mode_s_data_changes_no_answer(scenario):
     assert 0 < hits < 60
 
 
-def test_a_pair_mode_s_data_is_a_fresh_copy_of_the_template(world):
-    """Every pair mode's query data is copied from one never-queried template: the
-    cached GJK guess off and contacts on in every request, and a mode that changes its
-    own data (its pairs, their margins) leaves the template and the other modes as
-    they were."""
+def test_a_pair_mode_s_data_is_a_fresh_copy_of_the_template(scenario):
+    """Once a world has dropped a pair mode's data, every mode's new query data is
+    copied from one never-queried template: the cached GJK guess off and contacts on in
+    every request, and a mode that changes its own data (its pairs, their margins)
+    leaves the template and the other modes as they were. A world that never drops one
+    holds no template (the memory of one more mode's data)."""
     import warnings
 
-    cw = world.collision
+    from tamp_tether.world.world import build_world
+
+    cw = build_world(scenario).collision
+    cw.in_collision(cw.kin.home, Scene())
+    assert cw._template is None
+    cw.max_pair_modes = 2
+    T = scenario.tool_pose("goal4")
+    for s in (Scene(tool=T, tool_resting=True), Scene(tool=T), Scene()):
+        cw.in_collision(cw.kin.home, s)
+    assert cw.data_evictions > 0 and cw._template is not None
     a, b = cw._mode_data(), cw._mode_data()
-    assert a is not b and a is not cw._template
+    assert a is not b and cw._template not in (a, b)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         assert not any(r.enable_cached_gjk_guess for r in (*a.collisionRequests,

@@ -313,17 +313,21 @@ class CollisionWorld:
     def _mode_data(self) -> pin.GeometryData:
         """New query data for a pair mode: :meth:`_new_data` with every collision
         request reporting contacts (see :meth:`_data_for`), all pairs active, no margin.
-        A copy of one never queried (setting the 3 600 request flags one by one in
-        Python took three times as long as the copy)."""
-        if self._template is None:
-            gd = self._new_data()
-            for req in gd.collisionRequests:
-                # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
-                # box-box overlap depending on the pair's previous query (a stale
-                # early-exit); with contacts on, every re-check agreed with a fresh query.
-                req.enable_contact = True
-            self._template = gd
-        return self._template.copy()
+        Once this world has dropped a mode's data (it rebuilds), a copy of one never
+        queried, kept for that: setting the 3 600 request flags one by one in Python
+        took three times as long as the copy. A world that never drops one (the
+        validator's, the exact one) holds no such template."""
+        if self._template is not None:
+            return self._template.copy()
+        gd = self._new_data()
+        for req in gd.collisionRequests:
+            # With enable_contact off, coal 3.0.2's narrow phase was seen to miss a
+            # box-box overlap depending on the pair's previous query (a stale
+            # early-exit); with contacts on, every re-check agreed with a fresh query.
+            req.enable_contact = True
+        if self.data_evictions > 0:
+            self._template, gd = gd, gd.copy()
+        return gd
 
     def exact(self) -> CollisionWorld:
         """This world without clearance margins (built once): contact is distance 0."""
@@ -417,9 +421,11 @@ class CollisionWorld:
         every pair's requests, results and narrow-phase solvers (5.4 MB with the
         four-arm cell's 1 206 pairs), and a long plan meets a hundred modes. A mode
         met again is built again; its answers do not depend on the queries before
-        (:meth:`_new_data`), so neither do the plans."""
+        (:meth:`_new_data`), so neither do the plans. The template the modes' data is
+        copied from (:meth:`_mode_data`) counts as one of the ``max_pair_modes``."""
         self._datas[mode] = gd  # a new mode: the most recently used
-        while len(self._datas) > self.max_pair_modes:
+        held = max(1, self.max_pair_modes - (self._template is not None))
+        while len(self._datas) > held:
             old, old_gd = self._datas.popitem(last=False)
             bp = self._broadphase.pop(old, None)
             if bp is not None and bp is self._last_bp:
