@@ -379,7 +379,7 @@ class AMSPlanner:
         at most 90 % of ``step`` from the last point (no transition) (:data:`STEADY`);
         the carried point without the turn (:data:`CARRIED`). The turned point only
         where it differs; none at the first sample."""
-        if here.s_prev is None or not steps or here.k == 0:
+        if here.s_prev is None:  # the first sample (later ones follow a step)
             return {}
         ck = self.checks
         t_prev, R_prev = ck.attach(samples[here.k - 1])
@@ -387,11 +387,12 @@ class AMSPlanner:
         base = here.t + here.R @ (R_prev.T @ rel)
         radius = float(np.linalg.norm(rel))
         carried = {CARRIED: base}
-        q = here.sample.q.copy()  # the assistant as check() sees it before the IK
-        idx = self.w.kin.arms[here.g.arm].q_index
-        q[idx] = here.q_prev[idx]
-        h = ck.source(q)
-        length = functools.partial(self._length_at, here.t, h)
+        # the assistant as check() sees it before the IK: the slider arm of the last step
+        h = ck.source(ck.q_from(steps[-1], here.sample, here.g))
+
+        def length(s_pt) -> float:
+            return ck.cable_shape(here.t, s_pt, h).length
+
         target = CableShape(steps[-1].cable).length
         reach = self.opt.step * 0.9 - float(np.linalg.norm(base - here.s_prev))
         l0 = length(base)
@@ -400,9 +401,10 @@ class AMSPlanner:
         n = (base - here.t) / radius
         d = h - (base + np.array([0.0, 0.0, ck.b]))  # the cable leaves the slider's top
         e = d - (d @ n) * n  # on the sphere, the way the slider -> source part shortens
-        if float(np.linalg.norm(e)) < 1e-9:
+        e_norm = float(np.linalg.norm(e))
+        if e_norm < 1e-9:
             return carried
-        e /= np.linalg.norm(e)
+        e /= e_norm
         if l0 < target:
             e = -e  # away from the source: a longer cable
         phi_max = reach / radius
@@ -430,9 +432,6 @@ class AMSPlanner:
         if i < 0:
             return self.candidates.nearest(s_pt, here.t, here.R)
         return i if i < len(self.candidates) else i_last
-
-    def _length_at(self, t, h, s_pt) -> float:
-        return self.checks.cable_shape(t, s_pt, h).length
 
     def _move(self, here: _Here, s_pt, yaw: float | None,
               steps: Sequence[AssistantSample]) -> tuple[Check, list[AssistantSample]]:

@@ -178,7 +178,7 @@ class Candidates:
                              f"(0..{n - 1})")
         if self.order_kind == "paper":
             return tuple(nexti(i_last, n))
-        return self._nearest[i_last % n]
+        return self._nearest[i_last]
 
     def distinct_points(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The distinct directions (first seen first) and the largest omega of each:
