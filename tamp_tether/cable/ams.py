@@ -35,13 +35,11 @@ slider move to it then turns the hand too).
 
 from __future__ import annotations
 
-import functools
 import itertools
 import logging
 import math
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import replace
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +47,7 @@ from numpy.typing import NDArray
 from tamp_tether import deadline
 from tamp_tether.cable.candidates import Candidates, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
+from tamp_tether.cable.moves import CARRIED, KEPT, STEADY, Here, HoldCheck, SliderMoves
 from tamp_tether.cable.resume import Digests, Marks, digests
 from tamp_tether.cable.slider import AssistantPlan, AssistantSample, SliderGrasp, slider_grasps
 from tamp_tether.errors import PlanningFailed
@@ -76,18 +75,6 @@ class AssistantBudgetSpent(PlanningFailed):
     (the master's replans do not go on)."""
 
 
-#: AssistantSample.candidate of a step whose pose was kept from the step before
-KEPT = -1
-#: AssistantSample.candidate of a step off the candidates (:meth:`AMSPlanner._steady`):
-#: the slider carried with the tool and turned to keep the cable's length
-STEADY = -2
-#: the same, carried without the turn
-CARRIED = -3
-
-#: Largest turn of the slider hand about the vertical between two steps of a slider
-#: move [rad] (a candidate with a roll farther than this from the hand is moved to).
-YAW_STEP = 0.12
-
 #: How far back [samples] Alg. 1 goes from a dead end for a bridge, tried in this order
 #: (:meth:`AMSPlanner._bridge`).
 BRIDGE_BACK = (1, 2, 4, 8, 16, 32, 64)
@@ -102,30 +89,6 @@ BRIDGE_BUDGET = 600
 #: run would only find out in the tension hold stage, after the rest of the samples.
 NO_HOLD = "no slider pose from which the free hand can hold the cable: "
 
-#: hold_ok(sample index, slider grasp, configuration, cable polyline) -> bool
-HoldCheck = Callable[[int, "SliderGrasp", NDArray[np.float64], NDArray[np.float64]], bool]
-
-
-class _Here:
-    """Alg. 1 at master sample ``k`` with the slider grasp ``g``, entered with the
-    assistant at ``q_prev`` and the slider at ``s_prev`` (None: the first sample):
-    the attach frame and, computed at most once, the entering pose kept here
-    (isReusable) and the slider hand's turn."""
-
-    def __init__(self, checks: CableChecks, k: int, sample: Sample, g: SliderGrasp,
-                 q_prev: NDArray[np.float64], s_prev: NDArray[np.float64] | None,
-                 touching: frozenset[str]) -> None:
-        self.checks, self.k, self.sample, self.g = checks, k, sample, g
-        self.q_prev, self.s_prev, self.touching = q_prev, s_prev, touching
-        self.t, self.R = checks.attach(sample)
-
-    @functools.cached_property
-    def kept(self) -> Check:
-        return self.checks.kept(self.s_prev, self.sample, self.g, self.q_prev, self.touching)
-
-    @functools.cached_property
-    def yaw_prev(self) -> float:
-        return self.checks.hand_yaw(self.q_prev, self.g)
 
 
 class AMSPlanner:
@@ -137,6 +100,7 @@ class AMSPlanner:
         self.w = checks.w
         self.opt = checks.opt
         self.candidates: Candidates = slider_candidates(self.w.scenario.cable)
+        self.moves = SliderMoves(checks)
         #: tried after the candidates at the last sample before a tension hold
         self.hold_extras: Candidates = self.candidates.hold_extras(checks.omega)
         #: per slider grasp, its last run (a replan of the master resumes from it)
@@ -285,7 +249,7 @@ class AMSPlanner:
                     f"{sample.index} (action {sample.action})")
             self.evaluated += 1
             deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
-            here = _Here(ck, k, sample, g, q_prev, s_prev, touching[k])
+            here = Here(ck, k, sample, g, q_prev, s_prev, touching[k])
             found: Check | None = None
             fallback = None
             chosen = -1
@@ -304,13 +268,13 @@ class AMSPlanner:
                         cs, j = self.candidate(i)
                         s_pt = cs.point(j, here.t, here.R)
                         yaw = ck.candidate_yaw(s_pt, g, cs.rolls[j])
-                    c, trans = self._move(here, s_pt, yaw, steps)
+                    c, trans = self.moves.move(here, s_pt, yaw, steps)
                     if c.ok and entering:
                         if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]
                             fallback = fallback or (c, i, s_pt, trans)
                             tally["no tension hold from there"] += 1
                             continue
-                    elif c.ok and not self._holds_ahead(s_pt, samples, k, g, c.q, touching):
+                    elif c.ok and not self.moves.holds_ahead(s_pt, samples, k, g, c.q, touching):
                         # valid now but not a little later: keep it only as a fallback,
                         # so the slider changes side while there is room to move
                         fallback = fallback or (c, i, s_pt, trans)
@@ -358,18 +322,11 @@ class AMSPlanner:
                                        + "no tension hold from there")
                 found, s_cur = c, s_prev
             q_prev = found.q
-            steps.append(self._step(here, found, s_cur, chosen))
+            steps.append(self.moves.step(here, found, s_cur, chosen))
             s_prev = s_cur
         return steps, None
 
-    def _step(self, here: _Here, c: Check, s_pt, chosen: int) -> AssistantSample:
-        """The slider step at the sample of ``here`` for a passed check (candidate
-        ``chosen``, -1: kept)."""
-        idx = self.w.kin.arms[here.g.arm].q_index
-        return AssistantSample(here.k, False, c.q[idx].copy(), s_pt.copy(), c.cable, chosen,
-                               self.checks.clearance_of(c, here.sample, here.g, here.touching))
-
-    def _steady(self, here: _Here, samples: Sequence[Sample],
+    def _steady(self, here: Here, samples: Sequence[Sample],
                 steps: Sequence[AssistantSample]) -> dict[int, NDArray[np.float64]]:
         """Slider points off the candidates for a gadget that winds on command (its
         motor's time is the cable's length change), by their candidate label, in the
@@ -425,49 +382,13 @@ class AMSPlanner:
                 hi = mid
         return {STEADY: at(hi), **carried}
 
-    def _last(self, i: int, i_last: int, s_pt, here: _Here) -> int:
+    def _last(self, i: int, i_last: int, s_pt, here: Here) -> int:
         """Alg. 1's i_last after candidate ``i`` was taken at ``s_pt``: i itself; the
         last one after a hold extra; the candidate nearest the slider after a pose off
         the candidates (the next sample tries the candidates nearest the slider first)."""
         if i < 0:
             return self.candidates.nearest(s_pt, here.t, here.R)
         return i if i < len(self.candidates) else i_last
-
-    def _move(self, here: _Here, s_pt, yaw: float | None,
-              steps: Sequence[AssistantSample]) -> tuple[Check, list[AssistantSample]]:
-        """checkConstraints for the slider at ``s_pt`` (the hand turned to ``yaw``, None:
-        free) at the sample of ``here``, with the move there: one step when near, else
-        the master arrives with the slider where it was and waits while the slider
-        moves there in IK steps (the transition, returned). Fails (``why``: the
-        reason) when any of it breaks a constraint or the cable's length jumps."""
-        ck = self.checks
-        s_prev, g = here.s_prev, here.g
-        far = s_prev is not None and float(np.linalg.norm(s_pt - s_prev)) > self.opt.step
-        if yaw is not None and s_prev is not None and not far:
-            far = abs(_wrap(yaw - here.yaw_prev)) > YAW_STEP  # the hand turns there
-        # the candidate itself first (cheap); for a far one, the joint jump is left to
-        # the transition below
-        c = ck.check(s_pt, here.sample, g, here.q_prev, touching=here.touching,
-                     first=s_prev is None, jump=not far, yaw=yaw)
-        trans: list[AssistantSample] = []
-        cable_prev = steps[-1].cable if steps else None
-        if c.ok and far:
-            arrive = ck.no_jump(here.kept, steps)
-            if not arrive.ok:
-                return Check(False, f"master arrives with the slider kept: {arrive.why}"), []
-            tr = self._transition(s_prev, s_pt, here.sample, g, here.q_prev, here.touching,
-                                  cable_prev, yaw)
-            if tr is None:
-                return Check(False, "slider move between samples"), []
-            trans = tr
-            if trans:  # the state the transition starts from, as the master arrives
-                trans[0] = replace(trans[0], cable_before=arrive.cable)
-                c = ck.check(s_pt, here.sample, g, ck.q_from(trans[-1], here.sample, g),
-                             touching=here.touching, yaw=yaw)
-        last = trans[-1].cable if trans else cable_prev
-        if c.ok and last is not None and ck.cable_jump(last, c.cable):
-            return Check(False, "cable length jump (winding)"), []
-        return c, trans
 
     def _bridge(self, g: SliderGrasp, samples: Sequence[Sample], k: int, marks: Marks,
                 frozen, touching, budget: list[int]):
@@ -494,7 +415,7 @@ class AMSPlanner:
             if s0 is None:
                 return None
             prior = marks.steps[:n_steps]
-            heres = [_Here(ck, m, samples[m], g, q0, s0, touching[m]) for m in range(j, e + 1)]
+            heres = [Here(ck, m, samples[m], g, q0, s0, touching[m]) for m in range(j, e + 1)]
             for i in self.candidates.order(i0):
                 if budget[0] <= 0:
                     return None
@@ -522,7 +443,7 @@ class AMSPlanner:
                 return ck.q_from(last, samples[e], g), last.slider.copy(), i, e
         return None
 
-    def _follow(self, i: int, i_last: int, heres: list[_Here],
+    def _follow(self, i: int, i_last: int, heres: list[Here],
                 prior: list[AssistantSample]):
         """The slider moved to candidate i at the first sample of ``heres`` (entered
         with the last candidate ``i_last``), then following it (or kept where it was
@@ -535,15 +456,15 @@ class AMSPlanner:
         steps = list(prior)
         q, s = heres[0].q_prev, heres[0].s_prev
         for m, h0 in enumerate(heres):
-            h = h0 if m == 0 else _Here(ck, h0.k, h0.sample, h0.g, q, s, h0.touching)
+            h = h0 if m == 0 else Here(ck, h0.k, h0.sample, h0.g, q, s, h0.touching)
             s_pt = cs.point(i, h.t, h.R)
-            c, trans = self._move(h, s_pt, ck.candidate_yaw(s_pt, h.g, cs.rolls[i]), steps)
+            c, trans = self.moves.move(h, s_pt, ck.candidate_yaw(s_pt, h.g, cs.rolls[i]), steps)
             chosen = i
             if not c.ok and m > 0:
                 c, trans, s_pt, chosen = ck.no_jump(h.kept, steps), [], s, -1
             if not c.ok:
                 return None
-            new = [*trans, self._step(h, c, s_pt, chosen)]
+            new = [*trans, self.moves.step(h, c, s_pt, chosen)]
             out.append(((q, s, i_last if m == 0 else i), new))
             steps.extend(new)
             q, s = c.q, s_pt
@@ -579,64 +500,7 @@ class AMSPlanner:
         return changed >= len(samples) or (samples[memo.failed_at].action
                                            != samples[changed].action)
 
-    def _holds_ahead(self, s_pt, samples, k, g, q, touching) -> bool:
-        """The slider kept at s_pt (assistant at q) still passes ``lookahead`` samples on."""
-        ck = self.checks
-        if self.opt.lookahead <= 0:
-            return True
-        j = min(k + self.opt.lookahead, len(samples) - 1)
-        if j == k:
-            return True
-        qa = q[self.w.kin.arms[g.arm].q_index]
-        return ck.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
-
-    def _transition(self, s0, s1, sample: Sample, g: SliderGrasp, q_prev, touching,
-                    cable_prev=None, yaw: float | None = None):
-        """Slider move s0 -> s1 in IK steps with the master at ``sample`` (``cable_prev``:
-        the cable at the step before, see :meth:`cable_jump`): around the
-        tool's attach point t on the sphere (direction by SLERP, radius linear), so
-        the slider keeps its distance from the tool instead of cutting past it.
-        ``yaw``: the hand's turn at s1 [rad] (a candidate's roll), reached linearly from
-        its turn at ``q_prev`` in steps of at most :data:`YAW_STEP`; None: free."""
-        ck = self.checks
-        t, _ = ck.attach(sample)
-        a, b = s0 - t, s1 - t
-        ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
-        ua, ub = a / ra, b / rb
-        ang = math.acos(max(-1.0, min(1.0, float(ua @ ub))))
-        length = max(ang * max(ra, rb), abs(rb - ra), float(np.linalg.norm(s1 - s0)))
-        y0 = dy = 0.0
-        if yaw is not None:
-            y0 = ck.hand_yaw(q_prev, g)
-            dy = _wrap(yaw - y0)
-        n_steps = math.ceil(max(length / self.opt.step, abs(dy) / YAW_STEP))
-        out = []
-        q = q_prev
-        idx = self.w.kin.arms[g.arm].q_index
-        for j in range(1, n_steps):
-            tau = j / n_steps
-            if ang > 1e-6:
-                u = (math.sin((1 - tau) * ang) * ua + math.sin(tau * ang) * ub) / math.sin(ang)
-            else:
-                u = ua
-            s_pt = t + ((1 - tau) * ra + tau * rb) * u
-            # a point of the move may sit inside the candidate sphere: only the
-            # candidates themselves are bound to omega; no clearance margin either
-            c = ck.check(s_pt, sample, g, q, touching=touching, tol=ck.omega, margin=False,
-                           yaw=None if yaw is None else y0 + tau * dy)
-            if not c.ok or (cable_prev is not None and ck.cable_jump(cable_prev, c.cable)):
-                return None
-            cable_prev = c.cable
-            q = c.q
-            out.append(AssistantSample(sample.index, True, q[idx].copy(), s_pt.copy(), c.cable,
-                                       -1, ck.clearance_of(c, sample, g, touching)))
-        return out
-
     @staticmethod
     def _summary(tally: Counter) -> str:
         return ", ".join(f"{k}: {v}" for k, v in tally.most_common()) or "no candidate"
 
-
-def _wrap(a: float) -> float:
-    """An angle in (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
