@@ -268,7 +268,7 @@ def _stop_costs(gadget, world: World, task: TaskPlan, samples, plan: AssistantPl
                 ) -> list[float] | None:
     """What a stop costs at each slider step, for a gadget the robots stop for
     (``over_extension`` without ``concurrent_winding``; None otherwise)."""
-    if "over_extension" not in gadget.policies or "concurrent_winding" in gadget.policies:
+    if not gadget.winds_on_command or "concurrent_winding" in gadget.policies:
         return None
     return stop_costs(world.kin, task.actions, samples, plan)
 

@@ -237,7 +237,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
     motor = _Motor(gadget, plan.get("gadget") or {})
     # a plan that manages the gadget's state (a master-only plan does not: its cable
     # is only judged, straight from the source to the tool)
-    stateful = "over_extension" in gadget.policies and motor.state0 is not None
+    stateful = gadget.winds_on_command and motor.state0 is not None
     # the tension invariant, unless the slider's hand holds the cable all along (CMS)
     tension = "tension_hold" in gadget.policies and world.cable_end.on_tool and not (
         assistant and assistant.get("slider_holds_cable"))
@@ -505,7 +505,7 @@ def _cable(world: World, gadget, q, T_tool, slider_arm, b):
     kin, sc = world.kin, world.scenario
     T_att = world.attach_frame(q, T_tool)
     t = T_att[:3, 3]
-    hands = {a: kin.tcp_pose(q, a) for a in world.arms_of("assistant")}
+    hands = kin.tcp_poses(q, world.arms_of("assistant"))
     h = gadget.source(hands)
     why = []
     if slider_arm is None:

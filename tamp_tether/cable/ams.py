@@ -90,7 +90,6 @@ BRIDGE_BUDGET = 600
 NO_HOLD = "no slider pose from which the free hand can hold the cable: "
 
 
-
 class AMSPlanner:
     """Algorithm 1 over the samples of a master plan."""
 

@@ -140,10 +140,13 @@ class Candidates:
         """The candidate whose slider point (for the attach point t, rotation R) is
         nearest ``s_pt``; a refining one only when no other is as near (first wins)."""
         rel = R.T @ (np.asarray(s_pt) - t)
-        d = np.linalg.norm(self.offsets - rel, axis=1)
-        if self.refine:
-            d = d + np.where(np.array(self.refine), 1e-9, 0.0)
-        return int(np.argmin(d))
+        return int(np.argmin(np.linalg.norm(self.offsets - rel, axis=1) + self._refine_bias))
+
+    @functools.cached_property
+    def _refine_bias(self) -> NDArray[np.float64]:
+        """What :meth:`nearest` adds to a refining candidate's distance [m]: it wins
+        only where no other is as near."""
+        return np.where(np.array(self.refine or (False,) * len(self)), 1e-9, 0.0)
 
     def thetas(self) -> NDArray[np.float64]:
         """Angle of each direction from the exit axis [rad]."""

@@ -73,7 +73,7 @@ class CableChecks:
         self.cable_margin = sc.planner.clearance.cable
         self._assistant = tuple(world.arms_of("assistant"))
         #: the gadget winds on command: a change of the cable's length costs motor time
-        self.winds = "over_extension" in gadget.policies
+        self.winds = gadget.winds_on_command
         self._tcp_box: dict[int, Mat4] = {}
         self._shoulders: dict[str, NDArray[np.float64]] = {}
         self._reach: dict[str, tuple[float, NDArray[np.float64]]] = {}

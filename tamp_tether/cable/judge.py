@@ -87,7 +87,7 @@ def judge_straight_cable(world: World, gadget: Gadget, actions: list[Action],
                          samples: Iterable[Sample]) -> CableVerdict:
     """Check the straight cable at every sample and the releases under tension."""
     hits, clearance, n = [], float("inf"), 0
-    motor = "over_extension" in gadget.policies
+    motor = gadget.winds_on_command
     state, uncommanded = None, 0
     for s in samples:
         n += 1

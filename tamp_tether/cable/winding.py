@@ -61,7 +61,7 @@ def plan_commands(gadget: Gadget, plan: AssistantPlan,
     beyond the command's own time (0 where they stand still anyway); None: every
     stop costs the same, so the schedule has the fewest commands and, among those,
     the least motor time."""
-    if "over_extension" not in gadget.policies:
+    if not gadget.winds_on_command:
         return gadget.initial_state(None), ()
     if not plan.steps:
         return gadget.initial_state(None), ()

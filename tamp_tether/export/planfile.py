@@ -89,7 +89,7 @@ def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
         entry = functools.partial(_sample_entry, s, np.round(s.T_world_tool, 6).tolist())
         steps = by_sample.get(s.index)
         if not steps:  # master alone: the straight cable to the source
-            hands = {a: w.kin.tcp_pose(s.q, a) for a in w.arms_of("assistant")}
+            hands = w.kin.tcp_poses(s.q, w.arms_of("assistant"))
             cable = np.array([w.attach_frame(s.q, s.T_world_tool)[:3, 3],
                               gadget.source(hands)])
             out.append(entry(at("sample_times", s.index), False, None, cable))

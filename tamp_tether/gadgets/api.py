@@ -173,6 +173,12 @@ class Gadget(ABC):
         """The cable pulls an unheld tool (the ``tension_hold`` policy)."""
         return "tension_hold" in self.policies
 
+    @property
+    def winds_on_command(self) -> bool:
+        """The gadget pays cable out and winds it in on command, so a change of the
+        cable's length costs motor time (the ``over_extension`` policy)."""
+        return "over_extension" in self.policies
+
     @classmethod
     @abstractmethod
     def from_params(cls, params: Mapping[str, Any], file: str) -> Gadget:

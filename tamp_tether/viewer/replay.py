@@ -74,7 +74,7 @@ def _draw_gadget(vis, scenario: Scenario, world, q0) -> None:
     import meshcat.geometry as mg
 
     gadget = scenario_gadget(scenario)
-    hands = {a: world.kin.tcp_pose(q0, a) for a in world.arms_of("assistant")}
+    hands = world.kin.tcp_poses(q0, world.arms_of("assistant"))
     for k, v in enumerate(gadget.viewer_shapes(hands)):
         R = np.eye(4)
         if v.kind == "box":
