@@ -1,10 +1,13 @@
 """Planning time per benchmark task (median of N runs) of one method.
 
 Run: .venv/bin/python benchmarks/bench_solve.py [--method tms+ams] [--runs 5] [--warm]
+         [--jobs 1] [--keep DIR]
 Each run is a fresh process (`tamp-tether solve`) with seed = run index and its own
 empty cache folder (TAMP_TETHER_CACHE): the grasps and the regrasp graph's node
 verdicts are computed (cold). With --warm the same solve runs once before, untimed,
-in that folder: the timed run reads them from disk (warm).
+in that folder: the timed run reads them from disk (warm). ``--jobs``: the solve's
+(default 1: one process; the plan is the same for any number). ``--keep DIR``: the
+plan files are kept there (``<task>_<seed>.json``).
 Prints figures (a failed run is counted and its message shown); asserts nothing.
 """
 
@@ -30,12 +33,13 @@ PHASES = {
 }
 
 
-def run(task: str, method: str, seed: int, out: Path, warm: bool = False) -> dict:
+def run(task: str, method: str, seed: int, out: Path, warm: bool = False, jobs: int = 1
+        ) -> dict:
     cache = out.with_suffix(".cache")
     env = {**os.environ, "TAMP_TETHER_CACHE": str(cache)}
     cmd = [sys.executable, "-m", "tamp_tether.cli", "solve",
            str(ROOT / f"scenarios/balancer/task_{task}.yaml"), "--method", method,
-           "--seed", str(seed), "--out", str(out)]
+           "--seed", str(seed), "--out", str(out), "--jobs", str(jobs)]
     if warm:
         subprocess.run(cmd, capture_output=True, text=True, env=env)
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -51,16 +55,21 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--warm", action="store_true",
                     help="time a second solve, its grasps and node verdicts read from disk")
+    ap.add_argument("--jobs", type=int, default=1, help="the solve's --jobs (default 1)")
+    ap.add_argument("--keep", type=Path, default=None, help="keep the plan files here")
     args = ap.parse_args()
     phases = PHASES[args.method]
     print(f"{args.method} planning time, median of {args.runs} runs "
-          f"(seeds 0..{args.runs - 1}), {'warm' if args.warm else 'cold'} caches [s]")
+          f"(seeds 0..{args.runs - 1}), {'warm' if args.warm else 'cold'} caches, "
+          f"--jobs {args.jobs} [s]")
     print(f"{'task':5} {'total':>6} " + " ".join(f"{p:>17}" for p in phases)
           + "  handovers regrasps holds replans  min clearance [mm]  status")
     with tempfile.TemporaryDirectory() as d:
+        keep = args.keep or Path(d)
+        keep.mkdir(parents=True, exist_ok=True)
         for task in TASKS:
-            results = [run(task, args.method, s, Path(d) / f"{task}_{s}.json", args.warm)
-                       for s in range(args.runs)]
+            results = [run(task, args.method, s, keep / f"{task}_{s}.json", args.warm,
+                           args.jobs) for s in range(args.runs)]
             ok = [r for r in results if "error" not in r]
             for s, r in enumerate(results):
                 if "error" in r:

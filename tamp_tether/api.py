@@ -162,7 +162,7 @@ class Plan:
 
 
 def solve(world: World | Scenario, method: str | None = None, seed: int | None = None,
-          time_limit: float | None = None) -> Plan:
+          time_limit: float | None = None, jobs: int = 1) -> Plan:
     """Plan the world's scenario, time it and re-check it: what ``tamp-tether solve``
     does, without writing a file. Same world (or scenario), method and seed: the same
     plan (``Plan.data`` differs only in its ``run`` object: times, host, date).
@@ -175,6 +175,8 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
         seed: Default: the scenario's ``planner.seed``.
         time_limit: The wall-clock safety cap [s] (default: ``planner.time_limit``);
             when it ends the run, the plan's status is ``timeout``.
+        jobs: Processes that share Alg. 1's slider grasps (each in a child forked
+            from this process); the plan is the same for any number.
 
     Returns:
         The plan; a failure to plan is a plan with status ``no_plan`` and its reason.
@@ -187,7 +189,8 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
 
     w = world if isinstance(world, World) else None
     scenario = world.scenario if isinstance(world, World) else world
-    job = run_job(scenario, None, SolveOptions(method=method, seed=seed), time_limit, w)
+    job = run_job(scenario, None, SolveOptions(method=method, seed=seed, jobs=jobs), time_limit,
+                  w)
     return Plan(job.data, scenario, job.report)
 
 

@@ -112,6 +112,11 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     _check_output_path("--profile", args.profile)
     if args.timeout is not None and not 0 < args.timeout < float("inf"):
         raise BadArgument("--timeout", "a positive number of seconds", str(args.timeout))
+    if args.jobs is not None and args.jobs < 1:
+        raise BadArgument("--jobs", "a positive number of processes", str(args.jobs))
+    from tamp_tether.forks import default_jobs
+
+    jobs = default_jobs() if args.jobs is None else args.jobs
     profiler = None
     if args.profile:
         import cProfile
@@ -125,7 +130,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             t_load = time.perf_counter() - t0
             out_path = args.out or f"{scenario.name}.plan.json"
             job = run_job(scenario, out_path,
-                          SolveOptions(method=args.method, seed=args.seed), args.timeout,
+                          SolveOptions(method=args.method, seed=args.seed, jobs=jobs),
+                          args.timeout,
                           stage=_stage_printer(sys.stderr))
     finally:
         if profiler is not None:
@@ -544,6 +550,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-clock safety cap of the whole job [s] (default: the "
                    "scenario's planner.time_limit); a run it stops is written with "
                    "status timeout, exit 1")
+    v.add_argument("--jobs", type=int, default=None,
+                   help="processes that share the planning work (Alg. 1's slider grasps); "
+                   "the plan is the same for any number (default: the cores)")
     v.set_defaults(func=_cmd_solve)
 
     b = sub.add_parser("bench", help="the paper's benchmark: methods x tasks x runs, "

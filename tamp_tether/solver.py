@@ -56,12 +56,17 @@ class SolveOptions:
     method: Overrides the scenario's planner.method.
     seed: Overrides the scenario's planner.seed.
     tms: Options of the master's planner.
+    ams: Options of the assistant's planner (Alg. 1).
+    jobs: Processes that share the work the plan does not depend on the order of
+        (Alg. 1's slider grasps, each in a child process); 1: all in this one. The
+        plan is the same for any number.
     """
 
     method: str | None = None
     seed: int | None = None
     tms: TMSOptions = field(default_factory=TMSOptions)
     ams: AMSOptions = field(default_factory=AMSOptions)
+    jobs: int = 1
 
 
 @dataclass(frozen=True)
@@ -194,7 +199,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
     who may hold the slider (None: the assistant; its free hand holds the cable
     when the master lets go of the tool, else the slider hand holds it)."""
     checks = CableChecks(world, gadget, rng, opt.ams, slider_arms)
-    ams = AMSPlanner(checks)
+    ams = AMSPlanner(checks, opt.jobs)
     hold_test = HoldTest(checks)  # one for all replans: it keeps its answers by content
     by_free_hand = slider_arms is None
     timings.update({"tms_search": 0.0, "tms_motion": 0.0, "ams": 0.0, "smoothing": 0.0,

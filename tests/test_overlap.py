@@ -276,38 +276,44 @@ def _tie_of(sol):
     return _Tie(checks, sol.assistant, samples)
 
 
-@pytest.mark.tasks("iii")
+@pytest.mark.tasks("i", "ii", "iii", "iv", "v")
 def test_the_free_hand_holds_the_cable_as_the_master_arrives_and_lets_go_as_it_leaves(
         solutions):
     """The grab's approach onto the cable runs over the master's last samples before
     the window and ends on the grip as the master arrives; the let-go's depart runs
-    over its first samples after; both pass the planner's check again, and the plan
-    has no wait for them."""
+    over its first samples after; both pass the planner's check again, and a plan
+    whose every grab and let-go is tied has no wait for them. (Over the Table I plans
+    with tension holds: which holds the check lets the tie have depends on the plan.)"""
     from tamp_tether.timing.schedule import time_plan
 
-    sol = solutions["iii"]
-    tie = _tie_of(sol)
-    tp = time_plan(sol)
-    kin = sol.world.kin
-    free = kin.arms[sol.assistant.free_arm]
-    grabs = [h for h in sol.holds if h.approach]
-    departs = [h for h in sol.holds if h.depart]
-    assert grabs and departs
-    for h in grabs:
-        approach = h.hold.segments[-1].path
-        assert h.approach[-1] == h.start and h.lead[-1] == h.approach[0]
-        assert tie._free(h.approach, approach, "onto")
-        # the hand is on its grip when the master arrives at the window's first sample
-        k = int(np.searchsorted(tp.t, tp.arrival_times[h.start] - 1e-9))
-        np.testing.assert_allclose(tp.q[k][free.q_index], approach[-1], atol=1e-6)
-        assert tp.arrival_times[h.approach[0]] < tp.arrival_times[h.start]
-    for h in departs:
-        depart = h.release.segments[0].path
-        assert h.depart[0] == h.end and h.trail[0] == h.depart[-1]
-        assert tie._free(h.depart, depart, "off")
-    if all(h.approach for h in sol.holds) and all(h.depart or h.release is None
-                                                     for h in sol.holds):
-        assert tp.waits["cable_grabs"] == 0.0
+    n_grabs = n_departs = 0
+    for name in solutions:
+        sol = solutions[name]
+        if not sol.holds:
+            continue
+        tie = _tie_of(sol)
+        tp = time_plan(sol)
+        free = sol.world.kin.arms[sol.assistant.free_arm]
+        grabs = [h for h in sol.holds if h.approach]
+        departs = [h for h in sol.holds if h.depart]
+        n_grabs += len(grabs)
+        n_departs += len(departs)
+        for h in grabs:
+            approach = h.hold.segments[-1].path
+            assert h.approach[-1] == h.start and h.lead[-1] == h.approach[0]
+            assert tie._free(h.approach, approach, "onto")
+            # the hand is on its grip when the master arrives at the window's first sample
+            k = int(np.searchsorted(tp.t, tp.arrival_times[h.start] - 1e-9))
+            np.testing.assert_allclose(tp.q[k][free.q_index], approach[-1], atol=1e-6)
+            assert tp.arrival_times[h.approach[0]] < tp.arrival_times[h.start]
+        for h in departs:
+            depart = h.release.segments[0].path
+            assert h.depart[0] == h.end and h.trail[0] == h.depart[-1]
+            assert tie._free(h.depart, depart, "off")
+        if all(h.approach for h in sol.holds) and all(h.depart or h.release is None
+                                                         for h in sol.holds):
+            assert tp.waits["cable_grabs"] == 0.0
+    assert n_grabs and n_departs
 
 
 @pytest.mark.tasks("iii")

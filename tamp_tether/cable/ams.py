@@ -40,11 +40,13 @@ import logging
 import math
 from collections import Counter
 from collections.abc import Iterable, Sequence
+from contextlib import closing, nullcontext
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether import deadline
+from tamp_tether import deadline, forks
 from tamp_tether.cable.candidates import Candidates, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.cable.moves import CARRIED, KEPT, STEADY, Here, HoldCheck, SliderMoves
@@ -72,7 +74,40 @@ class AssistantFailed(PlanningFailed):
 
 class AssistantBudgetSpent(PlanningFailed):
     """Alg. 1's work budget (:attr:`AMSOptions.max_samples`) is spent: the solve ends
-    (the master's replans do not go on)."""
+    (the master's replans do not go on). ``at``: the master sample (index, action) it
+    was spent at."""
+
+    def __init__(self, budget: int, grasp: int, sample: int, action: int) -> None:
+        super().__init__(f"assistant: Alg. 1's work budget is spent ({budget} master samples "
+                         f"gone through), with slider grasp {grasp} at master sample {sample} "
+                         f"(action {action})")
+        self.at = (sample, action)
+
+
+@dataclass
+class Attempt:
+    """One slider grasp's run of Alg. 1, here or in a child process: what it found and
+    what it leaves behind. :meth:`AMSPlanner.plan` keeps it only where a run of the
+    grasps one after the other, in their order, would have made it.
+
+    Attributes:
+        grasp: The slider grasp.
+        steps, fail: The run's steps, or where and why it failed (sample, why).
+        marks: The grasp's state for the next replan (None: the one it had).
+        trace: (sample index, action) of each master sample it went through.
+        refused: The sample the work budget stopped it at (None: not stopped).
+        grips: The hold test's answers it found (a child's; here they are kept at once).
+        records: Its log records (a child's; here they are written at once).
+    """
+
+    grasp: SliderGrasp
+    steps: list[AssistantSample] | None = None
+    fail: tuple[int, str] | None = None
+    marks: Marks | None = None
+    trace: list[tuple[int, int]] = field(default_factory=list)
+    refused: tuple[int, int] | None = None
+    grips: dict = field(default_factory=dict)
+    records: list = field(default_factory=list)
 
 
 #: How far back [samples] Alg. 1 goes from a dead end for a bridge, tried in this order
@@ -93,9 +128,12 @@ NO_HOLD = "no slider pose from which the free hand can hold the cable: "
 class AMSPlanner:
     """Algorithm 1 over the samples of a master plan."""
 
-    def __init__(self, checks: CableChecks) -> None:
-        """``checks``: the constraints Alg. 1 asks of every candidate and reused pose."""
+    def __init__(self, checks: CableChecks, jobs: int = 1) -> None:
+        """``checks``: the constraints Alg. 1 asks of every candidate and reused pose.
+        ``jobs``: slider grasps run at a time, each in a child process (1: here, one
+        after the other); the plans are the same for any number."""
         self.checks = checks
+        self.jobs = jobs
         self.w = checks.w
         self.opt = checks.opt
         self.candidates: Candidates = slider_candidates(self.w.scenario.cable)
@@ -106,6 +144,11 @@ class AMSPlanner:
         self.memo: dict[int, Marks] = {}
         #: master samples Alg. 1 has gone through (resumed runs count from where they resume)
         self.evaluated = 0
+        #: plan() calls so far; with the grasp, they seed each run's own random stream
+        #: (its IK restarts and hold tests), drawn from the checks' seed, not their stream
+        self.calls = 0
+        seq = checks.rng.bit_generator.seed_seq
+        self._seed = (seq.entropy, tuple(seq.spawn_key))
         #: the slider poses off the candidates that keep the cable's length are tried
         #: first (:meth:`_steady`): with a gadget that winds on command and
         #: ``cable.keep_length``
@@ -140,23 +183,29 @@ class AMSPlanner:
         """
         ck = self.checks
         frozen = list(held) if held is not None else [False] * len(samples)
-        grasps = self.grasp_order(samples)
+        grasps = [g for g in self.grasp_order(samples) if g.index not in exclude]
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
         tried = 0
         dig = digests(samples, frozen, self.opt.lookahead, q_start)
-        for g in grasps:
-            if g.index in exclude:
-                continue
-            tried += 1
-            free = ck.free_arm(g)
-            touching = [frozenset({free}) if f and free else frozenset() for f in frozen]
-            steps, why_fail = self._attempt(g, samples, q_start, frozen, touching, hold_ok, dig)
-            if steps is not None:
-                clear = min(s.clearance for s in steps)
-                reused = sum(s.candidate == KEPT and not s.transition for s in steps)
-                return AssistantPlan(g, free, tuple(steps), reused, tried, clear)
-            if why_fail[0] > worst[0]:
-                worst = (*why_fail, g)
+        self.calls += 1
+
+        def run(g: SliderGrasp) -> Attempt:
+            return self._attempt_here(g, samples, q_start, frozen, hold_ok, dig)
+
+        jobs = self.jobs if len(grasps) > 1 else 1
+        with closing(forks.in_order(run, grasps, jobs)) as attempts:
+            for a in attempts:
+                tried += 1
+                self._keep(a, hold_ok)
+                if a.steps is not None:
+                    steps = a.steps
+                    clear = min(s.clearance for s in steps)
+                    reused = sum(s.candidate == KEPT and not s.transition for s in steps)
+                    return AssistantPlan(a.grasp, ck.free_arm(a.grasp), tuple(steps), reused,
+                                         tried, clear)
+                assert a.fail is not None
+                if a.fail[0] > worst[0]:
+                    worst = (*a.fail, a.grasp)
         at, why, g = worst
         action = samples[at].action if 0 <= at < len(samples) else -1
         grab = why.startswith(NO_HOLD) and at + 1 < len(samples)
@@ -181,23 +230,72 @@ class AMSPlanner:
 
         return sorted(slider_grasps(self.w, ck.slider_arms), key=far)
 
+    def _attempt_here(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen,
+                      hold_ok: HoldCheck | None, dig: Digests) -> Attempt:
+        """Alg. 1 with slider grasp g in this process (a child of :func:`forks.in_order`
+        or the planner's own), with the grasp's own random stream; its effects on the
+        planner (memo, work count, hold answers) are left to :meth:`_keep`."""
+        ck = self.checks
+        free = ck.free_arm(g)
+        touching = [frozenset({free}) if f and free else frozenset() for f in frozen]
+        out = Attempt(g)
+        grips = getattr(hold_ok, "grips", None)  # a hold test that keeps its answers
+        known = set(grips) if grips is not None and forks.in_child() else None
+        entropy, key = self._seed
+        stream = ck.rng
+        ck.rng = np.random.default_rng(np.random.SeedSequence(
+            entropy, spawn_key=(*key, self.calls, g.index)))
+        logs = (forks.captured_logs(lambda: len(out.trace)) if forks.in_child()
+                else nullcontext([]))
+        try:
+            with logs as out.records:
+                out.steps, out.fail, out.marks = self._attempt(
+                    g, samples, q_start, frozen, touching, hold_ok, dig, out.trace)
+        except AssistantBudgetSpent as exc:
+            out.refused = exc.at
+        finally:
+            ck.rng = stream
+        if known is not None and grips is not None:
+            out.grips = {k: v for k, v in grips.items() if k not in known}
+        return out
+
+    def _keep(self, a: Attempt, hold_ok: HoldCheck | None) -> None:
+        """Keep what attempt ``a`` leaves behind, as a run after the attempts kept so
+        far would have: it counts against the work budget from where they left it, and
+        where that is spent, the solve ends there (raises AssistantBudgetSpent)."""
+        room = self.opt.max_samples - self.evaluated
+        if len(a.trace) > room or a.refused is not None:
+            at = a.trace[room] if len(a.trace) > room else a.refused
+            assert at is not None
+            forks.replay(a.records, upto=room)
+            self.evaluated = self.opt.max_samples
+            raise AssistantBudgetSpent(self.opt.max_samples, a.grasp.index, *at)
+        self.evaluated += len(a.trace)
+        if a.marks is not None:
+            self.memo[a.grasp.index] = a.marks
+        if a.grips:
+            hold_ok.grips.update(a.grips)  # type: ignore[union-attr]
+        forks.replay(a.records)
+
     def _attempt(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
-                 hold_ok: HoldCheck | None, dig: Digests):
+                 hold_ok: HoldCheck | None, dig: Digests, trace: list[tuple[int, int]]):
         """Alg. 1 with slider grasp g, from where its last run's state still holds.
 
         A run resumed past the master's change that gets stuck in the first changed
         action blames the state it entered with: the grasp is run again from the
         first sample, its first pose solved from a random arm configuration (the
         master's replan alone cannot get the slider out of a dead end it entered
-        earlier). Returns (steps, None) or (None, (sample, why))."""
+        earlier). Every master sample it goes through is added to ``trace``. Returns
+        (steps, None, marks) or (None, (sample, why), marks): marks, the grasp's state
+        for the next replan (None: the one it had)."""
         memo = self.memo.get(g.index)
         if memo is not None and memo.failed_at is not None and self._same_dead_end(
                 memo, dig, samples):
-            return None, (memo.failed_at, memo.why)
+            return None, (memo.failed_at, memo.why), None
         k0 = memo.resume_point(dig) if memo is not None else 0
         restarts = memo.restarts if memo is not None else 0
         marks = Marks(dig, restarts=restarts)
-        steps, fail = self._run(g, samples, q_start, frozen, touching, hold_ok, marks,
+        steps, fail = self._run(g, samples, q_start, frozen, touching, hold_ok, marks, trace,
                                 memo if k0 > 0 else None, k0)
         if steps is None and k0 > 0 and memo is not None:
             changed = min(memo.digests.first_difference(dig), len(samples) - 1)
@@ -206,15 +304,14 @@ class AMSPlanner:
                           "first changed action: run again afresh", g.index, k0, fail[0])
                 again = Marks(dig, restarts=restarts + 1)
                 steps, fail2 = self._run(g, samples, q_start, frozen, touching, hold_ok, again,
-                                         random_start=True)
+                                         trace, random_start=True)
                 marks = again
                 fail = fail2 if steps is not None or fail2[0] >= fail[0] else fail
-        self.memo[g.index] = marks
-        return steps, fail
+        return steps, fail, marks
 
     def _run(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen, touching,
-             hold_ok: HoldCheck | None, marks: Marks, resume: Marks | None = None,
-             k0: int = 0, random_start: bool = False):
+             hold_ok: HoldCheck | None, marks: Marks, trace: list[tuple[int, int]],
+             resume: Marks | None = None, k0: int = 0, random_start: bool = False):
         """One run of Alg. 1 with slider grasp g, its state recorded in ``marks``;
         from sample k0 with the state ``resume`` recorded there, or from the first
         sample (``random_start``: its IK warm-started from a random arm configuration)."""
@@ -241,12 +338,10 @@ class AMSPlanner:
                 continue
             sample = samples[k]
             marks.states.append((len(steps), q_prev, s_prev, i_last))
-            if self.evaluated >= self.opt.max_samples:
-                raise AssistantBudgetSpent(
-                    f"assistant: Alg. 1's work budget is spent ({self.opt.max_samples} master "
-                    f"samples gone through), with slider grasp {g.index} at master sample "
-                    f"{sample.index} (action {sample.action})")
-            self.evaluated += 1
+            if self.evaluated + len(trace) >= self.opt.max_samples:
+                raise AssistantBudgetSpent(self.opt.max_samples, g.index, sample.index,
+                                           sample.action)
+            trace.append((sample.index, sample.action))
             deadline.check(f"Alg. 1 (slider grasp {g.index}) at master sample {sample.index}")
             here = Here(ck, k, sample, g, q_prev, s_prev, touching[k])
             found: Check | None = None
