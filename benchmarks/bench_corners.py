@@ -14,7 +14,7 @@ before the corner and joins it ``r`` after (at most 45 % of either segment), wit
 same ``time_move`` and limits. Printed per scenario and radius: the master's duration
 rest to rest, joined with rounded corners, the change, and how far the hand's TCP
 leaves the checked path (the largest distance from a rounded TCP position to the
-checked path's TCP polyline sampled every 1 mm-ish): what the planner would have to
+checked path's TCP positions, both paths sampled every 0.002 rad): what the planner would have to
 check again before it could drop a stop. Asserts nothing.
 """
 
