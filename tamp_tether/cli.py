@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 
 from tamp_tether import __version__
 from tamp_tether.errors import BadArgument, TampTetherError
+from tamp_tether.forks import default_jobs  # light: the standard library and errors
 from tamp_tether.scenario.schema import METHODS as METHOD_NAMES  # light: no planner import
 
 EXIT_OK, EXIT_INFEASIBLE, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -112,11 +113,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     _check_output_path("--profile", args.profile)
     if args.timeout is not None and not 0 < args.timeout < float("inf"):
         raise BadArgument("--timeout", "a positive number of seconds", str(args.timeout))
-    if args.jobs is not None and args.jobs < 1:
+    if args.jobs < 1:
         raise BadArgument("--jobs", "a positive number of processes", str(args.jobs))
-    from tamp_tether.forks import default_jobs
-
-    jobs = default_jobs() if args.jobs is None else args.jobs
     profiler = None
     if args.profile:
         import cProfile
@@ -130,7 +128,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             t_load = time.perf_counter() - t0
             out_path = args.out or f"{scenario.name}.plan.json"
             job = run_job(scenario, out_path,
-                          SolveOptions(method=args.method, seed=args.seed, jobs=jobs),
+                          SolveOptions(method=args.method, seed=args.seed, jobs=args.jobs),
                           args.timeout,
                           stage=_stage_printer(sys.stderr))
     finally:
@@ -550,7 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wall-clock safety cap of the whole job [s] (default: the "
                    "scenario's planner.time_limit); a run it stops is written with "
                    "status timeout, exit 1")
-    v.add_argument("--jobs", type=int, default=None,
+    v.add_argument("--jobs", type=int, default=default_jobs(),
                    help="processes that share the planning work (Alg. 1's slider grasps); "
                    "the plan is the same for any number (default: the cores)")
     v.set_defaults(func=_cmd_solve)
@@ -562,7 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--methods", default=None,
                    help="comma-separated methods (default: every implemented one)")
     b.add_argument("--runs", type=int, default=5, help="runs per method and task (seeds 0..N-1)")
-    b.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+    b.add_argument("--jobs", type=int, default=default_jobs(),
                    help="runs in parallel (default: the number of cores)")
     b.add_argument("--timeout", type=float, default=900.0,
                    help="a run still going after this many seconds is killed and "

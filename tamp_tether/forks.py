@@ -23,7 +23,6 @@ that carries the child's traceback.
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
 import sys
 import traceback
@@ -53,6 +52,8 @@ def default_jobs() -> int:
 
 def in_order(work: Callable[[T], R], items: Iterable[T], jobs: int) -> Iterator[R]:
     """``work(item)`` for each item, the results in the items' order (see the module)."""
+    import multiprocessing  # here: the CLI imports this module for default_jobs alone
+
     if jobs <= 1 or multiprocessing.current_process().daemon:  # a daemon has no children
         for item in items:
             yield work(item)
