@@ -195,7 +195,8 @@ def test_between_two_holds_the_free_hand_goes_straight_on(solutions):
         d = line[-1] - line[0]
         along = (line - line[0]) @ d / (d @ d)
         np.testing.assert_allclose(line, line[0] + along[:, None] * d, atol=1e-9)
-        assert np.all(np.diff(along) >= -1e-12) and along[0] == 0 and along[-1] == 1
+        assert np.all(np.diff(along) >= -1e-12) and along[0] == 0
+        assert along[-1] == pytest.approx(1.0, abs=1e-12)
         assert tie._free(a.trail, back) and tie._free(b.lead, out)
         wait = tuple(range(a.trail[-1] + 1, b.lead[0]))
         if wait:
@@ -392,3 +393,73 @@ def test_a_transition_right_after_a_hold_is_made_while_the_master_goes_on(raw_ii
     kept = blend.blend_transitions(checks, raw, samples, held)
     assert sum(st.transition for st in blended.steps) < sum(st.transition for st in kept.steps)
     assert _alone(sol, blended).moves < _alone(sol, kept).moves
+
+
+@pytest.mark.tasks("iii")
+def test_a_grab_after_a_hold_prefers_the_grip_nearer_to_where_the_hand_comes_from(solutions):
+    """At a hold point the free hand can grab the cable with its jaw either way along
+    it; after a hold, the grip nearer (in time at the velocity limits) to the last one
+    comes first, so that the hand need not turn its wrist half a turn in between."""
+    from collections import Counter
+
+    from tamp_tether.cable.hold import hold_grips
+
+    sol = solutions["iii"]
+    w, sc, task, plan = sol.world, sol.scenario, sol.task, sol.assistant
+    kin = w.kin
+    fa = kin.arms[plan.free_arm]
+    vmax = np.asarray(kin.velocity_limits, dtype=float)[fa.q_index]
+    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
+    checks = CableChecks(w, gadget, np.random.default_rng(0))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    h = sol.holds[1]
+    start = samples[h.start]
+    step = {s.sample: s for s in plan.steps if not s.transition}[start.index]
+    q = start.q.copy()
+    q[kin.arms[plan.grasp.arm].q_index] = step.q_arm
+    q[fa.q_index] = w.home[fa.q_index]
+    inside = [s for s in samples if h.window.first <= s.action <= h.window.last]
+
+    def tcp(g):
+        qq = q.copy()
+        qq[fa.q_index] = g
+        return kin.tcp_pose(qq, plan.free_arm)
+
+    def pair(near):
+        """The first two grips yielded at one hold point (the jaw either way)."""
+        grips = [g[0][fa.q_index] for g in itertools.islice(
+            hold_grips(checks, plan.grasp, plan.free_arm, start, q, step.cable, inside,
+                       Counter(), near), 8)]
+        for g, k in itertools.combinations(grips, 2):
+            if np.linalg.norm(tcp(g)[:3, 3] - tcp(k)[:3, 3]) < 2e-3:
+                return g, k
+        raise AssertionError("no hold point with both grips")
+
+    def way(a, b):
+        return float(np.max(np.abs(a - b) / vmax))
+
+    last = np.asarray(sol.holds[0].hold.segments[-1].path[-1], dtype=float)
+    a, b = pair(last)
+    assert way(a, last) <= way(b, last)
+    assert tcp(a)[:3, 0] @ tcp(b)[:3, 0] < -0.99  # the jaw the other way round
+    # starting near the farther one turns the order round
+    a2, b2 = pair(b)
+    assert way(a2, b) <= way(b2, b) and way(a2, b) < way(a, b)
+
+
+def test_a_depart_that_leaves_the_move_home_no_room_is_tried_shorter():
+    """A let-go's depart tied over the first samples after it is tried again over half
+    as many each time (the move home after it gets the rest), then not tied."""
+    from tamp_tether.cable.lockstep import _departs
+
+    class Tie:
+        def off(self, path, end, ceiling):
+            m = min(ceiling - end + 1, 40)
+            return (tuple(range(end, end + m)) if m >= 3 else (), path)
+
+    class Release:
+        segments = (type("S", (), {"path": "depart"}), type("S", (), {"path": "home"}))
+
+    tied = [len(off) for off, _ in _departs(Tie(), Release(), 100, 160)]
+    assert tied == [40, 20, 10, 5, 0]

@@ -143,6 +143,7 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         raise HoldFailed("tension hold needed but the slider's robot has no free hand",
                          windows[0].first)
     fa = kin.arms[free]
+    vmax = np.asarray(kin.velocity_limits, dtype=float)[fa.q_index]
     by_sample = {s.sample: s for s in plan.steps if not s.transition}
     out = []
     for win in windows:
@@ -158,8 +159,14 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         why: Counter = Counter()
         hold = None
         cached = known.grip(start.index, plan.grasp, q, step.cable) if known else None
-        grips = hold_grips(checks, plan.grasp, free, start, q, step.cable, inside, why)
-        for _q_grip, T, q_pre in itertools.chain([cached] if cached else [], grips):
+        # after a hold, the grips near the last one first (the hand may go straight on)
+        near = np.asarray(out[-1].hold.segments[-1].path[-1], dtype=float) if out else None
+        grips = hold_grips(checks, plan.grasp, free, start, q, step.cable, inside, why, near)
+        first = [cached] if cached else []
+        if near is not None:
+            first += [g for g in [next(grips, None)] if g is not None]
+            first.sort(key=lambda g: float(np.max(np.abs(g[0][fa.q_index] - near) / vmax)))
+        for _q_grip, T, q_pre in itertools.chain(first, grips):
             deadline.check(f"the free hand's grab before action {win.first}")
             try:
                 go = plan_free_move(w, q, free, q_pre[fa.q_index], free_scene, motion,
@@ -282,41 +289,59 @@ def _content(start: Sample, inside: Sequence[Sample]) -> bytes:
 
 def hold_grips(checks: CableChecks, grasp: SliderGrasp, free: str, start: Sample,
                q: NDArray[np.float64], cable: NDArray[np.float64], inside: Sequence[Sample],
-               why: Counter) -> Iterator[tuple[NDArray[np.float64], Mat4,
-                                               NDArray[np.float64]]]:
+               why: Counter, near: NDArray[np.float64] | None = None
+               ) -> Iterator[tuple[NDArray[np.float64], Mat4, NDArray[np.float64]]]:
     """Ways for the free hand to grab the slider -> source segment of ``cable``.
 
     The master is at ``start`` (the last sample before the window) and then moves
     through ``inside``; the slider hand stays where ``q`` has it. Yields (full
     configuration holding the cable, TCP pose there, pre-hold configuration), each
     collision-free at the start of the window and all through it; counts in ``why``
-    what failed."""
+    what failed. ``near``: joints of the free arm (where the hand comes from) to start
+    the IK from; at each hold point both grips (the jaw either way along the cable)
+    are then tried and the one nearer to it in time at the velocity limits comes
+    first, so that a wrist does not turn half a turn between two holds for a grip the
+    other way round."""
     w, kin = checks.w, checks.w.kin
     fa = kin.arms[free]
     slider_idx = kin.arms[grasp.arm].q_index
     top, source = cable[2], cable[-1]
     free_scene = checks.scene(start, grasp, cable)
     touch_scene = checks.scene(start, grasp, cable, frozenset({free}))
+    seed = q
+    if near is not None:
+        seed = q.copy()
+        seed[fa.q_index] = near
+    vmax = np.asarray(kin.velocity_limits, dtype=float)[fa.q_index]
+
+    def grip(target: AxisTarget) -> tuple | None:
+        res = _collision_free_ik(w, seed, target, free, touch_scene, checks.rng, why)
+        if res is None:
+            return None
+        if any(w.collision.in_collision(_with(s.q, res.q, fa.q_index, slider_idx,
+                                              q[slider_idx]),
+                                        checks.scene(s, grasp, cable, frozenset({free})))
+               for s in inside):
+            why["the master's motion hits the holding hand"] += 1
+            return None
+        T = kin.tcp_pose(res.q, free)
+        T_pre = T.copy()
+        T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
+        pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
+        if not pre.converged or w.collision.in_collision(pre.q, free_scene):
+            why["no collision-free pre-hold pose"] += 1
+            return None
+        return res.q, T, pre.q
+
     for f in HOLD_FRACTIONS:
         p = top + f * (source - top)
-        for target in _hold_targets(fa.tcp_frame, p, source - top):
-            res = _collision_free_ik(w, q, target, free, touch_scene, checks.rng, why)
-            if res is None:
-                continue
-            if any(w.collision.in_collision(_with(s.q, res.q, fa.q_index, slider_idx,
-                                                  q[slider_idx]),
-                                            checks.scene(s, grasp, cable, frozenset({free})))
-                   for s in inside):
-                why["the master's motion hits the holding hand"] += 1
-                continue
-            T = kin.tcp_pose(res.q, free)
-            T_pre = T.copy()
-            T_pre[:3, 3] -= PRE_HOLD * T[:3, 2]
-            pre = w.ik.solve(res.q, [PoseTarget(fa.tcp_frame, T_pre)], [free], IKOptions())
-            if not pre.converged or w.collision.in_collision(pre.q, free_scene):
-                why["no collision-free pre-hold pose"] += 1
-                continue
-            yield res.q, T, pre.q
+        targets = _hold_targets(fa.tcp_frame, p, source - top)
+        if near is None:
+            yield from filter(None, map(grip, targets))
+            continue
+        found = [g for g in map(grip, targets) if g is not None]
+        found.sort(key=lambda g: float(np.max(np.abs(g[0][fa.q_index] - near) / vmax)))
+        yield from found
 
 
 def _holders_after(action: Action) -> frozenset[str]:

@@ -44,7 +44,7 @@ either half cannot be tied, the hand goes home as planned.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -54,6 +54,7 @@ from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import HoldMotion
 from tamp_tether.cable.slider import AssistantPlan
 from tamp_tether.geometry import along_joint_path, joint_arclength, point_segment_distance
+from tamp_tether.task.actions import CableRelease
 from tamp_tether.task.trajectory import Sample, joint_way, master_progress, shares
 from tamp_tether.world.collision import Scene
 
@@ -126,12 +127,10 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
         if release is not None:
             nxt = holds[k + 1] if k + 1 < n else None
             ceiling = mids[k] if nxt is not None else len(samples) - 1
-            off, off_rows = ((), release.segments[0].path)
-            if len(release.segments) > 1:
-                off, off_rows = tie.off(release.segments[0].path, h.end, ceiling)
             nxt_start = (grabs[k + 1][0][0] if grabs[k + 1][0] else nxt.start) \
                 if nxt is not None else 0
-            for depart in ((off, ()) if off else ((),)):
+            off_rows = release.segments[0].path
+            for depart, rows in _departs(tie, release, h.end, ceiling):
                 after = depart[-1] if depart else h.end
                 if nxt is not None:
                     trail, back, direct = tie.straight_on(
@@ -143,10 +142,8 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
                     trail, back = tie.fit(release.segments[-1].path, range(after, hi + 1),
                                           "trail", eased=(bool(depart), True))
                 if trail:
-                    off = depart
+                    off, off_rows = depart, rows
                     break
-            if not trail:
-                off = ()
             if trail:
                 segs = list(release.segments)
                 segs[-1] = replace(segs[-1], path=back)
@@ -157,6 +154,23 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
         out.append(replace(h, hold=hold, release=release, lead=lead, trail=trail,
                            approach=onto, depart=off))
     return out
+
+
+def _departs(tie: _Tie, release: CableRelease, end: int, ceiling: int
+             ) -> Iterator[tuple[tuple[int, ...], NDArray[np.float64]]]:
+    """A let-go's depart off the cable tied to the first samples from ``end`` (up to
+    ``ceiling``), then tied to half as many samples each time (leaving the move home
+    after it more of the master's samples), then not tied: the caller takes the
+    first after which the move home ties too."""
+    path = release.segments[0].path
+    if len(release.segments) > 1:
+        while ceiling > end:
+            off, rows = tie.off(path, end, ceiling)
+            if not off:
+                break
+            yield off, rows
+            ceiling = end + len(off) // 2 - 1
+    yield (), path
 
 
 class _Tie:
