@@ -175,8 +175,9 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
         seed: Default: the scenario's ``planner.seed``.
         time_limit: The wall-clock safety cap [s] (default: ``planner.time_limit``);
             when it ends the run, the plan's status is ``timeout``.
-        jobs: Processes that share Alg. 1's slider grasps (each in a child forked
-            from this process); the plan is the same for any number.
+        jobs: Processes that share Alg. 1's slider grasps and the validator's checks
+            (each in a child forked from this process); the plan is the same for any
+            number.
 
     Returns:
         The plan; a failure to plan is a plan with status ``no_plan`` and its reason.
@@ -195,7 +196,7 @@ def solve(world: World | Scenario, method: str | None = None, seed: int | None =
 
 
 def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
-             clearance: bool = False, certify: bool = False) -> Report:
+             clearance: bool = False, certify: bool = False, jobs: int = 1) -> Report:
     """The independent re-check of a plan against a scenario: joint limits, grasps,
     collisions of robots, tool and cable at every 10 ms, the cable's constraints and
     the gadget's state. The re-check builds its own collision world from the scenario.
@@ -205,6 +206,9 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
     per class of pairs (``Report.clearances``; about doubles the time). ``certify``:
     bound the smallest distance per class over every instant between the samples
     (``Report.certified``, :mod:`tamp_tether.certify`; about twice the time).
+    ``jobs``: processes that share the checks (children forked from this process, each
+    with a run of consecutive instants; one with ``certify``); the report is the same
+    for any number.
 
     Raises:
         PlanFileError: a plan that breaks the plan file's schema, or one made for
@@ -222,7 +226,7 @@ def validate(world: World | Scenario, plan: Plan | Mapping[str, Any],
                                 str(exc)) from None
         data = parse_plan(text)
     _belongs(data, scenario)
-    return validate_plan(scenario, require_plan(data), "plan", clearance, certify)
+    return validate_plan(scenario, require_plan(data), "plan", clearance, certify, jobs)
 
 
 def _belongs(data: dict[str, Any], scenario: Scenario) -> None:

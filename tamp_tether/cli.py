@@ -284,7 +284,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
-    report = validate_plan(scenario, plan, args.plan, args.clearance, args.certify)
+    if args.jobs < 1:
+        raise BadArgument("--jobs", "a positive number of processes", str(args.jobs))
+    report = validate_plan(scenario, plan, args.plan, args.clearance, args.certify, args.jobs)
     if report.ok:
         print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "
               "no violation")
@@ -549,8 +551,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "scenario's planner.time_limit); a run it stops is written with "
                    "status timeout, exit 1")
     v.add_argument("--jobs", type=int, default=default_jobs(),
-                   help="processes that share the planning work (Alg. 1's slider grasps); "
-                   "the plan is the same for any number (default: the cores)")
+                   help="processes that share the planning work (Alg. 1's slider grasps) "
+                   "and the validator's checks; the plan is the same for any number "
+                   "(default: the cores)")
     v.set_defaults(func=_cmd_solve)
 
     b = sub.add_parser("bench", help="the paper's benchmark: methods x tasks x runs, "
@@ -613,6 +616,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also bound the smallest distance per class over every instant "
                    "between the samples, from how far each body can move (about "
                    "twice the time)")
+    s.add_argument("--jobs", type=int, default=default_jobs(),
+                   help="processes that share the checks (runs of consecutive instants; "
+                   "one with --certify); the report is the same for any number (default: "
+                   "the cores)")
     s.set_defaults(func=_cmd_validate)
     s = sub.add_parser("schema", help="print the JSON Schema of the scenario format "
                        "(--plan: of the plan file)")

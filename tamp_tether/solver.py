@@ -58,8 +58,8 @@ class SolveOptions:
     tms: Options of the master's planner.
     ams: Options of the assistant's planner (Alg. 1).
     jobs: Processes that share the work the plan does not depend on the order of
-        (Alg. 1's slider grasps, each in a child process); 1: all in this one. The
-        plan is the same for any number.
+        (Alg. 1's slider grasps, each in a child process; in a job, the validator's
+        checks too); 1: all in this one. The plan is the same for any number.
     """
 
     method: str | None = None

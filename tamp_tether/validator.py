@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether import deadline
+from tamp_tether import deadline, forks
 from tamp_tether.cable.ends import (
     MARGIN_EXIT,
     TRIM_SLIDER,
@@ -85,6 +85,8 @@ HOLD_DIST = 0.01
 #: Pairs closer than this are measured for the clearance report [m] (the robots'
 #: clearance margin the safety issue asks for).
 CLEARANCE_WITHIN = 0.01
+#: Fewest instants a child process of the validator checks (fewer: fewer processes).
+MIN_CHUNK = 200
 #: The gadget's state is checked against the cable allowing this much change of the
 #: cable's length since the planner's last step (≤ 2 cm of slider, 0.02 rad of master) [m].
 STATE_SLACK = WINDING_SLACK
@@ -100,6 +102,21 @@ class Violation:
 
     def __str__(self) -> str:
         return f"t = {self.t:8.3f} s  {self.what}" + (f": {self.detail}" if self.detail else "")
+
+
+@dataclass(frozen=True)
+class _Instant:
+    """What the validator knows at one instant before its checks: the joints, where the
+    tool is, who holds it and what may touch what."""
+
+    t: float
+    q: NDArray[np.float64]
+    T_tool: NDArray[np.float64]
+    holders: frozenset[str]
+    touch_tool: frozenset[str]
+    near_table: bool
+    touching: frozenset[str]
+    holding_cable: bool
 
 
 @dataclass(frozen=True)
@@ -202,11 +219,13 @@ class _Timeline:
 
 
 def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
-                  clearance: bool = False, certify: bool = False) -> Report:
+                  clearance: bool = False, certify: bool = False, jobs: int = 1) -> Report:
     """Every violation of the plan, in time order (with ``clearance``, also the smallest
     distance per class of pairs at the samples, see the module's docstring; with
     ``certify``, the smallest distance per class certified between the samples,
-    :mod:`tamp_tether.certify`)."""
+    :mod:`tamp_tether.certify`). ``jobs``: processes that share the checks of the
+    instants (each a child forked with a run of consecutive instants; not with
+    ``certify``); the report is the same for any number."""
     world = build_world(scenario)
     kin = world.kin
     coll = world.collision.exact()  # contact is distance 0: no planning margins here
@@ -296,7 +315,11 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         # the cable's clearance is measured beyond its exit zone, as at the samples
         cert = Certifier(world, CLEARANCE_WITHIN, slider_r,
                          max(MARGIN_EXIT, TRIM_SLIDER, TRIM_SOURCE), scene_at)
-    probes: list[list[Probe]] = [[]]  # the runs of samples the certifier goes through
+    # First, in time order (it follows the plan's segments): who holds the tool, where
+    # it is, what touches what, and the grasp checks. Then the checks of each instant on
+    # its own (the cable, collisions, clearance, the hold), in chunks of consecutive
+    # instants, up to `jobs` of them at a time in child processes.
+    states: list[_Instant | None] = []  # None: the certified moves break off there
     for t in tl.times():
         deadline.check(f"the validator at t = {t:.3f} s")
         while si + 1 < len(segs) and t > segs[si][1]["end_time"] + 1e-9:
@@ -314,7 +337,7 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
             arm = sorted(holders)[0]
             if arm not in grasp_of:
                 out.append(Violation(t, "tool held without a grasp", arm))
-                probes.append([])  # the certified moves break off here
+                states.append(None)
                 continue
             T_tool = tool_in(q, arm, grasp_of[arm])
             for other in holders - {arm}:
@@ -342,40 +365,70 @@ def validate_plan(scenario: Scenario, plan: dict, file: str = "plan",
         touching = frozenset()
         if holding_cable or _inside(grabbing, t):
             touching = frozenset({free_arm})
-        shape, why, scene = see(q, T_tool, touch_tool, near_table, touching)
-        cable_pts = shape.points
-        if stateful:
-            why_state = gadget.check_state(motor.state_at(t), shape, STATE_SLACK)
-            if why_state:
-                why.append(f"gadget: {why_state}")
-        for w in why:
-            out.append(Violation(t, w))
-        if coll.in_collision(q, scene):
-            for c in coll.contacts(q, scene):
-                out.append(Violation(t, "collision", str(c)))
-        past = None  # the scene with its cable beyond the exit zone, once asked for
-        if clearance:
-            close = coll.close_pairs(q, scene, CLEARANCE_WITHIN)
-            if scene.cable and any(cls == "cable" for cls, _ in close):
-                past = _past_exit(scene)
-                close = [x for x in close if x[0] != "cable"] + [
-                    x for x in coll.close_pairs(q, past, CLEARANCE_WITHIN) if x[0] == "cable"]
-            for cls, c in close:
-                best = closest.get(cls)
-                if best is None or c.distance < best.distance:  # (the first, at a tie)
-                    closest[cls] = ClassClearance(c.distance, c.body_a, c.body_b, float(t))
-        if cert is not None:
-            ctx = (tuple((a, grasp_of[a]) for a in sorted(holders)),
-                   None if holders else tuple(T_tool.ravel().tolist()), near_table,
-                   touch_tool, touching)
-            probes[-1].append(cert.probe(float(t), q, ctx,
-                                         _past_exit(scene) if past is None else past,
-                                         cable_pts, lazy=True))
-        if holding_cable:
-            d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
-                                       cable_pts[-1])
-            if d > HOLD_DIST:
-                out.append(Violation(t, "cable hold: the hand is off the cable", f"{d:.3f} m"))
+        states.append(_Instant(float(t), q, T_tool, holders, touch_tool, near_table, touching,
+                               holding_cable))
+
+    probes: list[list[Probe]] = [[]]  # the runs of samples the certifier goes through
+
+    def check(chunk: list[_Instant | None]) -> tuple[list[Violation], dict[str, ClassClearance]]:
+        """The checks of each instant of ``chunk`` on its own: its violations in time
+        order, and the smallest distance per class (the first at a tie)."""
+        found: list[Violation] = []
+        nearest: dict[str, ClassClearance] = {}
+        for st in chunk:
+            if st is None:
+                probes.append([])
+                continue
+            t, q = st.t, st.q
+            deadline.check(f"the validator at t = {t:.3f} s")
+            shape, why, scene = see(q, st.T_tool, st.touch_tool, st.near_table, st.touching)
+            cable_pts = shape.points
+            if stateful:
+                why_state = gadget.check_state(motor.state_at(t), shape, STATE_SLACK)
+                if why_state:
+                    why.append(f"gadget: {why_state}")
+            for w in why:
+                found.append(Violation(t, w))
+            if coll.in_collision(q, scene):
+                for c in coll.contacts(q, scene):
+                    found.append(Violation(t, "collision", str(c)))
+            past = None  # the scene with its cable beyond the exit zone, once asked for
+            if clearance:
+                close = coll.close_pairs(q, scene, CLEARANCE_WITHIN)
+                if scene.cable and any(cls == "cable" for cls, _ in close):
+                    past = _past_exit(scene)
+                    close = [x for x in close if x[0] != "cable"] + [
+                        x for x in coll.close_pairs(q, past, CLEARANCE_WITHIN)
+                        if x[0] == "cable"]
+                for cls, c in close:
+                    best = nearest.get(cls)
+                    if best is None or c.distance < best.distance:  # (the first, at a tie)
+                        nearest[cls] = ClassClearance(c.distance, c.body_a, c.body_b, t)
+            if cert is not None:
+                ctx = (tuple((a, grasp_of[a]) for a in sorted(st.holders)),
+                       None if st.holders else tuple(st.T_tool.ravel().tolist()),
+                       st.near_table, st.touch_tool, st.touching)
+                probes[-1].append(cert.probe(t, q, ctx,
+                                             _past_exit(scene) if past is None else past,
+                                             cable_pts, lazy=True))
+            if st.holding_cable:
+                d = point_segment_distance(kin.tcp_pose(q, free_arm)[:3, 3], cable_pts[2],
+                                           cable_pts[-1])
+                if d > HOLD_DIST:
+                    found.append(Violation(t, "cable hold: the hand is off the cable",
+                                           f"{d:.3f} m"))
+        return found, nearest
+
+    # the certifier's probes stay in this process: it runs them in time order after
+    n = 1 if cert is not None else max(1, min(jobs, len(states) // MIN_CHUNK))
+    bounds = np.linspace(0, len(states), n + 1).round().astype(int)
+    chunks = [states[a:b] for a, b in itertools.pairwise(bounds)]
+    for found, nearest in forks.in_order(check, chunks, n):
+        out += found
+        for cls, c in nearest.items():
+            best = closest.get(cls)
+            if best is None or c.distance < best.distance:  # the earlier chunk at a tie
+                closest[cls] = c
     if cert is not None:
         for run in probes:
             cert.run(run, movers)

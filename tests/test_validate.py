@@ -63,6 +63,28 @@ def test_cable_through_an_arm_is_caught(good):
     assert cable_hits, report.summary()
 
 
+def test_the_report_is_the_same_for_any_number_of_processes(good):
+    """The instants' checks split over child processes: the same violations in the same
+    order and the same smallest distances (the first at a tie) as in one process, on a
+    plan with violations all along (the slider taken from the wrong hand) and with
+    grasp faults checked in the parent (a carry said to hold nothing)."""
+    sol, plan = good
+    bad = copy.deepcopy(plan)
+    a = bad["assistant"]
+    a["slider_arm"], a["free_arm"] = a["free_arm"], a["slider_arm"]
+    carry = next(s for act in bad["actions"] for s in act["segments"] if s["kind"] == "carry")
+    carry["holding"] = []
+    one = validate_plan(sol.scenario, bad, clearance=True)
+    assert one.samples > 3 * 200  # three chunks at least
+    times = [v.t for v in one.violations if v.what == "collision"]
+    assert times[0] < one.duration / 3 and times[-1] > 2 * one.duration / 3
+    assert {"tool let go in the air", "tool jumps"} & _whats(one)  # found in the parent
+    for jobs in (2, 3):
+        many = validate_plan(sol.scenario, bad, clearance=True, jobs=jobs)
+        assert many.violations == one.violations
+        assert many.clearances == one.clearances and many == one
+
+
 def test_release_without_a_hold_is_caught(good):
     sol, plan = good
     bad = copy.deepcopy(plan)
