@@ -11,8 +11,10 @@ joint between two of them is a corner of the checked path, and the arm stops the
 Each chain is timed again as one move, with every corner cut by a quadratic blend in
 joint space that leaves the path ``r`` [rad] (joint-space distance along the path)
 before the corner and joins it ``r`` after (at most 45 % of either segment), with the
-same ``time_move`` and limits. Printed per scenario and radius: the master's duration
-rest to rest, joined with rounded corners, the change, and how far the hand's TCP
+same ``time_move`` and limits; ``r`` = 0 joins the segments through their corners
+(one time-optimal pass over the checked path itself). Printed per scenario and
+radius: the master's duration rest to rest, joined with rounded corners, the
+change, and how far the hand's TCP
 leaves the checked path (the largest distance from a rounded TCP position to the
 checked path's TCP positions, both paths sampled every 0.002 rad): what the planner would have to
 check again before it could drop a stop. Asserts nothing.
@@ -65,7 +67,10 @@ def _cut(path: np.ndarray, r: float) -> int:
 
 def rounded(paths: list[np.ndarray], r: float) -> np.ndarray:
     """The paths joined, each corner replaced by a quadratic blend over ``r`` on each
-    side (its control point: the corner)."""
+    side (its control point: the corner); ``r`` = 0: joined as they are, through the
+    corners."""
+    if r <= 0.0:
+        return np.vstack([paths[0], *(p[1:] for p in paths[1:])])
     pts = [densify(p, 0.01) for p in paths]
     out = pts[0]
     for p in pts[1:]:
@@ -97,7 +102,7 @@ def tcp_gap(kin, q_full, arm: str, idx, checked: np.ndarray, rounded_path: np.nd
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="*", type=Path, default=DEFAULT)
-    ap.add_argument("--radii", default="0.05,0.1,0.2")
+    ap.add_argument("--radii", default="0,0.05,0.1,0.2")
     args = ap.parse_args(argv)
     radii = [float(x) for x in args.radii.split(",")]
     print("scenario | corners | rest to rest [s] | " + " | ".join(

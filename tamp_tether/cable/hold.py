@@ -7,6 +7,12 @@ or to the end of the plan. Before the window the free hand moves (OMPL) to a
 pre-hold pose beside the slider -> source segment and closes on it
 (`CableHold`); after it, the hand opens, backs off and goes home
 (`CableRelease`). During the window the slider stays where it is.
+
+A grab after another hold takes, at each hold point, of its two grips (the jaw
+either way along the cable, the wrist half a turn apart) the one nearer to the
+last grip first, its IK started there: the hand may go straight on between the
+two holds (:mod:`tamp_tether.cable.lockstep`), and a wrist that turns half a turn
+in between slows the master down for as long (task iii seed 0: 2.1 s).
 """
 
 from __future__ import annotations

@@ -32,7 +32,9 @@ slider -> source segment but at the grip, over the last step into the grip (the
 first out of it) not where the segment, which moves with the slider, was at
 either end of the step, and the segment stays within ``GRAB_DRIFT`` of the grip.
 An approach is tied only with the free move before it, a depart only with the
-move after it.
+move after it; where that move cannot be tied after a depart over as many samples
+as it asks for, the depart is tried over half as many (the move after it then has
+more of the master's samples before the next grab), down to not tied at all.
 
 Between a let-go and the next grab the hand does not go home when it need not:
 the let-go's move home and the grab's move out become one straight joint line
