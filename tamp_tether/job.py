@@ -27,7 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from tamp_tether import deadline
+from tamp_tether import deadline, memory
 from tamp_tether.errors import PlanningFailed, PlanningTimeout
 from tamp_tether.export.planfile import no_plan_dict, plan_to_dict, write_json
 from tamp_tether.scenario.schema import Scenario
@@ -128,6 +128,7 @@ def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptio
         with deadline.time_cap(limit):
             sol = solve(scenario, opt, world)
             lap("solve")
+            memory.release()  # the stages after planning reuse what planning freed
             timed = time_plan(sol)
             lap("timing")
             # the re-check reads what a reader of the file will read

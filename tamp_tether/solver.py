@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from tamp_tether import deadline
+from tamp_tether import deadline, memory
 from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.blend import blend_transitions
 from tamp_tether.cable.checks import CableChecks
@@ -246,6 +246,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             if isinstance(exc, AssistantFailed) and exc.sample <= 0:
                 break  # stuck before the master moved: no other master plan helps
             _route_around(graph, task, exc, grab_failures)
+            memory.release()  # the given-up plan's motions and Alg. 1's runs on it
             continue
         log.info("Alg. 1 went through %d master samples in all (this plan has %d)",
                  ams.evaluated, len(samples))
