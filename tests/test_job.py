@@ -34,7 +34,7 @@ def test_a_rejected_plan_is_written_as_invalid_with_its_violations(monkeypatch, 
                                                                    capsys, quick_plan):
     real = job_module.validate_plan
 
-    def strict(scenario, plan, file="plan"):
+    def strict(scenario, plan, file="plan", jobs=1):
         report = real(scenario, plan, file)
         assert report.ok  # the same plan as the fixture's: the re-check passes ...
         # ... and a stricter re-check that rejects it must make it invalid

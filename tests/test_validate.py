@@ -302,7 +302,7 @@ def test_validate_cli_prints_the_certified_clearance(good, certified, tmp_path, 
 
     asked = []
 
-    def validate(scenario, plan, file, clearance=False, certify=False):
+    def validate(scenario, plan, file, clearance=False, certify=False, jobs=1):
         asked.append((clearance, certify))
         return dataclasses.replace(certified, clearances=None)
 
