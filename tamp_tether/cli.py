@@ -54,6 +54,12 @@ def _count(text: str) -> int:
     return _bounded_int(text, None, "an integer >= 0")
 
 
+def _check_jobs(jobs: int) -> None:
+    """``--jobs``: a positive number of processes."""
+    if jobs < 1:
+        raise BadArgument("--jobs", "a positive number of processes", str(jobs))
+
+
 def _check_output_path(option: str, path: str | None, *, folder: bool = False) -> None:
     """Fail at once, before any work, when ``path`` (a file to write, or with
     ``folder`` a folder to write into, made if missing) cannot be written: a folder
@@ -113,8 +119,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     _check_output_path("--profile", args.profile)
     if args.timeout is not None and not 0 < args.timeout < float("inf"):
         raise BadArgument("--timeout", "a positive number of seconds", str(args.timeout))
-    if args.jobs < 1:
-        raise BadArgument("--jobs", "a positive number of processes", str(args.jobs))
+    _check_jobs(args.jobs)
     profiler = None
     if args.profile:
         import cProfile
@@ -284,8 +289,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
     plan = require_plan(load_plan(args.plan), args.plan)  # no_plan / timeout: say so, exit 1
     scenario = _plan_scenario(plan, args.scenario, args.plan)
-    if args.jobs < 1:
-        raise BadArgument("--jobs", "a positive number of processes", str(args.jobs))
+    _check_jobs(args.jobs)
     report = validate_plan(scenario, plan, args.plan, args.clearance, args.certify, args.jobs)
     if report.ok:
         print(f"valid: {report.samples} samples over {report.duration:.1f} s re-checked, "

@@ -42,7 +42,7 @@ from tamp_tether.task.actions import (
     Release,
     Segment,
 )
-from tamp_tether.task.trajectory import Sample
+from tamp_tether.task.trajectory import Sample, joint_way
 from tamp_tether.world.ik import AxisTarget, IKOptions, PoseTarget
 
 #: Where on the slider -> source segment the hand grabs (fraction of its length).
@@ -170,8 +170,10 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         grips = hold_grips(checks, plan.grasp, free, start, q, step.cable, inside, why, near)
         first = [cached] if cached else []
         if near is not None:
-            first += [g for g in [next(grips, None)] if g is not None]
-            first.sort(key=lambda g: float(np.max(np.abs(g[0][fa.q_index] - near) / vmax)))
+            nearest = next(grips, None)
+            if nearest is not None:
+                first.append(nearest)
+            first.sort(key=lambda g: _apart(g[0][fa.q_index], near, vmax))
         for _q_grip, T, q_pre in itertools.chain(first, grips):
             deadline.check(f"the free hand's grab before action {win.first}")
             try:
@@ -346,8 +348,14 @@ def hold_grips(checks: CableChecks, grasp: SliderGrasp, free: str, start: Sample
             yield from filter(None, map(grip, targets))
             continue
         found = [g for g in map(grip, targets) if g is not None]
-        found.sort(key=lambda g: float(np.max(np.abs(g[0][fa.q_index] - near) / vmax)))
+        found.sort(key=lambda g: _apart(g[0][fa.q_index], near, vmax))
         yield from found
+
+
+def _apart(a: NDArray[np.float64], b: NDArray[np.float64], vmax: NDArray[np.float64]) -> float:
+    """How far apart two configurations of one arm are: the largest joint change over
+    its velocity limit [s]."""
+    return float(joint_way(np.array([a, b]), vmax)[-1])
 
 
 def _holders_after(action: Action) -> frozenset[str]:

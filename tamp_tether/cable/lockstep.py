@@ -131,7 +131,6 @@ def tie_free_moves(checks: CableChecks, plan: AssistantPlan, samples: Sequence[S
             ceiling = mids[k] if nxt is not None else len(samples) - 1
             nxt_start = (grabs[k + 1][0][0] if grabs[k + 1][0] else nxt.start) \
                 if nxt is not None else 0
-            off_rows = release.segments[0].path
             for depart, rows in _departs(tie, release, h.end, ceiling):
                 after = depart[-1] if depart else h.end
                 if nxt is not None:
