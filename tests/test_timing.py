@@ -68,6 +68,36 @@ def test_a_still_move_takes_no_time():
     assert m.duration == 0.0 and m.method == "still"
 
 
+_FRESH_PROCESS = """
+import sys
+from tamp_tether.timing.parametrize import time_move
+import numpy as np
+time_move(np.array([[0.0, 0.0], [0.5, 0.2], [1.0, 0.1]]), np.ones(2), np.ones(2))
+print("pyplot before:", "matplotlib.pyplot" in sys.modules)
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import toppra.algorithm.algorithm as algorithm
+import toppra.parametrizer as parametrizer
+print("real:", type(plt).__name__, plt is sys.modules["matplotlib.pyplot"],
+      parametrizer.plt.figure is plt.figure, algorithm.plt.plot is plt.plot)
+"""
+
+
+def test_timing_does_not_import_pyplot_and_toppra_s_plots_still_get_it():
+    """toppra is imported with ``matplotlib.pyplot`` deferred
+    (:mod:`tamp_tether.timing.toppra_import`): a process that times moves never
+    imports pyplot, and an import of it afterwards, and toppra's own plotting
+    helpers, get the real module. In a fresh process: this one may have pyplot."""
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", _FRESH_PROCESS], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.splitlines() == ["pyplot before: False", "real: module True True True"]
+
+
 @pytest.mark.parametrize("task", ["i", "iii"])
 def test_four_arm_plan_is_timed_on_one_clock(solutions, task):
     sol = solutions[task]

@@ -19,12 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import ruckig
-import toppra as ta
-import toppra.algorithm as talgo
-import toppra.constraint as tcon
 from numpy.typing import NDArray
 
 from tamp_tether.errors import PlanningFailed
+from tamp_tether.timing.toppra_import import ta, talgo, tcon
 
 ta.setup_logging("ERROR")
 
