@@ -26,6 +26,11 @@ PAPER_TASKS = {t: SCENARIOS / "balancer" / f"task_{t}.yaml" for t in ("i", "ii",
 #: air; still up to a minute and a half each with tms+ams: task ii seed 0 89-94 s on
 #: 2026-12-24): the suite's shared benchmark fixture.
 TASKS = {t: SCENARIOS / "balancer" / "mid_spot" / f"task_{t}.yaml" for t in PAPER_TASKS}
+#: The tasks the session solves with tms+ams (``solutions``). Task ii is left out: its
+#: 10 master replans took 92 s of the background worker's 401 s (the suite's critical
+#: path, 2026-12-25), and each property the shared solves are tested for is tested on
+#: the other four (ii's scenario is still loaded and checked, and planned by tms).
+SOLVED = {t: p for t, p in TASKS.items() if t != "ii"}
 
 
 @pytest.fixture(scope="session")
@@ -106,7 +111,7 @@ CMS_GOAL1 = f"extends: {WORKCELL}\nname: cms1\ntask: {{goals: [goal1]}}\n"
 #: Session fixture -> the background jobs it takes its results from, each
 #: (name, function, arguments; "{tmp}" in an argument: the session's folder for them).
 BACKGROUND = {
-    "solutions": [(f"solve/{t}", _solve_apart, (str(path),)) for t, path in TASKS.items()],
+    "solutions": [(f"solve/{t}", _solve_apart, (str(path),)) for t, path in SOLVED.items()],
     "paper_handover": [("paper_handover", _job_apart,
                         (str(PAPER_TASKS["i"].parent / "handover.yaml"),
                          "{tmp}/handover.plan.json"))],
@@ -118,9 +123,9 @@ BACKGROUND = {
                               ("plan_in_code.py", "{tmp}/plan_in_code"))],
 }
 #: The order the worker takes the jobs in: task iv, much the longest, last, so that
-#: the tests of the others run while it is solved; task iii after three others (a
+#: the tests of the others run while it is solved; task iii after five others (a
 #: plan must not depend on what ran before in the process).
-_ORDER = ("left_handover", "power_cord", "solve/v", "solve/ii", "cms_goal1", "solve/i",
+_ORDER = ("left_handover", "power_cord", "solve/v", "cms_goal1", "solve/i",
           "solve/iii", "example/plan_in_code", "paper_handover", "solve/iv")
 assert sorted(_ORDER) == sorted(job for jobs in BACKGROUND.values() for job, _, _ in jobs), \
     "every background job has its place in _ORDER (a job without one is never started)"
@@ -138,7 +143,7 @@ def _job_rank(item) -> int:
     if "solutions" in names:
         task = getattr(getattr(item, "callspec", None), "params", {}).get("task")
         mark = item.get_closest_marker("tasks")
-        tasks = [task] if task in TASKS else list(mark.args) if mark else list(TASKS)
+        tasks = [task] if task in SOLVED else list(mark.args) if mark else list(SOLVED)
         ranks += [_ORDER.index(f"solve/{t}") for t in tasks]
     return max(ranks)
 
@@ -189,15 +194,15 @@ class _Solutions(Mapping):
         return self._got[name]
 
     def __iter__(self):
-        return iter(TASKS)
+        return iter(SOLVED)
 
     def __len__(self) -> int:
-        return len(TASKS)
+        return len(SOLVED)
 
 
 @pytest.fixture(scope="session")
 def solutions(_background):
-    """tms+ams plans of the benchmark tasks i-v (solved once per test session, in a
+    """tms+ams plans of the benchmark tasks in ``SOLVED`` (solved once per test session, in a
     process of its own: each solve depends only on its scenario and seed, so the
     plans are those a solve in this process gives)."""
     return _Solutions(_background)

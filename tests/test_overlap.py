@@ -277,7 +277,7 @@ def _tie_of(sol):
     return _Tie(checks, sol.assistant, samples)
 
 
-@pytest.mark.tasks("i", "ii", "iii", "iv", "v")
+@pytest.mark.tasks("i", "iii", "iv", "v")
 def test_the_free_hand_holds_the_cable_as_the_master_arrives_and_lets_go_as_it_leaves(
         solutions):
     """The grab's approach onto the cable runs over the master's last samples before

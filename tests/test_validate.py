@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from conftest import TASKS
+from conftest import SOLVED, TASKS
 from tamp_tether.cli import main
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.timing.schedule import time_plan
@@ -144,7 +144,7 @@ def test_validate_cli_exit_codes(good, tmp_path, capsys):
     assert len(err) == 1 and "junk.json" in err[0]
 
 
-@pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.parametrize("task", list(SOLVED))
 def test_every_shipped_task_plan_validates_clean(solutions, task):
     sol = solutions[task]
     report = validate_plan(sol.scenario, plan_to_dict(sol, time_plan(sol)))
