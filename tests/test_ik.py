@@ -87,3 +87,32 @@ def test_axis_target_puts_the_point_there_and_the_axis_along_it(world):
         assert np.linalg.norm(T[:3, 3] - p) < 1e-3
         assert float(T[:3, 0] @ axis) > 0.999
     assert solved >= 15
+
+
+def test_worlds_of_the_same_robots_share_placo_and_give_the_same_answers(world, scenario):
+    """Every world of the same URDF uses one placo robot in the process (placo never
+    frees one: the random suite's draw builds a world per candidate pose). A solve
+    sets all the state it reads, so what another world asked before changes no
+    answer, bit for bit."""
+    from tamp_tether.world import build_world
+
+    kin = world.kin
+    a = kin.arms["master.rarm"]
+    q = world.home
+    q[a.q_index] = 0.5 * (a.lower + a.upper) + 0.3
+    target = [PoseTarget(a.tcp_frame, kin.tcp_pose(q, "master.rarm"))]
+    first = world.ik.solve(world.home, target, ["master.rarm"])
+    other = build_world(scenario)
+    assert other is not world and other.ik._robot is world.ik._robot
+    rng = np.random.default_rng(3)
+    b = other.kin.arms["assistant.larm"]
+    for _ in range(5):  # the other world moves the shared robot elsewhere, in other tasks
+        qb = other.home
+        qb[b.q_index] = rng.uniform(b.lower * 0.5, b.upper * 0.5)
+        other.ik.solve(other.home, [PositionTarget(b.tcp_frame,
+                                                   other.kin.tcp_pose(qb, b.name)[:3, 3])],
+                       [b.name], IKOptions(restarts=2), rng)
+        other.ik.solve(qb, target, ["master.rarm"])
+    again = world.ik.solve(world.home, target, ["master.rarm"])
+    assert first.converged and again.iterations == first.iterations
+    np.testing.assert_array_equal(again.q, first.q)

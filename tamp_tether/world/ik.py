@@ -163,22 +163,44 @@ class _Problem:
                 next(tasks).targetAxis_world = np.asarray(t.axis_world, float)
 
 
+@dataclass(eq=False)
+class _PlacoModel:
+    """placo's robot made from one URDF text, and the solvers set up on it."""
+
+    robot: placo.RobotWrapper
+    problems: dict[tuple, _Problem]
+
+
+#: URDF text -> its placo model, for every :class:`IKSolver` of that URDF in this
+#: process. placo keeps a robot (and the solvers on it) in memory after it is dropped:
+#: about 2 MiB per robot (measured on 2026-12-25). Without sharing, a process that
+#: builds many worlds of the same robots grows without end. The random suite's draw
+#: builds one world per candidate pose, 2.2 GB for 50 tasks. Every solve sets the whole
+#: state it reads (the configuration, the targets), so sharing changes no answer.
+_MODELS: dict[str, _PlacoModel] = {}
+
+
 class IKSolver:
     """IK on the combined model of a :class:`Kinematics`.
 
-    Holds placo state privately; each :meth:`solve` call starts from the ``q0`` it
+    Holds placo state privately (shared with the other solvers of the same URDF in
+    this process, :data:`_MODELS`); each :meth:`solve` call starts from the ``q0`` it
     is given, so calls do not depend on one another.
     """
 
     def __init__(self, kin: Kinematics) -> None:
         self.kin = kin
-        self._robot = placo.RobotWrapper("", placo.Flags.ignore_collisions, kin.urdf)
+        model = _MODELS.get(kin.urdf)
+        if model is None:
+            robot = placo.RobotWrapper("", placo.Flags.ignore_collisions, kin.urdf)
+            model = _MODELS[kin.urdf] = _PlacoModel(robot, {})
+        self._robot = model.robot
         names = list(self._robot.joint_names())
         if sorted(names) != sorted(kin.joint_names):
             raise RuntimeError("placo and pinocchio disagree on the joint set")
         # placo q = [floating base (7) | joints]; map our q indices into it.
         self._placo_idx = np.array([self._robot.get_joint_offset(n) for n in kin.joint_names])
-        self._problems: dict[tuple, _Problem] = {}
+        self._problems: dict[tuple, _Problem] = model.problems
 
     def _problem(self, moving: tuple[str, ...], targets: Sequence[Target]) -> _Problem:
         key = (moving, tuple((type(t).__name__, t.frame) for t in targets))
