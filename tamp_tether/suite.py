@@ -18,7 +18,6 @@ tasks where tms plans" and the × reasons grouped.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import re
@@ -255,16 +254,16 @@ def _load(path: Path):
     return load_scenario(path)
 
 
-def _pose_ok(sc, world_of, pose: tuple[float, float, float, float]) -> bool:
-    """Whether ``check`` (method tms+ams) accepts the tool resting at ``pose``."""
+def _pose_ok(world, pose: tuple[float, float, float, float]) -> bool:
+    """Whether ``check`` (method tms+ams) accepts the tool resting at ``pose`` in the
+    cell of ``world``."""
     from tamp_tether.check import CheckOptions, check_scenario
     from tamp_tether.scenario.schema import Pose, TaskSpec
 
     x, y, z, yaw = pose
     task = TaskSpec({"p": Pose((x, y, z), (0.0, 0.0, yaw))}, "p", ("p",))
     try:
-        world = world_of(dataclasses.replace(sc, task=task))
-        report = check_scenario(world, CheckOptions(method=CHECK_METHOD))
+        report = check_scenario(world.with_task(task), CheckOptions(method=CHECK_METHOD))
     except TampTetherError as exc:
         log.debug("pose %s rejected: %s", pose, exc)
         return False
@@ -309,15 +308,13 @@ def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None 
             raw["name"] = name
             _write(path, raw, header)
             try:
-                sc = _load(path)
-                build_world(sc)
+                world = build_world(_load(path))
                 break
             except TampTetherError as exc:
                 log.info("%s: variant %d rejected: %s", name, attempt, exc)
         else:
             raise ScenarioError(spec.file or str(spec.base), "obstacles",
                                 f"variants whose world builds ({MAX_ATTEMPTS} draws failed)")
-        world = build_world(sc)
         top, depth = world.table.top, -float(world.tool.hull_points[:, 2].min())
         (x0, x1), (y0, y1) = table.x_range, table.y_range
         poses = []
@@ -326,7 +323,7 @@ def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None 
                 pose = (_r(rng.uniform(x0 + EDGE_MARGIN, x1 - EDGE_MARGIN)),
                         _r(rng.uniform(y0 + EDGE_MARGIN, y1 - EDGE_MARGIN)),
                         _r(top + depth, 6), _r(rng.uniform(-math.pi, math.pi)))
-                if _pose_ok(sc, build_world, pose):
+                if _pose_ok(world, pose):
                     poses.append(pose)
                     break
             else:

@@ -202,3 +202,25 @@ def test_check_and_solve_agree_on_a_pose_whose_only_grasp_cannot_approach(tmp_pa
         solve(load_scenario(p))
     # the master alone has other grasps there, and check says so
     assert _check(p, "--method", "tms").returncode == 0
+
+
+def test_a_world_with_another_task_checks_as_one_built_for_it(world, scenario):
+    """``World.with_task`` (the random suite's draw checks every candidate pose with
+    the task's world) gives the report a world built from that scenario gives, after
+    other poses were checked with the shared cell in between."""
+    from dataclasses import replace
+
+    from tamp_tether.check import CheckOptions, format_report
+    from tamp_tether.scenario.schema import Pose, TaskSpec
+
+    opt = CheckOptions(method="tms+ams")
+    poses = [(0.45, -0.25, 0.6), (0.30, 0.40, -2.5), (0.55, 0.10, 3.0)]
+    shared = []
+    for x, y, yaw in poses:  # one after the other on the shared cell
+        task = TaskSpec({"p": Pose((x, y, 0.935), (0.0, 0.0, yaw))}, "p", ("p",))
+        shared.append(format_report(check_scenario(world.with_task(task), opt)))
+    for (x, y, yaw), text in zip(reversed(poses), reversed(shared), strict=True):
+        task = TaskSpec({"p": Pose((x, y, 0.935), (0.0, 0.0, yaw))}, "p", ("p",))
+        fresh = build_world(replace(scenario, task=task))
+        assert format_report(check_scenario(fresh, opt)) == text
+    assert len(set(shared)) > 1, "the poses must not all give the same report"

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.errors import RobotModelError, ScenarioError, WorldError
 from tamp_tether.geometry import Mat4, pose
-from tamp_tether.scenario.schema import Scenario, Shape
+from tamp_tether.scenario.schema import Scenario, Shape, TaskSpec
 from tamp_tether.world.collision import CollisionWorld, Scene
 from tamp_tether.world.ik import IKSolver
 from tamp_tether.world.kinematics import Kinematics
@@ -101,6 +101,14 @@ class World:
     def home(self) -> NDArray[np.float64]:
         """Home configuration (a copy)."""
         return self.kin.home.copy()
+
+    def with_task(self, task: TaskSpec) -> World:
+        """This cell with another task: the scenario's ``task`` replaced, everything
+        else shared (the task's poses are not part of the world; none of its queries
+        depends on the ones before). What ``build_world`` of that scenario would
+        give, without building the cell again."""
+        return World(dataclasses.replace(self.scenario, task=task), self.kin, self.collision,
+                     self.ik, self.tool, self.table, self.models, self.cable_end)
 
     def toward_assistant(self) -> NDArray[np.float64]:
         """Horizontal unit vector from the master's base towards the assistant's (the
