@@ -28,6 +28,7 @@ carries keep that hand's exit axis upright instead.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, replace
 
@@ -112,11 +113,18 @@ def roomy_grasps(world: World, arm: str, grasps: list[Grasp], min_share: float =
     when the cable leaves a hand, not the tool."""
     if not world.cable_end.on_tool:
         return list(grasps)
-    rooms = grasp_room(world, arm, grasps)
-    keep = [r.grasp for r in rooms if r.free[0] and r.share >= min_share]
+    # the room depends on the cell and the grasps' poses in the tool alone
+    key = ("roomy_grasps", arm, min_share,
+           hashlib.sha256(b"".join(g.T_tool_tcp.tobytes() for g in grasps)).hexdigest())
+
+    def kept() -> tuple[int, ...]:
+        rooms = grasp_room(world, arm, grasps)
+        return tuple(k for k, r in enumerate(rooms) if r.free[0] and r.share >= min_share)
+
+    keep = world.cell_value(key, kept)
     if not keep:
         return list(grasps)
-    return [replace(g, index=i) for i, g in enumerate(keep)]
+    return [replace(grasps[k], index=i) for i, k in enumerate(keep)]
 
 
 def exit_tilt(world: World, q: NDArray[np.float64], T_world_tool: Mat4) -> float:

@@ -183,7 +183,9 @@ class RegraspGraph:
         #: that fails the other way round is such a path backwards
         self.carries: dict = {}
         self._estimates: dict[tuple[str, str], float] = {}
-        self._reach_radius = {arm: self._wrist_reach(arm) for arm in arms}
+        self._reach_radius = {arm: world.cell_value(("wrist_reach", arm),
+                                                    lambda arm=arm: self._wrist_reach(arm))
+                              for arm in arms}
         self._hand_points = {arm: hand_points(world, arm) for arm in arms}
         self._hand_solids = {arm: hand_solids(world, arm) for arm in arms}
         self._tcp_offsets = {arm: self._tcp_offset(arm) for arm in arms}

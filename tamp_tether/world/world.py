@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,6 +25,8 @@ from tamp_tether.world.robot_model import RobotModel, load_robot_model
 from tamp_tether.world.shapes import Solid, solid_from_shape
 
 log = logging.getLogger(__name__)
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -87,7 +91,8 @@ class World:
 
     def __init__(self, scenario: Scenario, kin: Kinematics, collision: CollisionWorld,
                  ik: IKSolver, tool: Tool, table: TableGeometry,
-                 models: dict[str, RobotModel], cable_end: CableEnd) -> None:
+                 models: dict[str, RobotModel], cable_end: CableEnd,
+                 cell_values: dict | None = None) -> None:
         self.scenario = scenario
         self.cable_end = cable_end
         self.kin = kin
@@ -96,6 +101,8 @@ class World:
         self.tool = tool
         self.table = table
         self.models = models
+        #: values computed once for the cell (:meth:`cell_value`), shared by with_task
+        self._cell_values: dict = {} if cell_values is None else cell_values
 
     @property
     def home(self) -> NDArray[np.float64]:
@@ -108,7 +115,17 @@ class World:
         depends on the ones before). What ``build_world`` of that scenario would
         give, without building the cell again."""
         return World(dataclasses.replace(self.scenario, task=task), self.kin, self.collision,
-                     self.ik, self.tool, self.table, self.models, self.cable_end)
+                     self.ik, self.tool, self.table, self.models, self.cable_end,
+                     self._cell_values)
+
+    def cell_value(self, key: tuple, compute: Callable[[], T]) -> T:
+        """``compute()``, once per cell: a value that depends on the cell (robots, tool,
+        cable, obstacles) and ``key``, not on the task, kept for the worlds
+        :meth:`with_task` makes (the random suite's draw checks hundreds of poses in
+        one cell)."""
+        if key not in self._cell_values:
+            self._cell_values[key] = compute()
+        return self._cell_values[key]
 
     def toward_assistant(self) -> NDArray[np.float64]:
         """Horizontal unit vector from the master's base towards the assistant's (the
