@@ -91,7 +91,7 @@ def test_axis_target_puts_the_point_there_and_the_axis_along_it(world):
 
 def test_worlds_of_the_same_robots_share_placo_and_give_the_same_answers(world, scenario):
     """Every world of the same URDF uses one placo robot in the process (placo never
-    frees one: the random suite's draw builds a world per candidate pose). A solve
+    frees one, and a process may build many worlds of one cell). A solve
     sets all the state it reads, so what another world asked before changes no
     answer, bit for bit."""
     from tamp_tether.world import build_world

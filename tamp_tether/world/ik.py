@@ -174,9 +174,10 @@ class _PlacoModel:
 #: URDF text -> its placo model, for every :class:`IKSolver` of that URDF in this
 #: process. placo keeps a robot (and the solvers on it) in memory after it is dropped:
 #: about 2 MiB per robot (measured on 2026-12-25). Without sharing, a process that
-#: builds many worlds of the same robots grows without end. The random suite's draw
-#: builds one world per candidate pose, 2.2 GB for 50 tasks. Every solve sets the whole
-#: state it reads (the configuration, the targets), so sharing changes no answer.
+#: builds many worlds of the same robots grows without end (the random suite's draw,
+#: when it built a world per candidate pose: 2.2 GB for 50 tasks; tests, a bench's
+#: runs in one process). Every solve sets the whole state it reads (the
+#: configuration, the targets), so sharing changes no answer.
 _MODELS: dict[str, _PlacoModel] = {}
 
 
