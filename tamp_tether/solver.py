@@ -235,9 +235,10 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             test = hold_test.use(samples, windows) if windows else None
             plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings)
         except AssistantBudgetSpent as exc:
-            raise AssistantBudgetSpent(f"{exc}, after {feedback} replans of the master around "
-                                       f"the assistant's failures; the last: {last}"
-                                       if last is not None else str(exc)) from None
+            if last is None:
+                raise
+            raise exc.after(f"after {feedback} replans of the master around the assistant's "
+                            f"failures; the last: {last}") from None
         except (AssistantFailed, HoldFailed) as exc:
             last = failed[task.edges] = exc
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "

@@ -1,5 +1,7 @@
 """Algorithm 1's control flow: candidate order, reuse, restart with another grasp."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -192,6 +194,43 @@ def test_alg1_s_work_budget_ends_it_exactly_where_it_is_spent(world, scenario):
     assert messages[0] == messages[1]
     assert "work budget is spent (4 master samples gone through)" in messages[0]
     assert "at master sample 4 (action 0)" in messages[0]
+
+
+@pytest.mark.parametrize("failures", [0, 1])
+def test_a_spent_work_budget_ends_the_solve_as_a_failure_to_plan(monkeypatch, tmp_path,
+                                                                  failures):
+    """Alg. 1's budget spent at the master's first plan, or after a replan around an
+    Alg. 1 failure: `solve` ends with no plan, saying where the budget was spent and
+    (after a replan) what the assistant failed at before; not an internal error (it
+    was one until 2026-12-25: the exception was made again with a message only)."""
+    from tamp_tether.cli import main
+    from tamp_tether.scenario.loader import load_scenario
+    from tamp_tether.solver import solve
+    from tests.conftest import TASKS
+
+    calls = []
+
+    def plan(self, samples, q_start, held=None, exclude=frozenset(), hold_ok=None):
+        calls.append(len(samples))
+        if len(calls) <= failures:
+            raise AssistantFailed("assistant: stuck here (forced)", 5, samples[5].action,
+                                  "forced")
+        raise AssistantBudgetSpent(40_000, 2, 7, samples[7].action)
+
+    monkeypatch.setattr(AMSPlanner, "plan", plan)
+    with pytest.raises(AssistantBudgetSpent) as err:
+        solve(load_scenario(TASKS["iii"]))
+    text = str(err.value)
+    assert len(calls) == failures + 1
+    assert text.startswith("assistant: Alg. 1's work budget is spent (40000 master samples")
+    assert err.value.at[0] == 7 and "slider grasp 2 at master sample 7" in text
+    assert ("after 1 replans of the master" in text and "stuck here (forced)" in text
+            ) == bool(failures)
+    out = tmp_path / "p.plan.json"
+    calls.clear()
+    assert main(["solve", str(TASKS["iii"]), "--out", str(out)]) == 1
+    written = json.loads(out.read_text())
+    assert written["status"] == "no_plan" and "work budget is spent" in written["reason"]
 
 
 def test_lookahead_prefers_a_candidate_that_stays_valid(world, scenario):

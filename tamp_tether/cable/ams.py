@@ -77,11 +77,17 @@ class AssistantBudgetSpent(PlanningFailed):
     (the master's replans do not go on). ``at``: the master sample (index, action) it
     was spent at."""
 
-    def __init__(self, budget: int, grasp: int, sample: int, action: int) -> None:
+    def __init__(self, budget: int, grasp: int, sample: int, action: int,
+                 after: str = "") -> None:
         super().__init__(f"assistant: Alg. 1's work budget is spent ({budget} master samples "
                          f"gone through), with slider grasp {grasp} at master sample {sample} "
-                         f"(action {action})")
+                         f"(action {action})" + (f", {after}" if after else ""))
+        self.budget, self.grasp = budget, grasp
         self.at = (sample, action)
+
+    def after(self, context: str) -> AssistantBudgetSpent:
+        """The same, its message followed by ``context`` (what the solve had done)."""
+        return AssistantBudgetSpent(self.budget, self.grasp, *self.at, after=context)
 
 
 @dataclass
