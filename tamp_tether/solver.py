@@ -215,8 +215,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             if last is None or isinstance(exc, PlanningTimeout):
                 raise
             # the graph ran out of ways round what the assistant could not do
-            raise PlanningFailed(f"{exc}, after {feedback} replans of the master around the "
-                                 f"assistant's failures; the last: {last}") from None
+            raise PlanningFailed(f"{exc}, {_after_replans(feedback, last)}") from None
         for k, v in task.timings.items():
             timings[k] += v
         again = failed.get(task.edges)
@@ -237,8 +236,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         except AssistantBudgetSpent as exc:
             if last is None:
                 raise
-            raise exc.after(f"after {feedback} replans of the master around the assistant's "
-                            f"failures; the last: {last}") from None
+            raise exc.after(_after_replans(feedback, last)) from None
         except (AssistantFailed, HoldFailed) as exc:
             last = failed[task.edges] = exc
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
@@ -269,6 +267,12 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                         assistant_samples=ams.evaluated)
     assert last is not None
     raise PlanningFailed(f"{last} (after {feedback} replans of the master around it)")
+
+
+def _after_replans(feedback: int, last: PlanningFailed) -> str:
+    """What a solve that ends after replans of the master adds to the reason it ends."""
+    return (f"after {feedback} replans of the master around the assistant's failures; "
+            f"the last: {last}")
 
 
 def _stop_costs(gadget, world: World, task: TaskPlan, samples, plan: AssistantPlan

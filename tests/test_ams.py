@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from conftest import TASKS
 from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.candidates import nexti, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
@@ -206,7 +207,6 @@ def test_a_spent_work_budget_ends_the_solve_as_a_failure_to_plan(monkeypatch, tm
     from tamp_tether.cli import main
     from tamp_tether.scenario.loader import load_scenario
     from tamp_tether.solver import solve
-    from tests.conftest import TASKS
 
     calls = []
 
