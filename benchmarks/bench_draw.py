@@ -12,6 +12,7 @@ import argparse
 import resource
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 from tamp_tether import suite
@@ -29,24 +30,17 @@ def main() -> None:
                     "temporary one, removed)")
     a = ap.parse_args()
     spec = suite.load_suite(a.suite)
-    checked = 0
-    pose_ok = suite._pose_ok
-
-    def counted(*args, **kwargs) -> bool:
-        nonlocal checked
-        checked += 1
-        return pose_ok(*args, **kwargs)
-
-    suite._pose_ok = counted  # counts the candidate poses; the draw is unchanged
+    tally: Counter = Counter()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(a.out) if a.out else Path(tmp)
         t = time.perf_counter()
-        paths = suite.draw_tasks(a.tasks, a.seed, a.goals, out, spec)
+        paths = suite.draw_tasks(a.tasks, a.seed, a.goals, out, spec, tally)
         wall = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"draw: {len(paths)} tasks of {a.goals} goals (seed {a.seed}, {Path(a.suite).name})")
     print(f"  wall {wall:.1f} s ({wall / max(len(paths), 1):.2f} s a task), "
-          f"{checked} candidate poses checked ({wall / max(checked, 1) * 1e3:.0f} ms each)")
+          f"{tally['poses']} candidate poses checked ({wall / max(tally['poses'], 1) * 1e3:.0f} "
+          f"ms each), {tally['variants']} cells drawn")
     print(f"  peak resident memory {peak:.0f} MiB")
 
 

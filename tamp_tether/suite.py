@@ -270,8 +270,8 @@ def _pose_ok(world, pose: tuple[float, float, float, float]) -> bool:
     return report.ok
 
 
-def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None = None
-               ) -> list[Path]:
+def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None = None,
+               tally: Counter | None = None) -> list[Path]:
     """Write ``n`` random tasks of ``goals`` goals into ``out`` (``random_000.yaml`` …).
 
     Args:
@@ -280,6 +280,9 @@ def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None 
         goals: Goals per task.
         out: Folder to write into (made if missing).
         spec: The suite (None: the base workcell, no variants).
+        tally: When given, counts the draw's work: ``variants`` (cells drawn, those
+            whose world does not build included) and ``poses`` (candidate poses
+            given to ``check``). The draw is the same with or without it.
 
     Returns:
         The scenario files, in order.
@@ -304,6 +307,8 @@ def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None 
                   f"{' --suite ' + Path(spec.file).name if spec.file else ''}.\n"
                   f"# Base: {spec.base.name}; written by tamp_tether.suite.draw_tasks.\n")
         for attempt in range(MAX_ATTEMPTS):
+            if tally is not None:
+                tally["variants"] += 1
             raw = _draw_variant(rng, spec, base, table)
             raw["name"] = name
             _write(path, raw, header)
@@ -323,6 +328,8 @@ def draw_tasks(n: int, seed: int, goals: int, out: Path, spec: SuiteSpec | None 
                 pose = (_r(rng.uniform(x0 + EDGE_MARGIN, x1 - EDGE_MARGIN)),
                         _r(rng.uniform(y0 + EDGE_MARGIN, y1 - EDGE_MARGIN)),
                         _r(top + depth, 6), _r(rng.uniform(-math.pi, math.pi)))
+                if tally is not None:
+                    tally["poses"] += 1
                 if _pose_ok(world, pose):
                     poses.append(pose)
                     break

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -86,14 +87,15 @@ def _example_apart(name: str, out: str):
     return run.returncode, run.stdout, run.stderr, Path(out)
 
 
-def _draw(root: str, suite: str):
-    """Two tasks of two goals drawn from seed 7 of a random suite into ``root``."""
+def _draw(root: str, suite: str, tally=None):
+    """Two tasks of two goals drawn from seed 7 of a random suite into ``root``
+    (``tally``: the draw's work counted into it)."""
     from tamp_tether.suite import draw_tasks, load_suite
 
     base = Path(root)
     base.mkdir(parents=True, exist_ok=True)
     (base / "suite.yaml").write_text(suite)
-    return draw_tasks(2, 7, 2, base / "tasks", load_suite(base / "suite.yaml"))
+    return draw_tasks(2, 7, 2, base / "tasks", load_suite(base / "suite.yaml"), tally)
 
 
 #: The random suite the suite tests draw from (obstacles and balancer anchors).
@@ -217,10 +219,13 @@ def paper_handover(_background):
 
 @pytest.fixture(scope="session")
 def drawn(tmp_path_factory):
-    """The random suite's two tasks drawn twice from one seed (two lists of files;
-    drawn here, not in the background worker: its jobs take as long as the rest)."""
+    """The random suite's two tasks drawn twice from one seed (two lists of files, the
+    second draw's work counted: a Counter; drawn here, not in the background worker:
+    its jobs take as long as the rest)."""
     root = tmp_path_factory.mktemp("suite")
-    return _draw(str(root / "a"), RANDOM_SUITE), _draw(str(root / "b"), RANDOM_SUITE)
+    tally = Counter()
+    return (_draw(str(root / "a"), RANDOM_SUITE), _draw(str(root / "b"), RANDOM_SUITE, tally),
+            tally)
 
 
 @pytest.fixture(scope="session")

@@ -14,12 +14,14 @@ from tamp_tether.world import build_world
 
 
 def test_same_seed_and_suite_write_the_same_task_files(drawn):
-    a, b = drawn
+    a, b, tally = drawn  # b's work was counted: counting does not change the draw
     assert [p.name for p in a] == ["random_000.yaml", "random_001.yaml"]
     assert [p.name for p in a] == [p.name for p in b]
     for pa, pb in zip(a, b, strict=True):
         assert pa.read_bytes() == pb.read_bytes()
     assert a[0].read_bytes() != a[1].read_bytes()
+    # every task's three poses passed check, and each cell built
+    assert tally["poses"] >= 2 * 3 and tally["variants"] >= 2
 
 
 def test_every_drawn_pose_rests_face_down_and_passes_check(drawn):
