@@ -43,8 +43,11 @@ from tamp_tether.world.world import World, build_world
 log = logging.getLogger(__name__)
 
 #: Times the assistant's failure sends the master's planner back to avoid the
-#: action where the slider got stuck.
-MAX_AMS_FEEDBACK = 20
+#: action where the slider got stuck. A bound on the loop, not the work budget: Alg. 1's
+#: (``AMSOptions.max_samples``) usually ends a hopeless solve first. 20 until
+#: 2026-12-25: random_001 and random_020 of the random suite plan after 31 and 40
+#: replans (16 232 and 23 124 of Alg. 1's samples, docs/benchmark.md).
+MAX_AMS_FEEDBACK = 60
 #: Master joint step between two assistant samples [rad]: finer than the cable
 #: judge's, so the slider follows the tool in small moves.
 AMS_SAMPLE_STEP = 0.02
