@@ -9,7 +9,7 @@ from conftest import TASKS
 from tamp_tether.cable.ams import AMSPlanner, AssistantBudgetSpent, AssistantFailed
 from tamp_tether.cable.candidates import nexti, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
-from tamp_tether.cable.slider import AMSOptions, SliderGrasp
+from tamp_tether.cable.slider import AMSOptions, SliderGrasp, chain
 from tamp_tether.gadgets import load_gadget
 from tamp_tether.task.trajectory import Sample
 
@@ -113,7 +113,8 @@ def test_a_kept_pose_s_collision_is_named_with_the_master_where_it_is(world, sce
     assert err.value.sample == 2 and "reuse: " in str(err.value)
     q, at, g = ams.checks.named[-1]
     assert at == 2
-    slider = world.kin.arms[g.arm].q_index
+    slider = chain(world.kin, g).q_index  # the last grasp tried turns the torso too
+    assert g.torso is not None and len(slider) == 7
     master = world.kin.arms["master.rarm"].q_index
     np.testing.assert_array_equal(q[master], samples[2].q[master])
     kept = ams.memo[g.index].steps[-1]
@@ -428,3 +429,55 @@ def test_the_slider_hand_s_reach_bound_never_refuses_a_pose_the_ik_reaches(scena
             assert not res.converged, (centre, yaw)
         reached += res.converged
     assert refused >= 10 and reached >= 5
+
+
+def test_a_grasp_that_turns_the_torso_reaches_slider_poses_the_paper_s_cannot(ams, world):
+    """The random suite's random_003 goal1 (the tool 0.79 m from the assistant, on
+    its right): the left hand reaches across to few slider directions there with the
+    torso at home (3 of the 73 at cable.omega on 2026-12-25), more with the torso turned
+    (slider_grasps' last grasps: 12); where it does, the hand really holds the slider
+    there, the torso at the grasp's turn and the other arm at its home."""
+    from tamp_tether.cable.slider import slider_grasps
+
+    grasps = slider_grasps(world, world.arms_of("assistant"))
+    assert [g.torso is not None for g in grasps] == [False] * 4 + [True] * 4
+    home = next(g for g in grasps if g.arm == "assistant.larm" and g.up > 0 and not g.torso)
+    turned = next(g for g in grasps if g.arm == "assistant.larm" and g.up > 0 and g.torso)
+    k = world.kin.q_index(turned.torso)
+    q_turned = world.home
+    q_turned[k] = turned.turn
+    shoulder = world.kin.arms["assistant.larm"].joints[0]
+    centre = np.array([*world.scenario.workcell.table.center, 0.0])
+
+    def off(q):
+        return np.linalg.norm((world.kin.frame_pose(q, shoulder)[:3, 3] - centre)[:2])
+
+    assert off(q_turned) < off(world.home) - 0.05
+
+    T = np.eye(4)
+    c, s = np.cos(-2.9995), np.sin(-2.9995)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = (0.3077, 0.3379, world.table.top + 0.02)
+    sample = Sample(0, 0, 0, world.home, T, frozenset(), "free")
+    ck = ams.checks
+    t, R = ck.attach(sample)
+    cands = ams.candidates
+    found = {home.index: 0, turned.index: 0}
+    only_turned = []
+    for i in range(len(cands)):
+        if cands.rolls[i] is not None or cands.omegas[i] != world.scenario.cable.omega:
+            continue
+        s_pt = cands.point(i, t, R)
+        for g, q_warm in ((home, world.home), (turned, q_turned)):
+            r = ck.check(s_pt, sample, g, q_warm, first=True)
+            found[g.index] += r.ok
+            if r.ok and g is turned:
+                only_turned.append((s_pt, r.q))
+    assert found[turned.index] >= found[home.index] + 5
+    s_pt, q = only_turned[0]
+    assert q[k] == pytest.approx(turned.turn)
+    free = world.kin.arms["assistant.rarm"].q_index
+    np.testing.assert_array_equal(q[free], world.home[free])
+    T_tcp = world.kin.tcp_pose(q, "assistant.larm")
+    np.testing.assert_allclose(T_tcp[:3, 3], s_pt + [0, 0, turned.b / 2], atol=1e-3)
+    assert abs(T_tcp[2, 0]) > 0.99  # upright

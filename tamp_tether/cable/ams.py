@@ -51,7 +51,13 @@ from tamp_tether.cable.candidates import Candidates, slider_candidates
 from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.cable.moves import CARRIED, KEPT, STEADY, Here, HoldCheck, SliderMoves
 from tamp_tether.cable.resume import Digests, Marks, digests
-from tamp_tether.cable.slider import AssistantPlan, AssistantSample, SliderGrasp, slider_grasps
+from tamp_tether.cable.slider import (
+    AssistantPlan,
+    AssistantSample,
+    SliderGrasp,
+    chain,
+    slider_grasps,
+)
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.gadgets.api import CableShape
 from tamp_tether.task.trajectory import Sample
@@ -234,7 +240,9 @@ class AMSPlanner:
             shoulder = kin.frame_pose(q, kin.arms[g.arm].joints[0])[:3, 3]
             return float(np.mean(np.linalg.norm(pts - shoulder, axis=1)))
 
-        return sorted(slider_grasps(self.w, ck.slider_arms), key=far)
+        # the grasps that turn the torso after the paper's (as slider_grasps has them)
+        return sorted(slider_grasps(self.w, ck.slider_arms),
+                      key=lambda g: (g.torso is not None, far(g)))
 
     def _attempt_here(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen,
                       hold_ok: HoldCheck | None, dig: Digests) -> Attempt:
@@ -324,12 +332,14 @@ class AMSPlanner:
         ck = self.checks
         w = self.w
         n = len(self.candidates)
-        idx = w.kin.arms[g.arm].q_index
+        idx = chain(w.kin, g).q_index
         steps: list[AssistantSample] = marks.steps
         q_prev = np.array(q_start, dtype=float, copy=True)
-        if random_start:
+        if g.torso is not None:  # turned for the whole plan
+            q_prev[w.kin.q_index(g.torso)] = g.turn
+        if random_start:  # the arm's own joints (the torso keeps its turn)
             arm = w.kin.arms[g.arm]
-            q_prev[idx] = ck.rng.uniform(arm.lower, arm.upper)
+            q_prev[arm.q_index] = ck.rng.uniform(arm.lower, arm.upper)
         s_prev: NDArray[np.float64] | None = None
         i_last = 0
         if resume is not None:

@@ -38,7 +38,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from tamp_tether.cable.checks import CableChecks
-from tamp_tether.cable.slider import AssistantPlan, AssistantSample
+from tamp_tether.cable.slider import AssistantPlan, AssistantSample, chain
 from tamp_tether.geometry import along_joint_path, joint_arclength
 from tamp_tether.task.trajectory import Sample
 
@@ -226,7 +226,7 @@ def _follow(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, l
     checked as a reused pose with the sweep from the step before; or None and why
     not."""
     g = plan.grasp
-    arm = checks.w.kin.arms[g.arm]
+    arm = chain(checks.w.kin, g)
     a, b = steps_at[lo - 1][-1], steps_at[k][-1]
     oa = a.slider - checks.attach(samples[lo - 1])[0]
     ob = b.slider - checks.attach(samples[k])[0]
@@ -271,7 +271,7 @@ def _start_there(checks: CableChecks, plan: AssistantPlan, samples, k: int
     None when one fails. The plan begins with the slider at its first pose, wherever
     that is (the assistant gets there before the plan starts)."""
     g = plan.grasp
-    arm = checks.w.kin.arms[g.arm]
+    arm = chain(checks.w.kin, g)
     final = next(st for st in plan.steps if st.sample == k and not st.transition)
     out: list[AssistantSample] = []
     q_prev = None
@@ -301,7 +301,7 @@ def _spread(checks: CableChecks, plan: AssistantPlan, samples, steps_at, held, l
     spread over the samples lo .. k - 1, each re-checked; or None and why not."""
     g = plan.grasp
     kin = checks.w.kin
-    arm = kin.arms[g.arm]
+    arm = chain(kin, g)
     m = k - lo
     q_prev = samples[lo - 1].q.copy()
     q_prev[arm.q_index] = steps_at[lo - 1][-1].q_arm
@@ -343,7 +343,7 @@ def _last_step(checks: CableChecks, plan: AssistantPlan, sample: Sample,
     ``final`` pose at ``sample`` fails: a joint jump, a sweep into something, a wound
     cable's length jump; ``""`` when it passes."""
     g = plan.grasp
-    arm = checks.w.kin.arms[g.arm]
+    arm = chain(checks.w.kin, g)
     q_to = checks.q_from(final, sample, g)
     if np.max(np.abs(final.q_arm - q_prev[arm.q_index])) > checks.opt.max_joint_step:
         return f"the slider arm would jump to its pose at sample {sample.index}"

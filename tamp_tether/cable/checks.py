@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.candidates import BEND_MARGIN_DEG
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK, past_exit
-from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp
+from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp, chain
 from tamp_tether.gadgets.api import CableShape, Gadget
 from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
 from tamp_tether.motion.paths import moves_collide
@@ -75,7 +75,7 @@ class CableChecks:
         #: the gadget winds on command: a change of the cable's length costs motor time
         self.winds = gadget.winds_on_command
         self._tcp_box: dict[int, Mat4] = {}
-        self._shoulders: dict[str, NDArray[np.float64]] = {}
+        self._shoulders: dict[tuple, NDArray[np.float64]] = {}
         self._reach: dict[str, tuple[float, NDArray[np.float64]]] = {}
 
     # --- geometry ---------------------------------------------------------------
@@ -98,15 +98,20 @@ class CableChecks:
         (from the horizontal direction shoulder -> slider), None for a free roll."""
         if roll is None:
             return None
-        d = s_pt - self._shoulder(g.arm)
+        d = s_pt - self._shoulder(g)
         return math.atan2(float(d[1]), float(d[0])) + roll
 
-    def _shoulder(self, arm: str) -> NDArray[np.float64]:
-        """The origin of the arm's first joint (fixed: the torso is locked)."""
-        sh = self._shoulders.get(arm)
+    def _shoulder(self, g: SliderGrasp) -> NDArray[np.float64]:
+        """The origin of the slider arm's first joint (fixed through the plan: the torso
+        stays at its home, or at the grasp's turn)."""
+        key = (g.arm, g.torso, g.turn)
+        sh = self._shoulders.get(key)
         if sh is None:
-            sh = self.w.kin.frame_pose(self.w.home, self.w.kin.arms[arm].joints[0])[:3, 3]
-            self._shoulders[arm] = sh
+            q = self.w.home
+            if g.torso is not None:
+                q[self.w.kin.q_index(g.torso)] = g.turn
+            sh = self.w.kin.frame_pose(q, self.w.kin.arms[g.arm].joints[0])[:3, 3]
+            self._shoulders[key] = sh
         return sh
 
     def hand_yaw(self, q: NDArray[np.float64], g: SliderGrasp) -> float:
@@ -129,7 +134,7 @@ class CableChecks:
             v = inv(T_tcp)[:3, :3] @ (T_hand[:3, 3] - T_tcp[:3, 3])  # the hand in the TCP
             r = self._reach[g.arm] = (kin.hand_reach(g.arm) + 1e-3, v)
         radius, v = r
-        shoulder = self._shoulder(g.arm)
+        shoulder = self._shoulder(g)
         if yaw is not None:
             hand = centre + _tcp_pose(centre, g.up, yaw)[:3, :3] @ v
             return float(np.linalg.norm(hand - shoulder)) > radius
@@ -189,7 +194,7 @@ class CableChecks:
             return Check(False, "tool-slider distance")
         if angle_between(mu_ts, R[:, 2]) > self.max_bend:
             return Check(False, "bend at the tool")
-        arm = w.kin.arms[g.arm]
+        arm = chain(w.kin, g)
         q = sample.q.copy()
         q[arm.q_index] = q_warm[arm.q_index]
         h = self.source(q)
@@ -315,7 +320,7 @@ class CableChecks:
         the master's move from ``q_prev`` (the previous sample) to it included."""
         if s_prev is None:
             return Check(False, "no previous pose")
-        arm = self.w.kin.arms[g.arm]
+        arm = chain(self.w.kin, g)
         c = self.check(s_prev, sample, g, q_prev, q_arm=q_prev[arm.q_index], touching=touching)
         if c.ok and self.sweep_collides(q_prev, c.q, arm,
                                         self.scene(sample, g, c.cable, touching)):
@@ -330,7 +335,7 @@ class CableChecks:
 
     def q_from(self, step: AssistantSample, sample: Sample, g: SliderGrasp):
         q = sample.q.copy()
-        q[self.w.kin.arms[g.arm].q_index] = step.q_arm
+        q[chain(self.w.kin, g).q_index] = step.q_arm
         return q
 
 

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from tamp_tether import deadline
 from tamp_tether.cable.checks import CableChecks
-from tamp_tether.cable.slider import AssistantPlan, SliderGrasp
+from tamp_tether.cable.slider import AssistantPlan, SliderGrasp, chain
 from tamp_tether.errors import PlanningFailed
 from tamp_tether.geometry import Mat4
 from tamp_tether.motion.cartesian import CartesianFailed, cartesian_line
@@ -158,7 +158,7 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         inside = [s for s in samples if win.first <= s.action <= win.last]
         step = by_sample[start.index]
         q = start.q.copy()
-        q[kin.arms[plan.grasp.arm].q_index] = step.q_arm
+        q[chain(kin, plan.grasp).q_index] = step.q_arm
         q[fa.q_index] = w.home[fa.q_index]
         free_scene = checks.scene(start, plan.grasp, step.cable)
         touch_scene = checks.scene(start, plan.grasp, step.cable, frozenset({free}))
@@ -200,7 +200,7 @@ def plan_holds(checks: CableChecks, plan: AssistantPlan, samples: Sequence[Sampl
         if win.last < len(actions) - 1 or not isinstance(actions[win.last], Release):
             end = inside[-1]
             qe = end.q.copy()
-            qe[kin.arms[plan.grasp.arm].q_index] = step.q_arm
+            qe[chain(kin, plan.grasp).q_index] = step.q_arm
             qe[fa.q_index] = q_hold[fa.q_index]
             T_h = kin.tcp_pose(qe, free)
             T_back = T_h.copy()
@@ -257,7 +257,7 @@ class HoldTest:
         entry = self.inside_after.get(index)
         if entry is None:
             return None
-        q_slider = q[self.checks.w.kin.arms[grasp.arm].q_index]
+        q_slider = q[chain(self.checks.w.kin, grasp).q_index]
         return (entry[0], grasp.index, q_slider.tobytes(), np.asarray(cable).tobytes())
 
     def grip(self, index: int, grasp: SliderGrasp, q, cable) -> tuple | None:
@@ -312,7 +312,7 @@ def hold_grips(checks: CableChecks, grasp: SliderGrasp, free: str, start: Sample
     other way round."""
     w, kin = checks.w, checks.w.kin
     fa = kin.arms[free]
-    slider_idx = kin.arms[grasp.arm].q_index
+    slider_idx = chain(kin, grasp).q_index
     top, source = cable[2], cable[-1]
     free_scene = checks.scene(start, grasp, cable)
     touch_scene = checks.scene(start, grasp, cable, frozenset({free}))

@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.hold import HoldMotion
-from tamp_tether.cable.slider import AssistantPlan
+from tamp_tether.cable.slider import AssistantPlan, chain
 from tamp_tether.geometry import along_joint_path, joint_arclength, point_segment_distance
 from tamp_tether.task.actions import CableRelease
 from tamp_tether.task.trajectory import Sample, joint_way, master_progress, shares
@@ -182,7 +182,7 @@ class _Tie:
         self.checks, self.plan, self.samples = checks, plan, samples
         kin = checks.w.kin
         self.free_idx = kin.arms[plan.free_arm].q_index
-        self.slider_idx = kin.arms[plan.grasp.arm].q_index
+        self.slider_idx = chain(kin, plan.grasp).q_index
         self.steps = plan.by_sample()
         vmax = np.asarray(kin.velocity_limits, dtype=float)
         self.vmax_free = vmax[self.free_idx]

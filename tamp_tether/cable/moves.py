@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.cable.checks import CableChecks, Check
-from tamp_tether.cable.slider import AssistantSample, SliderGrasp
+from tamp_tether.cable.slider import AssistantSample, SliderGrasp, chain
 from tamp_tether.task.trajectory import Sample
 
 #: AssistantSample.candidate of a step whose pose was kept from the step before
@@ -69,7 +69,7 @@ class SliderMoves:
     def step(self, here: Here, c: Check, s_pt, chosen: int) -> AssistantSample:
         """The slider step at the sample of ``here`` for a passed check (candidate
         ``chosen``, -1: kept)."""
-        idx = self.w.kin.arms[here.g.arm].q_index
+        idx = chain(self.w.kin, here.g).q_index
         return AssistantSample(here.k, False, c.q[idx].copy(), s_pt.copy(), c.cable, chosen,
                                self.checks.clearance_of(c, here.sample, here.g, here.touching))
 
@@ -131,7 +131,7 @@ class SliderMoves:
         n_steps = math.ceil(max(length / self.opt.step, abs(dy) / YAW_STEP))
         out = []
         q = q_prev
-        idx = self.w.kin.arms[g.arm].q_index
+        idx = chain(self.w.kin, g).q_index
         for j in range(1, n_steps):
             tau = j / n_steps
             if ang > 1e-6:
@@ -159,7 +159,7 @@ class SliderMoves:
         j = min(k + self.opt.lookahead, len(samples) - 1)
         if j == k:
             return True
-        qa = q[self.w.kin.arms[g.arm].q_index]
+        qa = q[chain(self.w.kin, g).q_index]
         return ck.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
 
 

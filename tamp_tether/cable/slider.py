@@ -8,6 +8,7 @@ produces, and its options. The slider candidates and their order are in
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -15,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether.geometry import Mat4
+from tamp_tether.world.collision import Scene
 from tamp_tether.world.world import World
 
 
@@ -22,12 +24,17 @@ from tamp_tether.world.world import World
 class SliderGrasp:
     """Attributes: index; arm holding the slider; up: +1 when the TCP x axis points
     up, -1 down; T_slider_tcp: the TCP in the slider frame at zero rotation about
-    the vertical (the slider box turns with the hand about the vertical)."""
+    the vertical (the slider box turns with the hand about the vertical); torso and
+    turn: the robot's torso turned for the whole plan (:func:`slider_grasps`)."""
 
     index: int
     arm: str
     up: float
     b: float  # slider height [m]
+    #: the joint that turns the arm's torso about the vertical (full name), held at
+    #: ``turn`` [rad] through the whole plan; None: the torso stays at its home (the paper)
+    torso: str | None = None
+    turn: float = 0.0
 
     @functools.cached_property
     def T_slider_tcp(self) -> Mat4:
@@ -120,11 +127,64 @@ class AMSOptions:
     max_samples: int = 40_000
 
 
+#: How far [rad] a slider grasp beyond the paper's turns the assistant's torso (and
+#: so its slider arm's shoulder towards the table) for the whole plan. On the random
+#: suite's dead ends (2026-12-25, docs/benchmark.md) the slider hand reaches 7 of the
+#: 73 slider directions over random_003's start with the torso at home, 15 with it
+#: turned 30 deg; at 45 deg the assistant's other arm, at its home, touches its body.
+TORSO_TURN = math.radians(30)
+
+
 def slider_grasps(world: World, arms: Sequence[str]) -> list[SliderGrasp]:
-    """Slider grasps: each of ``arms`` x hand turned up / down (deterministic order)."""
+    """Slider grasps: each of ``arms`` x hand turned up / down (deterministic order);
+    then, for each of the assistant's arms whose torso turns about the vertical
+    (:meth:`Kinematics.torso_yaw`), the same two with the torso turned
+    :data:`TORSO_TURN` the way that brings that arm's shoulder nearer the table's
+    centre, when the assistant at its home is clear of collision so turned. They
+    come last: a plan the paper's grasps make is the same with them."""
     out = []
     b = world.scenario.cable.slider.offset
     for arm in arms:
         for up in (1.0, -1.0):
             out.append(SliderGrasp(len(out), arm, up, b))
+    for arm in arms:
+        turned = torso_turn(world, arm)
+        if turned is None:
+            continue
+        for up in (1.0, -1.0):
+            out.append(SliderGrasp(len(out), arm, up, b, *turned))
     return out
+
+
+def torso_turn(world: World, arm: str) -> tuple[str, float] | None:
+    """(joint, turn) of :func:`slider_grasps`' turned grasps of ``arm``, or None (not
+    the assistant's arm, no torso yaw joint, no turn that brings the shoulder
+    nearer, or the turned robot collides at its home)."""
+    kin = world.kin
+    a = kin.arms[arm]
+    joint = kin.torso_yaw(arm) if a.robot == "assistant" else None
+    if joint is None:
+        return None
+    k = kin.q_index(joint)
+    centre = np.array([*world.scenario.workcell.table.center, 0.0])
+
+    def shoulder_off(turn: float) -> float:
+        q = world.home
+        q[k] += turn
+        d = kin.frame_pose(q, a.joints[0])[:3, 3] - centre
+        return math.hypot(float(d[0]), float(d[1]))
+
+    best = min((TORSO_TURN, -TORSO_TURN), key=shoulder_off)
+    q = world.home
+    q[k] += best
+    if (shoulder_off(best) >= shoulder_off(0.0) or not kin.lower[k] <= q[k] <= kin.upper[k]
+            or world.collision.in_collision(q, Scene())):
+        return None
+    return joint, float(q[k])
+
+
+def chain(kin, g: SliderGrasp):
+    """The joints ``g`` sets (:class:`tamp_tether.world.kinematics.Arm`): its arm's,
+    after the torso joint when ``g`` turns the torso. ``AssistantSample.q_arm`` holds
+    their values; the IK moves the arm's own only."""
+    return kin.arms[g.arm] if g.torso is None else kin.with_joint(g.arm, g.torso)

@@ -58,7 +58,7 @@ from numpy.typing import NDArray
 
 from tamp_tether import deadline
 from tamp_tether.cable.checks import CableChecks
-from tamp_tether.cable.slider import AssistantPlan, AssistantSample
+from tamp_tether.cable.slider import AssistantPlan, AssistantSample, chain
 from tamp_tether.geometry import joint_arclength
 from tamp_tether.task.trajectory import Sample, joint_way, master_progress, shares
 
@@ -141,7 +141,7 @@ class _Shortcuts:
         self.steps_at = steps_at
         self.path = path
         kin = checks.w.kin
-        self.arm = kin.arms[plan.grasp.arm]
+        self.arm = chain(kin, plan.grasp)
         self.progress = master_progress(samples, np.asarray(kin.velocity_limits, dtype=float),
                                         [self.arm.q_index])
         #: work done: shortcuts taken, samples they changed, checks made

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from tamp_tether import __version__
+from tamp_tether.cable.slider import chain
 from tamp_tether.export.atomic import write_atomically
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
@@ -203,7 +204,7 @@ def plan_to_dict(sol: Solution, timed: TimedPlan | None = None) -> dict[str, Any
             "T_slider_tcp": sol.assistant.grasp.T_slider_tcp.round(9).tolist(),
             "free_arm": sol.assistant.free_arm,
             "slider_holds_cable": sol.slider_holds_cable,
-            "joints": list(kin.arms[sol.assistant.grasp.arm].joints),
+            "joints": list(chain(kin, sol.assistant.grasp).joints),
             "samples": [{
                 "master_sample": s.sample,
                 "transition": s.transition,

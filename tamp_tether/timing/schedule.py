@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from tamp_tether import deadline
+from tamp_tether.cable.slider import chain
 from tamp_tether.gadgets.api import CableShape
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
@@ -297,7 +298,7 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
     slider_idx = None
     steps_at: dict[int, list] = {}
     if plan is not None:
-        slider_idx = kin.arms[plan.grasp.arm].q_index
+        slider_idx = chain(kin, plan.grasp).q_index
         steps_at = plan.by_sample()  # transitions first, then the sample's own
         q0[slider_idx] = steps_at[0][-1].q_arm
     samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,

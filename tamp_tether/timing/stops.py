@@ -23,7 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from tamp_tether.cable.slider import AssistantPlan
+from tamp_tether.cable.slider import AssistantPlan, chain
 from tamp_tether.task.actions import Action
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.timing.parametrize import TimedMove, time_move
@@ -37,7 +37,7 @@ def stop_costs(kin: Kinematics, actions: Sequence[Action], samples: Sequence[Sam
     vmax = np.asarray(kin.velocity_limits, dtype=float)
     amax = np.asarray(kin.acceleration_limits, dtype=float)
     lower, upper = np.asarray(kin.lower, dtype=float), np.asarray(kin.upper, dtype=float)
-    slider_idx = kin.arms[plan.grasp.arm].q_index
+    slider_idx = chain(kin, plan.grasp).q_index
     where = {id(st): k for k, st in enumerate(plan.steps)}
     steps_at = plan.by_sample()
     costs = [0.0] * len(plan.steps)

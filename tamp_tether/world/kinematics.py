@@ -148,6 +148,7 @@ class Kinematics:
             names = [self.joint_names[i] for i in np.flatnonzero(bad)]
             raise RobotModelError(f"home pose outside the joint limits: {', '.join(names)}")
         self._frame_ids: dict[str, int] = {}
+        self._chains: dict[tuple[str, str], Arm] = {}
 
     # --- names and indices -------------------------------------------------
     def q_index(self, joint: str) -> int:
@@ -219,6 +220,50 @@ class Kinematics:
             j = self.model.parents[j]
         return float(sum(np.linalg.norm(self.model.jointPlacements[k].translation)
                          for k in chain) + np.linalg.norm(hand.placement.translation))
+
+
+    def torso_yaw(self, arm: str) -> str | None:
+        """The full name of the joint that turns ``arm``'s shoulder about the vertical:
+        its robot's first torso joint (``torso_joints`` of robot.yaml) when that is a
+        revolute joint about an axis vertical in the world (within 1e-6) that the arm
+        hangs from; None otherwise."""
+        a = self.arms[arm]
+        m = self.robots[a.robot]
+        if not m.torso_joints:
+            return None
+        name = f"{a.robot}/{m.torso_joints[0]}"
+        jid = self.model.getJointId(name)
+        j = self.model.getJointId(a.joints[0])
+        while j not in (0, jid):
+            j = self.model.parents[j]
+        if j != jid:
+            return None
+        axis = {"JointModelRZ": (0, 0, 1), "JointModelRY": (0, 1, 0),
+                "JointModelRX": (1, 0, 0)}.get(self.model.joints[jid].shortname())
+        if axis is None:
+            return None
+        pin.forwardKinematics(self.model, self._data, self.home)
+        z = self._data.oMi[jid].rotation @ np.array(axis, float)
+        return name if abs(abs(float(z[2])) - 1.0) <= 1e-6 else None
+
+    def with_joint(self, arm: str, joint: str) -> Arm:
+        """``arm`` with ``joint`` (full name) added before its own joints: the chain a
+        slider grasp that turns the torso moves (:func:`tamp_tether.cable.slider.chain`).
+        Name, frames and links stay the arm's."""
+        got = self._chains.get((arm, joint))
+        if got is not None:
+            return got
+        a = self.arms[arm]
+        k = self.q_index(joint)
+        idx = np.concatenate([[k], a.q_index]).astype(np.int64)
+        got = self._chains[(arm, joint)] = Arm(
+            name=a.name, robot=a.robot, side=a.side, joints=(joint, *a.joints), q_index=idx,
+            tcp_frame=a.tcp_frame, hand_link=a.hand_link, end_effector=a.end_effector,
+            lower=self.model.lowerPositionLimit[idx].copy(),
+            upper=self.model.upperPositionLimit[idx].copy(),
+            velocity=self.model.velocityLimit[idx].copy(),
+            acceleration=self._accel[idx].copy())
+        return got
 
 
 class _TcpPoses(Mapping):
