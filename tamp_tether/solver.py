@@ -48,6 +48,11 @@ log = logging.getLogger(__name__)
 #: 2026-12-25: random_001 and random_020 of the random suite plan after 31 and 40
 #: replans (16 232 and 23 124 of Alg. 1's samples, docs/benchmark.md).
 MAX_AMS_FEEDBACK = 60
+#: Master plans the assistant must have failed on with the paper's slider grasps (its
+#: torso at home) before Alg. 1 also tries the grasps that turn its torso: the
+#: cheaper way first (every turned grasp is one more run of Alg. 1 per replan), and a
+#: plan found within that many replans is the one the paper's grasps give.
+TURN_TORSO_AFTER = 20
 #: Master joint step between two assistant samples [rad]: finer than the cable
 #: judge's, so the slider follows the tool in small moves.
 AMS_SAMPLE_STEP = 0.02
@@ -209,7 +214,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                     "holds": 0.0, "winding": 0.0})
     last: PlanningFailed | None = None
     grab_failures: Counter = Counter()  # resting node -> tension holds that failed there
-    failed: dict[tuple, PlanningFailed] = {}  # master plan (its edges) -> where it failed
+    # (master plan (its edges), torso-turning grasps tried) -> where the assistant failed
+    failed: dict[tuple, PlanningFailed] = {}
     for feedback in range(MAX_AMS_FEEDBACK + 1):
         deadline.check(f"the master's replan {feedback}", str(last or ""))
         try:
@@ -221,7 +227,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
             raise PlanningFailed(f"{exc}, {_after_replans(feedback, last)}") from None
         for k, v in task.timings.items():
             timings[k] += v
-        again = failed.get(task.edges)
+        turned = feedback >= TURN_TORSO_AFTER
+        again = failed.get((task.edges, turned))
         if again is not None:  # the same master plan: the assistant fails the same way
             log.info("replan %d: the master's plan is one the assistant already failed on",
                      feedback)
@@ -235,13 +242,14 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
         held = held_flags(samples, windows)
         try:
             test = hold_test.use(samples, windows) if windows else None
-            plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings)
+            plan, holds = _assistant(ams, samples, task, windows, held, test, opt, timings,
+                                     turned=turned)
         except AssistantBudgetSpent as exc:
             if last is None:
                 raise
             raise exc.after(_after_replans(feedback, last)) from None
         except (AssistantFailed, HoldFailed) as exc:
-            last = failed[task.edges] = exc
+            last = failed[(task.edges, turned)] = exc
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
                      "gone through %d master samples)", feedback, exc.action,
                      task.actions[exc.action].describe(), exc, ams.evaluated)
@@ -288,10 +296,11 @@ def _stop_costs(gadget, world: World, task: TaskPlan, samples, plan: AssistantPl
 
 
 def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: HoldTest | None,
-               opt: SolveOptions, timings: dict[str, float]
+               opt: SolveOptions, timings: dict[str, float], turned: bool = False
                ) -> tuple[AssistantPlan, list[HoldMotion]]:
     """The slider motion (Alg. 1) and the tension holds; when the holds cannot be
-    planned with one slider grasp, Alg. 1 goes on with the next grasp.
+    planned with one slider grasp, Alg. 1 goes on with the next grasp (``turned``:
+    the grasps that turn the assistant's torso too).
 
     Raises:
         AssistantFailed: no slider grasp works (HoldFailed when the last one whose
@@ -301,7 +310,8 @@ def _assistant(ams: AMSPlanner, samples, task: TaskPlan, windows, held, test: Ho
     while True:
         t = time.perf_counter()
         try:
-            plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test)
+            plan = ams.plan(samples, task.q_start, held, exclude=tried, hold_ok=test,
+                            turned=turned)
             plan = blend_transitions(ams.checks, plan, samples, held)
         except AssistantFailed:
             if hold_failure is not None:

@@ -211,7 +211,8 @@ def test_a_spent_work_budget_ends_the_solve_as_a_failure_to_plan(monkeypatch, tm
 
     calls = []
 
-    def plan(self, samples, q_start, held=None, exclude=frozenset(), hold_ok=None):
+    def plan(self, samples, q_start, held=None, exclude=frozenset(), hold_ok=None,
+             turned=False):
         calls.append(len(samples))
         if len(calls) <= failures:
             raise AssistantFailed("assistant: stuck here (forced)", 5, samples[5].action,
@@ -481,3 +482,44 @@ def test_a_grasp_that_turns_the_torso_reaches_slider_poses_the_paper_s_cannot(am
     T_tcp = world.kin.tcp_pose(q, "assistant.larm")
     np.testing.assert_allclose(T_tcp[:3, 3], s_pt + [0, 0, turned.b / 2], atol=1e-3)
     assert abs(T_tcp[2, 0]) > 0.99  # upright
+
+
+@pytest.mark.parametrize("same_plan", [False, True], ids=["replanned", "same_plan"])
+def test_the_torso_turning_grasps_come_in_only_after_the_papers_have_failed_enough_plans(
+        monkeypatch, same_plan):
+    """Alg. 1 runs the slider grasps that turn the assistant's torso only from the
+    master's TURN_TORSO_AFTER-th replan on, after the paper's four at each: a plan the
+    paper's grasps find within that many replans is the one they found before. A master
+    plan the paper's grasps failed on is run again once the turned ones come in
+    (``same_plan``: the master's search always returns the same plan)."""
+    import tamp_tether.solver as solve_mod
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.scenario.loader import load_scenario
+
+    runs: list[tuple[int, int, bool]] = []  # (plan call, grasp, turns the torso)
+
+    def attempt(self, g, samples, *args):
+        runs.append((self.calls, g.index, g.torso is not None))
+        return None, (5, "forced"), None
+
+    monkeypatch.setattr(AMSPlanner, "_attempt", attempt)
+    monkeypatch.setattr(solve_mod, "MAX_AMS_FEEDBACK", 3)
+    monkeypatch.setattr(solve_mod, "TURN_TORSO_AFTER", 2)
+    if same_plan:
+        monkeypatch.setattr(solve_mod, "_route_around", lambda *args, **kwargs: None)
+    with pytest.raises(PlanningFailed, match="forced"):
+        solve_mod.solve(load_scenario(TASKS["iii"]))
+    calls = sorted({c for c, _, _ in runs})
+    if same_plan:  # run at replan 0 (the paper's grasps) and 2 (with the turned ones)
+        assert calls == [1, 2]
+        assert [t for k, _, t in runs if k == 2] == [False] * 4 + [True] * 4
+        return
+    assert len(calls) == 4  # the first plan and three replans
+    for c in calls:
+        mine = [(i, t) for k, i, t in runs if k == c]
+        turned = [t for _, t in mine]
+        if c <= 2:  # plan calls 1 and 2: the first plan and replan 1
+            assert turned == [False] * 4
+        else:  # every paper grasp, then every turned one
+            assert turned == [False] * 4 + [True] * 4
+            assert sorted(i for i, _ in mine) == list(range(8))

@@ -146,7 +146,7 @@ def test_a_graph_run_out_by_replans_says_what_the_assistant_could_not_do(monkeyp
                                  "handovers from start to goal2")
         return real_plan_task(graph, options)
 
-    def stuck(ams, samples, task, *args):
+    def stuck(ams, samples, task, *args, **kwargs):
         raise AssistantFailed("assistant: stuck on purpose", 5, samples[5].action, "forced")
 
     monkeypatch.setattr(solve_mod, "plan_task", plan_task)
@@ -176,7 +176,7 @@ def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_th
         graphs.append(graph)
         return real_plan_task(graph, options)
 
-    def stuck(ams, samples, task, *args):
+    def stuck(ams, samples, task, *args, **kwargs):
         plans.append(task.edges)
         k = next(i for i, a in enumerate(task.actions) if a.kind == "transfer")
         s = next(j for j, x in enumerate(samples) if x.action == k)

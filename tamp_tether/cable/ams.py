@@ -173,7 +173,7 @@ class AMSPlanner:
 
     def plan(self, samples: Sequence[Sample], q_start: NDArray[np.float64],
              held: Sequence[bool] | None = None, exclude: frozenset[int] = frozenset(),
-             hold_ok: HoldCheck | None = None) -> AssistantPlan:
+             hold_ok: HoldCheck | None = None, turned: bool = False) -> AssistantPlan:
         """Slider poses and assistant configurations for every sample.
 
         Args:
@@ -188,6 +188,8 @@ class AMSPlanner:
                 stays put through it) whether the free hand can grab the cable from
                 there; when no candidate and not the kept pose passes it, the run stops
                 there (:data:`NO_HOLD`).
+            turned: Also try the slider grasps that turn the assistant's torso
+                (after the paper's; :func:`tamp_tether.cable.slider.slider_grasps`).
 
         Raises:
             PlanningFailed: no slider grasp works; names the sample index and the
@@ -195,7 +197,8 @@ class AMSPlanner:
         """
         ck = self.checks
         frozen = list(held) if held is not None else [False] * len(samples)
-        grasps = [g for g in self.grasp_order(samples) if g.index not in exclude]
+        grasps = [g for g in self.grasp_order(samples)
+                  if g.index not in exclude and (turned or g.torso is None)]
         worst: tuple[int, str, SliderGrasp | None] = (-1, "", None)
         tried = 0
         dig = digests(samples, frozen, self.opt.lookahead, q_start)
