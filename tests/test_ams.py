@@ -108,12 +108,12 @@ def test_a_kept_pose_s_collision_is_named_with_the_master_where_it_is(world, sce
         q = s.q.copy()
         q[j0] += 0.05 * k
         samples[k] = Sample(s.index, s.action, s.segment, q, s.T_world_tool, s.holders, s.kind)
-    with pytest.raises(AssistantFailed) as err:
-        ams.plan(samples, world.home)
+    with pytest.raises(AssistantFailed) as err:  # the torso-turning grasps too
+        ams.plan(samples, world.home, turned=True)
     assert err.value.sample == 2 and "reuse: " in str(err.value)
     q, at, g = ams.checks.named[-1]
     assert at == 2
-    slider = chain(world.kin, g).q_index  # the last grasp tried turns the torso too
+    slider = chain(world.kin, g).q_index  # the last grasp tried turns the torso
     assert g.torso is not None and len(slider) == 7
     master = world.kin.arms["master.rarm"].q_index
     np.testing.assert_array_equal(q[master], samples[2].q[master])
