@@ -150,6 +150,8 @@ class AMSPlanner:
         self.opt = checks.opt
         self.candidates: Candidates = slider_candidates(self.w.scenario.cable)
         self.moves = SliderMoves(checks)
+        #: the slider grasps (paper's first, then those that turn the torso), once
+        self.grasps: list[SliderGrasp] = slider_grasps(self.w, checks.slider_arms)
         #: tried after the candidates at the last sample before a tension hold
         self.hold_extras: Candidates = self.candidates.hold_extras(checks.omega)
         #: per slider grasp, its last run (a replan of the master resumes from it)
@@ -244,8 +246,7 @@ class AMSPlanner:
             return float(np.mean(np.linalg.norm(pts - shoulder, axis=1)))
 
         # the grasps that turn the torso after the paper's (as slider_grasps has them)
-        return sorted(slider_grasps(self.w, ck.slider_arms),
-                      key=lambda g: (g.torso is not None, far(g)))
+        return sorted(self.grasps, key=lambda g: (g.torso is not None, far(g)))
 
     def _attempt_here(self, g: SliderGrasp, samples: Sequence[Sample], q_start, frozen,
                       hold_ok: HoldCheck | None, dig: Digests) -> Attempt:

@@ -141,7 +141,8 @@ def slider_grasps(world: World, arms: Sequence[str]) -> list[SliderGrasp]:
     (:meth:`Kinematics.torso_yaw`), the same two with the torso turned
     :data:`TORSO_TURN` the way that brings that arm's shoulder nearer the table's
     centre, when the assistant at its home is clear of collision so turned. They
-    come last: a plan the paper's grasps make is the same with them."""
+    come last, and Alg. 1 tries them only when asked (``AMSPlanner.plan(turned=True)``,
+    from the master's ``TURN_TORSO_AFTER``-th replan on)."""
     out = []
     b = world.scenario.cable.slider.offset
     for arm in arms:
