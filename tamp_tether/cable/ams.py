@@ -235,7 +235,10 @@ class AMSPlanner:
 
     def grasp_order(self, samples: Sequence[Sample]) -> list[SliderGrasp]:
         """The slider grasps, the arm whose shoulder is nearer the tool on average
-        first (it reaches over the tool without crossing its other arm); stable."""
+        first (it reaches over the tool without crossing its other arm); stable. The
+        grasps that turn the torso come after the paper's, ranked among themselves by
+        the shoulder at the torso's home too (``CableChecks._shoulder`` would give the
+        turned one; kept as benched, docs/benchmark.md)."""
         ck = self.checks
         kin = self.w.kin
         q = self.w.home
