@@ -77,10 +77,10 @@ def segment_pose(p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[Mat4
     x0, y0, z0 = float(p0[0]), float(p0[1]), float(p0[2])
     dx, dy, dz = float(p1[0]) - x0, float(p1[1]) - y0, float(p1[2]) - z0
     n = math.sqrt(dx * dx + dy * dy + dz * dz)
-    T = np.eye(4)
-    T[0, 3], T[1, 3], T[2, 3] = x0 + dx / 2, y0 + dy / 2, z0 + dz / 2
+    cx, cy, cz = x0 + dx / 2, y0 + dy / 2, z0 + dz / 2
     if n < 1e-12:
-        return T, 0.0
+        return np.array(((1.0, 0.0, 0.0, cx), (0.0, 1.0, 0.0, cy), (0.0, 0.0, 1.0, cz),
+                         (0.0, 0.0, 0.0, 1.0))), 0.0
     zx, zy, zz = dx / n, dy / n, dz / n
     # x axis = normalize(a x z) with a = e_x, or e_y when z is close to e_x
     if abs(zx) < 0.9:
@@ -89,10 +89,11 @@ def segment_pose(p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[Mat4
         ax, ay, az = zz, 0.0, -zx
     m = math.sqrt(ax * ax + ay * ay + az * az)
     ax, ay, az = ax / m, ay / m, az / m
-    T[:3, :3] = ((ax, zy * az - zz * ay, zx),
-                 (ay, zz * ax - zx * az, zy),
-                 (az, zx * ay - zy * ax, zz))
-    return T, n / 2.0
+    # one array from nested tuples: half the time of filling an identity in place
+    return np.array(((ax, zy * az - zz * ay, zx, cx),
+                     (ay, zz * ax - zx * az, zy, cy),
+                     (az, zx * ay - zy * ax, zz, cz),
+                     (0.0, 0.0, 0.0, 1.0))), n / 2.0
 
 
 def trim_segment(p0: NDArray[np.float64], p1: NDArray[np.float64], t0: float,
@@ -100,7 +101,7 @@ def trim_segment(p0: NDArray[np.float64], p1: NDArray[np.float64], t0: float,
     """The segment p0 -> p1 shortened by t0 at p0 and t1 at p1 [m] (collapsed to its
     midpoint when shorter than t0 + t1)."""
     d = p1 - p0
-    n = float(np.linalg.norm(d))
+    n = norm(d)
     if n <= t0 + t1:
         m = (p0 + p1) / 2
         return m, m
@@ -110,8 +111,20 @@ def trim_segment(p0: NDArray[np.float64], p1: NDArray[np.float64], t0: float,
 
 def angle_between(u: NDArray[np.float64], v: NDArray[np.float64]) -> float:
     """Angle [rad] between two vectors (0 for a zero vector)."""
-    c = float(np.dot(u, v)) / (float(np.linalg.norm(u)) * float(np.linalg.norm(v)) + 1e-12)
+    c = float(np.dot(u, v)) / (norm(u) * norm(v) + 1e-12)
     return math.acos(max(-1.0, min(1.0, c)))
+
+
+def norm(v: NDArray[np.float64]) -> float:
+    """Euclidean norm of a vector, bit for bit ``np.linalg.norm(v)`` (which is
+    ``sqrt(v.dot(v))`` for a real vector) without its checks: a fifth of the time
+    (the cable checks take a million a minute)."""
+    if v.__class__ is not np.ndarray or v.ndim != 1 or v.dtype is not _F64:
+        v = np.asarray(v, dtype=float).ravel()
+    return math.sqrt(v.dot(v))
+
+
+_F64 = np.dtype(np.float64)
 
 
 def joint_arclength(path: NDArray[np.float64]) -> NDArray[np.float64]:

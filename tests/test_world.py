@@ -79,6 +79,54 @@ def test_segment_clearance_above_the_table_is_its_height_minus_radius(world):
     assert "table" in (c.body_a, c.body_b)
 
 
+def test_a_capsule_moved_and_resized_and_back_measures_as_at_first(world):
+    """The cable capsules keep their shape's half length and radius on the Python side
+    (``CollisionWorld._set_capsule``): a probe made long, thick, then set back to the
+    first segment measures as it did, and each shape as its own geometry says."""
+    top = world.table.top
+    q = world.home
+    short = (np.array([0.55, -0.05, top + 0.15]), np.array([0.60, -0.05, top + 0.15]))
+    # a tilted segment: its lower end 0.05 m over the table
+    tilted = (np.array([0.55, 0.10, top + 0.05]), np.array([0.75, 0.10, top + 0.25]))
+    coll = world.collision
+    first = coll.segment_clearance(q, Scene(), *short).distance
+    thick = coll.segment_clearance(q, Scene(), *short, radius=0.05).distance
+    low = coll.segment_clearance(q, Scene(), *tilted).distance
+    again = coll.segment_clearance(q, Scene(), *short).distance
+    r = world.scenario.cable.radius
+    assert first == pytest.approx(0.15 - r, abs=1e-6)
+    assert thick == pytest.approx(0.10, abs=1e-6)
+    assert low == pytest.approx(0.05 - r, abs=1e-6)
+    assert again == first
+
+
+def test_the_geometry_helpers_are_numpy_s_answers_bit_for_bit():
+    """``geometry.norm`` is ``np.linalg.norm`` to the bit on vectors of every kind the
+    planner passes (and others); ``segment_pose`` puts a capsule's z axis on the
+    segment, its origin at the middle."""
+    from tamp_tether.geometry import norm, segment_pose
+
+    rng = np.random.default_rng(5)
+    vs = [rng.normal(size=3) * s for s in (1e-9, 1e-3, 1.0, 1e3) for _ in range(200)]
+    vs += [np.zeros(3), np.arange(6.0)[::2], np.array([3, 4]), [1.0, 2.0, 2.0],
+           rng.normal(size=(3, 1)), rng.normal(size=7).astype(np.float32)]
+    for v in vs:
+        assert norm(v) == float(np.linalg.norm(np.asarray(v, dtype=float))), v
+    for _ in range(200):
+        p0, p1 = rng.normal(size=3), rng.normal(size=3)
+        T, half = segment_pose(p0, p1)
+        R = T[:3, :3]
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+        np.testing.assert_allclose(T[:3, 3] + half * R[:, 2], p1, atol=1e-12)
+        np.testing.assert_allclose(T[:3, 3] - half * R[:, 2], p0, atol=1e-12)
+        np.testing.assert_array_equal(T[3], [0.0, 0.0, 0.0, 1.0])
+    T, half = segment_pose(p0, p0)
+    assert half == 0.0
+    np.testing.assert_array_equal(T[:3, :3], np.eye(3))
+    np.testing.assert_allclose(T[:3, 3], p0)
+
+
 def test_cable_through_an_arm_is_a_collision_naming_the_cable(world):
     q = world.home
     T_hand = world.kin.frame_pose(q, world.kin.arms["master.rarm"].hand_link)

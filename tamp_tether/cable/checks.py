@@ -19,7 +19,7 @@ from tamp_tether.cable.candidates import BEND_MARGIN_DEG
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL, WINDING_SLACK, past_exit
 from tamp_tether.cable.slider import AMSOptions, AssistantSample, SliderGrasp, chain
 from tamp_tether.gadgets.api import CableShape, Gadget
-from tamp_tether.geometry import Mat4, angle_between, inv, trim_segment
+from tamp_tether.geometry import Mat4, angle_between, inv, norm, trim_segment
 from tamp_tether.motion.paths import moves_collide
 from tamp_tether.task.trajectory import Sample
 from tamp_tether.world.collision import Attached, Scene
@@ -137,7 +137,7 @@ class CableChecks:
         shoulder = self._shoulder(g)
         if yaw is not None:
             hand = centre + _tcp_pose(centre, g.up, yaw)[:3, :3] @ v
-            return float(np.linalg.norm(hand - shoulder)) > radius
+            return norm(hand - shoulder) > radius
         # the TCP's x axis is vertical: v's x component is the hand's height over it
         d = centre + np.array([0.0, 0.0, g.up * v[0]]) - shoulder
         rho = math.hypot(float(v[1]), float(v[2]))
@@ -190,7 +190,7 @@ class CableChecks:
         if s_pt[2] < w.table.top + self.opt.min_height:
             return Check(False, "slider too low")
         mu_ts = s_pt - t
-        if abs(float(np.linalg.norm(mu_ts)) - self.omega) > (self.tol if tol is None else tol):
+        if abs(norm(mu_ts) - self.omega) > (self.tol if tol is None else tol):
             return Check(False, "tool-slider distance")
         if angle_between(mu_ts, R[:, 2]) > self.max_bend:
             return Check(False, "bend at the tool")

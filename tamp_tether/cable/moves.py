@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from tamp_tether.cable.checks import CableChecks, Check
 from tamp_tether.cable.slider import AssistantSample, SliderGrasp, chain
+from tamp_tether.geometry import norm
 from tamp_tether.task.trajectory import Sample
 
 #: AssistantSample.candidate of a step whose pose was kept from the step before
@@ -82,7 +83,7 @@ class SliderMoves:
         reason) when any of it breaks a constraint or the cable's length jumps."""
         ck = self.checks
         s_prev, g = here.s_prev, here.g
-        far = s_prev is not None and float(np.linalg.norm(s_pt - s_prev)) > self.opt.step
+        far = s_prev is not None and norm(s_pt - s_prev) > self.opt.step
         if yaw is not None and s_prev is not None and not far:
             far = abs(_wrap(yaw - here.yaw_prev)) > YAW_STEP  # the hand turns there
         # the candidate itself first (cheap); for a far one, the joint jump is left to
@@ -120,10 +121,10 @@ class SliderMoves:
         ck = self.checks
         t, _ = ck.attach(sample)
         a, b = s0 - t, s1 - t
-        ra, rb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+        ra, rb = norm(a), norm(b)
         ua, ub = a / ra, b / rb
         ang = math.acos(max(-1.0, min(1.0, float(ua @ ub))))
-        length = max(ang * max(ra, rb), abs(rb - ra), float(np.linalg.norm(s1 - s0)))
+        length = max(ang * max(ra, rb), abs(rb - ra), norm(s1 - s0))
         y0 = dy = 0.0
         if yaw is not None:
             y0 = ck.hand_yaw(q_prev, g)

@@ -232,6 +232,8 @@ class CollisionWorld:
         # environment): their indices, joints and placements there
         self._fixed_geoms: tuple | None = None
         self._placed: dict[int, object] = {}  # geometry index -> key of its current placement
+        #: capsule geometry index -> [its GeometryObject, its coal.Capsule, half length, radius]
+        self._capsules: dict[int, list] = {}
         self._last_scene: Scene | None = None  # the scene placed last (fast path)
         self._last_bp = None
         self._tcp_joint = {a.name: (int(self.model.frames[kin.frame_id(a.tcp_frame)].parentJoint),
@@ -557,12 +559,17 @@ class CollisionWorld:
         if self._placed.get(gi) == key:
             return
         T, half = segment_pose(p0, p1)
-        go = self.geom_model.geometryObjects[gi]
-        cap = go.geometry
-        if cap.halfLength != half or cap.radius != radius:
+        held = self._capsules.get(gi)
+        if held is None:  # the wrappers (reading them costs more than the move)
+            go = self.geom_model.geometryObjects[gi]
+            cap = go.geometry
+            held = self._capsules[gi] = [go, cap, cap.halfLength, cap.radius]
+        go, cap, was_half, was_radius = held
+        if was_half != half or was_radius != radius:
             cap.halfLength = half
             cap.radius = radius
             cap.computeLocalAABB()
+            held[2], held[3] = half, radius
         go.placement = pin.SE3(T)
         self._placed[gi] = key
 
