@@ -211,6 +211,34 @@ def solutions(_background):
 
 
 @pytest.fixture(scope="session")
+def raw_iii(solutions):
+    """Task iii's master plan with Alg. 1's own slider plan (no transitions handed
+    over, no smoothing) and what the checks need: (solution, checks, samples, held,
+    raw plan). Shared by the tests of Alg. 1 and of what follows it (session:
+    one run of Alg. 1 over the whole plan)."""
+    import numpy as np
+
+    from tamp_tether.cable.ams import AMSPlanner
+    from tamp_tether.cable.checks import CableChecks
+    from tamp_tether.cable.hold import HoldTest, held_flags, hold_windows
+    from tamp_tether.gadgets.registry import load_gadget
+    from tamp_tether.solver import AMS_SAMPLE_STEP
+    from tamp_tether.task.trajectory import walk
+
+    sol = solutions["iii"]
+    w, sc, task = sol.world, sol.scenario, sol.task
+    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
+    ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
+    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                        max_step=AMS_SAMPLE_STEP))
+    windows = hold_windows(task.actions)
+    held = held_flags(samples, windows)
+    test = HoldTest(ams.checks).use(samples, windows)
+    raw = ams.plan(samples, task.q_start, held, hold_ok=test)
+    return sol, ams.checks, samples, held, raw
+
+
+@pytest.fixture(scope="session")
 def paper_handover(_background):
     """The job of the paper workcell's handover scenario (goal 4 from the start, no
     table spot both hands reach): (ok, reason, actions)."""

@@ -523,3 +523,38 @@ def test_the_torso_turning_grasps_come_in_only_after_the_papers_have_failed_enou
         else:  # every paper grasp, then every turned one
             assert turned == [False] * 4 + [True] * 4
             assert sorted(i for i, _ in mine) == list(range(8))
+
+
+@pytest.mark.tasks("iii")
+def test_candidates_that_fail_the_look_ahead_by_their_point_alone_are_skipped_to_the_same_plan(
+        raw_iii, monkeypatch):
+    """Once Alg. 1 keeps a fallback at a sample, a candidate whose slider point fails the
+    look-ahead sample's point-only tests is not moved to (no IK, no transition): it
+    could only have become a fallback. Alg. 1 on task iii's master plan gives the same
+    slider plan with every candidate moved to as with the skip, and the skip happens."""
+    from tamp_tether.cable.hold import HoldTest, hold_windows
+    from tamp_tether.cable.moves import SliderMoves
+
+    sol, checks, samples, held, fast = raw_iii  # Alg. 1 as the planner runs it
+    w, task = sol.world, sol.task
+    fails_ahead = SliderMoves.fails_ahead
+    skips, asked = [], []
+
+    def never(self, s_pt, frame):  # every candidate moved to; the skips it would make
+        asked.append(s_pt)
+        if fails_ahead(self, s_pt, frame):
+            skips.append(s_pt)
+        return False
+
+    monkeypatch.setattr(SliderMoves, "fails_ahead", never)
+    ams = _planner(w, checks.gadget)
+    full = ams.plan(samples, task.q_start, held,
+                    hold_ok=HoldTest(ams.checks).use(samples, hold_windows(task.actions)))
+    assert skips and len(skips) < len(asked)
+    assert fast.grasp == full.grasp and len(fast.steps) == len(full.steps)
+    for a, b in zip(fast.steps, full.steps, strict=True):
+        assert (a.sample, a.transition, a.candidate, a.clearance, a.wait_why) == (
+            b.sample, b.transition, b.candidate, b.clearance, b.wait_why)
+        for x, y in ((a.q_arm, b.q_arm), (a.slider, b.slider), (a.cable, b.cable),
+                     (a.cable_before, b.cable_before)):
+            assert (x is None and y is None) or np.array_equal(x, y)

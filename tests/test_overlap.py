@@ -45,26 +45,6 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     assert not tie._free(h.lead, detour)
 
 
-@pytest.fixture(scope="module")
-def raw_iii(solutions):
-    """Task iii's master plan with Alg. 1's own slider plan (no transitions handed
-    over, no smoothing) and what the checks need: (solution, checks, samples, held,
-    raw plan)."""
-    from tamp_tether.cable.hold import HoldTest, held_flags, hold_windows
-
-    sol = solutions["iii"]
-    w, sc, task = sol.world, sol.scenario, sol.task
-    gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
-    ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
-    windows = hold_windows(task.actions)
-    held = held_flags(samples, windows)
-    test = HoldTest(ams.checks).use(samples, windows)
-    raw = ams.plan(samples, task.q_start, held, hold_ok=test)
-    return sol, ams.checks, samples, held, raw
-
-
 def _alone(sol, plan):
     """The master and the slider timed alone (no holds), through ``plan``."""
     from dataclasses import replace

@@ -378,6 +378,11 @@ class AMSPlanner:
                     order = itertools.chain(order, range(n, n + len(self.hold_extras)))
                 steady = self._steady(here, samples, steps) if self.keep_length else {}
                 order = itertools.chain(steady, order)
+                # where the look-ahead decides (not at the first sample, whose move draws
+                # from the random stream, nor before a hold), once a fallback is kept, a
+                # candidate whose point alone fails there can change nothing: not moved to
+                ahead = (None if entering or here.s_prev is None
+                         else self.moves.ahead_frame(samples, k))
                 for i in order:
                     if i < 0:  # a pose off the candidates that keeps the cable's length
                         s_pt, yaw = steady[i], None
@@ -385,6 +390,9 @@ class AMSPlanner:
                         cs, j = self.candidate(i)
                         s_pt = cs.point(j, here.t, here.R)
                         yaw = ck.candidate_yaw(s_pt, g, cs.rolls[j])
+                    if fallback is not None and self.moves.fails_ahead(s_pt, ahead):
+                        tally["fails ahead"] += 1
+                        continue
                     c, trans = self.moves.move(here, s_pt, yaw, steps)
                     if c.ok and entering:
                         if not hold_ok(k, g, c.q, c.cable):  # type: ignore[misc]

@@ -170,6 +170,22 @@ class CableChecks:
                      cable_touching=touching)
 
     # --- constraints ----------------------------------------------------------------
+    def pose_fault(self, s_pt: NDArray[np.float64], t: NDArray[np.float64],
+                   R: NDArray[np.float64], tol: float | None = None) -> str:
+        """The first of :meth:`check`'s tests that the slider point alone fails, with the
+        tool's attach point t and frame R at the sample (they ask nothing of the
+        assistant): the slider too low, the tool-slider distance off ``omega`` by more
+        than ``tol`` (None: the scenario's tolerance), the bend at the tool; "" when it
+        passes them."""
+        if s_pt[2] < self.w.table.top + self.opt.min_height:
+            return "slider too low"
+        mu_ts = s_pt - t
+        if abs(norm(mu_ts) - self.omega) > (self.tol if tol is None else tol):
+            return "tool-slider distance"
+        if angle_between(mu_ts, R[:, 2]) > self.max_bend:
+            return "bend at the tool"
+        return ""
+
     def check(self, s_pt: NDArray[np.float64], sample: Sample, g: SliderGrasp,
               q_warm: NDArray[np.float64], q_arm: NDArray[np.float64] | None = None,
               touching: frozenset[str] = frozenset(), tol: float | None = None,
@@ -187,13 +203,10 @@ class CableChecks:
         azimuth [rad] of the hand's approach axis (None: free about the vertical)."""
         w = self.w
         t, R = self.attach(sample)
-        if s_pt[2] < w.table.top + self.opt.min_height:
-            return Check(False, "slider too low")
+        fault = self.pose_fault(s_pt, t, R, tol)
+        if fault:
+            return Check(False, fault)
         mu_ts = s_pt - t
-        if abs(norm(mu_ts) - self.omega) > (self.tol if tol is None else tol):
-            return Check(False, "tool-slider distance")
-        if angle_between(mu_ts, R[:, 2]) > self.max_bend:
-            return Check(False, "bend at the tool")
         arm = chain(w.kin, g)
         q = sample.q.copy()
         q[arm.q_index] = q_warm[arm.q_index]

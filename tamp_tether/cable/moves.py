@@ -152,16 +152,32 @@ class SliderMoves:
                                        -1, ck.clearance_of(c, sample, g, touching)))
         return out
 
+    def _ahead(self, samples, k) -> int | None:
+        """The sample :meth:`holds_ahead` checks from sample k (None: it checks none)."""
+        if self.opt.lookahead <= 0:
+            return None
+        j = min(k + self.opt.lookahead, len(samples) - 1)
+        return None if j == k else j
+
     def holds_ahead(self, s_pt, samples, k, g, q, touching) -> bool:
         """The slider kept at s_pt (assistant at q) still passes ``lookahead`` samples on."""
-        ck = self.checks
-        if self.opt.lookahead <= 0:
-            return True
-        j = min(k + self.opt.lookahead, len(samples) - 1)
-        if j == k:
+        j = self._ahead(samples, k)
+        if j is None:
             return True
         qa = q[chain(self.w.kin, g).q_index]
-        return ck.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
+        return self.checks.check(s_pt, samples[j], g, q, q_arm=qa, touching=touching[j]).ok
+
+    def ahead_frame(self, samples, k) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The tool's attach point and frame at the sample :meth:`holds_ahead` checks
+        from sample k (None: it checks none), for :meth:`fails_ahead`."""
+        j = self._ahead(samples, k)
+        return None if j is None else self.checks.attach(samples[j])
+
+    def fails_ahead(self, s_pt, frame) -> bool:
+        """:meth:`holds_ahead` is False for the slider at s_pt, whatever the assistant's
+        configuration: s_pt fails the tests of the sample it checks that ask nothing of
+        the assistant (:meth:`CableChecks.pose_fault`; ``frame``: :meth:`ahead_frame`)."""
+        return frame is not None and bool(self.checks.pose_fault(s_pt, *frame))
 
 
 def _wrap(a: float) -> float:
