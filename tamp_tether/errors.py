@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from typing import TypeVar
+
+_E = TypeVar("_E", bound=BaseException)
+
 
 class TampTetherError(Exception):
     """Root of every error tamp-tether raises on purpose."""
@@ -50,6 +54,16 @@ class PlanningFailed(TampTetherError):
     """No plan: says what failed, where (goal, action, sample) and why."""
 
     exit_code = 1
+
+
+def detached(exc: _E) -> _E:
+    """``exc`` without its traceback and the exceptions chained to it: an exception
+    kept after it was handled (a replan's failure, kept for its reason) otherwise keeps
+    alive every frame it went through and their locals (the given-up plan's samples,
+    Alg. 1's runs on them). Returns the same object."""
+    exc.__traceback__ = None
+    exc.__context__ = exc.__cause__ = None
+    return exc
 
 
 class PlanningTimeout(PlanningFailed):

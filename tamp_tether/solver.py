@@ -28,7 +28,7 @@ from tamp_tether.cable.lockstep import tie_free_moves
 from tamp_tether.cable.slider import AMSOptions, AssistantPlan
 from tamp_tether.cable.smooth import smooth_slider
 from tamp_tether.cable.winding import StepCommand, plan_commands
-from tamp_tether.errors import PlanningFailed, PlanningTimeout, ScenarioError
+from tamp_tether.errors import PlanningFailed, PlanningTimeout, ScenarioError, detached
 from tamp_tether.gadgets.api import Gadget
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.methods import get_method, master_problem
@@ -249,7 +249,8 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                 raise
             raise exc.after(_after_replans(feedback, last)) from None
         except (AssistantFailed, HoldFailed) as exc:
-            last = failed[(task.edges, turned)] = exc
+            # kept for its reason only: not the frames of the plan given up
+            last = failed[(task.edges, turned)] = detached(exc)
             log.info("replan %d: the assistant is stuck at action %d (%s): %s (Alg. 1 has "
                      "gone through %d master samples)", feedback, exc.action,
                      task.actions[exc.action].describe(), exc, ams.evaluated)

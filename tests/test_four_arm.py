@@ -157,6 +157,44 @@ def test_a_graph_run_out_by_replans_says_what_the_assistant_could_not_do(monkeyp
     assert "no sequence" in msg and "after 1 replans" in msg and "stuck on purpose" in msg
 
 
+def test_a_given_up_master_plan_is_freed_though_its_failure_is_kept(monkeypatch):
+    """The solver keeps each failure of the assistant (its reason, to route the master
+    round it and to report it), not the frames it was raised through: what the given-up
+    plan's Alg. 1 run held (its samples, its runs) is freed before the next replan."""
+    import weakref
+
+    import tamp_tether.solver as solve_mod
+    from tamp_tether import memory
+    from tamp_tether.cable.ams import AssistantFailed
+    from tamp_tether.errors import PlanningFailed
+    from tamp_tether.scenario.loader import load_scenario
+
+    class Bulk:  # stands for the run's data: a local of the frame the failure leaves
+        pass
+
+    held, alive = [], []
+
+    def stuck(ams, samples, task, *args, **kwargs):
+        bulk = Bulk()
+        held.append(weakref.ref(bulk))
+        k = next(i for i, a in enumerate(task.actions) if a.kind == "transfer")
+        s = next(j for j, x in enumerate(samples) if x.action == k)
+        raise AssistantFailed("assistant: stuck on purpose", s + 1, k, "forced")
+
+    release = memory.release
+
+    def counted():  # after each failed replan
+        release()
+        alive.append(sum(r() is not None for r in held))
+
+    monkeypatch.setattr(solve_mod, "_assistant", stuck)
+    monkeypatch.setattr(solve_mod, "MAX_AMS_FEEDBACK", 2)
+    monkeypatch.setattr(memory, "release", counted)
+    with pytest.raises(PlanningFailed, match="stuck on purpose"):
+        solve_mod.solve(load_scenario(TASKS["iii"]))
+    assert len(alive) == 3 and alive == [0, 0, 0]
+
+
 @pytest.mark.parametrize("free", [False, True], ids=["costed", "trouble_free"])
 def test_the_master_replans_round_the_assistants_failures_by_cost_never_twice_the_same(
         monkeypatch, free):
