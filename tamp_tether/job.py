@@ -128,6 +128,8 @@ def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptio
         with deadline.time_cap(limit):
             sol = solve(scenario, opt, world)
             lap("solve")
+            if world is None:  # the job's own world: its planner's query data is done with
+                sol.world.collision.drop_query_data()
             memory.release()  # the stages after planning reuse what planning freed
             timed = time_plan(sol)
             lap("timing")

@@ -518,3 +518,38 @@ def test_tcp_poses_are_the_tcp_poses_worked_out_when_read(world, monkeypatch):
     assert calls == [arms[1]]
     with pytest.raises(KeyError):
         hands["master.rarm"]
+
+
+def test_a_world_whose_query_data_was_dropped_answers_as_before(world, scenario):
+    """``drop_query_data`` frees every pair mode's query data (the job does it after
+    planning): the queries after it build theirs again and answer as before, to the
+    bit (collisions, contacts, margins, the cable's clearance)."""
+    rng = np.random.default_rng(3)
+    T = scenario.tool_pose("start")
+    slider = np.array([0.45, -0.25, 1.25])
+    cable = ((np.array([0.40, -0.35, 1.05]), slider - [0, 0, 0.02]),
+             (slider + [0, 0, 0.02], np.array([0.55, 0.0, 1.75])))
+    scenes = [Scene(tool=T, tool_resting=True),
+              Scene(tool=Attached("master.rarm", pose((0, 0, 0.05))), cable=cable,
+                    slider=Attached("assistant.larm", np.eye(4)))]
+    qs = [np.clip(world.home + rng.normal(0.0, 0.25, world.kin.nq), world.kin.lower,
+                  world.kin.upper) for _ in range(40)]
+    coll = world.collision
+
+    def answers():
+        out = []
+        for k, q in enumerate(qs):
+            s = scenes[k % 2]
+            pairs = [(c.body_a, c.body_b) for c in coll.contacts(q, s)]
+            out.append((coll.in_collision(q, s), pairs, coll.near(q, s, 0.02, "master.rarm"),
+                        coll.segment_clearance(q, s, *cable[0]).distance,
+                        coll.exact().in_collision(q, s)))
+        return out
+
+    before = answers()
+    assert coll._datas  # the queries hold their modes' data
+    dropped = coll.data_evictions
+    coll.drop_query_data()
+    assert not coll._datas and coll.data_evictions > dropped
+    assert answers() == before
+    assert any(a[0] for a in before) and not all(a[0] for a in before)

@@ -435,6 +435,22 @@ class CollisionWorld:
             self._result_lists.pop(id(old_gd), None)
             self.data_evictions += 1
 
+    def drop_query_data(self) -> None:
+        """Drop every pair mode's query data and broad phase, and the exact world's
+        (:meth:`exact`): the memory of a world whose queries are done for now (about
+        5.4 MB a mode, up to ``max_pair_modes`` of them). A later query builds again
+        what it needs; its answers do not depend on the queries before
+        (:meth:`_new_data`), so nothing it answers changes."""
+        for cw in (self, self._exact):
+            if cw is None:
+                continue
+            cw.data_evictions += len(cw._datas)
+            cw._datas.clear()
+            cw._broadphase.clear()
+            cw._result_lists.clear()
+            cw._last_scene, cw._last_bp = None, None
+            cw._template = None
+
     def _data_for(self, mode: tuple) -> pin.GeometryData:
         gd = self._datas.get(mode)
         if gd is not None:
