@@ -136,6 +136,7 @@ def run_job(scenario: Scenario, out_path: str | Path | None, options: SolveOptio
             # the re-check reads what a reader of the file will read
             text = json.dumps(plan_to_dict(sol, timed), separators=(",", ":"), allow_nan=False)
             data = json.loads(text)
+            del text  # (11 MB on a 9-goal plan) not held through the re-check
             report = validate_plan(scenario, data, str(out_path or "plan"), jobs=opt.jobs)
             lap("validate")
     except PlanningFailed as exc:
