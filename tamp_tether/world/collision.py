@@ -428,27 +428,28 @@ class CollisionWorld:
         self._datas[mode] = gd  # a new mode: the most recently used
         held = max(1, self.max_pair_modes - (self._template is not None))
         while len(self._datas) > held:
-            old, old_gd = self._datas.popitem(last=False)
-            bp = self._broadphase.pop(old, None)
-            if bp is not None and bp is self._last_bp:
-                self._last_scene, self._last_bp = None, None
-            self._result_lists.pop(id(old_gd), None)
-            self.data_evictions += 1
+            self._evict_oldest()
+
+    def _evict_oldest(self) -> None:
+        """Drop the least recently used mode's query data and its broad phase."""
+        old, old_gd = self._datas.popitem(last=False)
+        bp = self._broadphase.pop(old, None)
+        if bp is not None and bp is self._last_bp:
+            self._last_scene, self._last_bp = None, None
+        self._result_lists.pop(id(old_gd), None)
+        self.data_evictions += 1
 
     def drop_query_data(self) -> None:
-        """Drop every pair mode's query data and broad phase, and the exact world's
-        (:meth:`exact`): the memory of a world whose queries are done for now (about
-        5.4 MB a mode, up to ``max_pair_modes`` of them). A later query builds again
-        what it needs; its answers do not depend on the queries before
-        (:meth:`_new_data`), so nothing it answers changes."""
+        """Drop every pair mode's query data and broad phase, and the template they are
+        copied from, here and in the exact world (:meth:`exact`): the memory of a world
+        whose queries are done for now (about 5.4 MB a mode, up to ``max_pair_modes``
+        of them). A later query builds again what it needs; its answers do not depend
+        on the queries before (:meth:`_new_data`), so nothing it answers changes."""
         for cw in (self, self._exact):
             if cw is None:
                 continue
-            cw.data_evictions += len(cw._datas)
-            cw._datas.clear()
-            cw._broadphase.clear()
-            cw._result_lists.clear()
-            cw._last_scene, cw._last_bp = None, None
+            while cw._datas:
+                cw._evict_oldest()
             cw._template = None
 
     def _data_for(self, mode: tuple) -> pin.GeometryData:
