@@ -1,3 +1,5 @@
+from collections import Counter
+
 import numpy as np
 import pytest
 
@@ -385,6 +387,29 @@ def test_near_flags_the_pairs_a_moving_arm_brings_closer_than_the_margin(world):
     assert exact.near(q, Scene(), 0.006, arm)
     assert not exact.near(q, Scene(), 0.003, arm)
     assert not any(exact.near(q, Scene(), 0.006, a) for a in others)
+
+
+def test_near_for_several_arms_is_near_for_any_of_them(world):
+    """One ``near`` query for several arms answers as the queries for each together,
+    over configurations where both arms move (half of them near for one arm only),
+    with a tool carried by one of them and the slider by another."""
+    c = world.collision
+    arms = ("master.rarm", "master.larm")
+    scenes = (Scene(), Scene(tool=Attached("master.rarm", np.eye(4)),
+                             slider=Attached("assistant.larm", np.eye(4))))
+    rng = np.random.default_rng(11)
+    seen = Counter()
+    for scene in scenes:
+        for _ in range(300):
+            q = world.home.copy()
+            for a in arms:
+                idx = world.kin.arms[a].q_index
+                q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.6, len(idx)),
+                                 world.kin.lower[idx], world.kin.upper[idx])
+            each = tuple(c.near(q, scene, 0.01, a) for a in arms)
+            assert c.near(q, scene, 0.01, arms) == any(each), each
+            seen[each] += 1
+    assert seen[(True, False)] > 5 and seen[(False, True)] > 5 and seen[(False, False)] > 5
 
 
 def test_close_pairs_are_every_pair_closer_than_the_bound_with_its_distance(world, scenario):

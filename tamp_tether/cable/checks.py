@@ -277,10 +277,11 @@ class CableChecks:
         """The cable's clearance [m] beyond its first ``MARGIN_EXIT`` from the tool
         (where it leaves the tool): the slider -> source segment's and the rest of the
         tool -> slider segment's, against everything the scene checks them against."""
-        c1, c2 = (self.w.collision.segment_clearance(q, scene, p0, p1).distance
-                  for p0, p1 in scene.cable)
-        if c1 >= c2:  # the part beyond the exit is at least as far as all of segment 1
-            return c2
+        p0, p1 = scene.cable[1]
+        c2 = self.w.collision.segment_clearance(q, scene, p0, p1).distance
+        # two queries, not three: segment 1 whole first (to skip the part beyond the
+        # exit when it is farther than segment 2) was nearer than segment 2 in most
+        # checks, so the part beyond the exit was queried as well
         return min(c2, self._exit_clearance(q, scene))
 
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:

@@ -602,25 +602,31 @@ class CollisionWorld:
         """
         return bool(pin.computeCollisions(self.model, self._data, self._broad(scene), q, True))
 
-    def near(self, q: NDArray[np.float64], scene: Scene, margin: float, arm: str) -> bool:
+    def near(self, q: NDArray[np.float64], scene: Scene, margin: float,
+             arm: str | tuple[str, ...]) -> bool:
         """True if a checked pair collides, or a pair with a body that ``arm`` moves (its
         links and hand, the tool or slider it carries) is closer than ``margin`` [m]:
         the scene's pairs, those with coal's security margin set to ``margin`` (at
         least), in a pair mode of their own whose broad phase is inflated to match.
-        About as fast as :meth:`in_collision`."""
+        About as fast as :meth:`in_collision`. ``arm`` may be several arms: one query
+        that answers as the queries of each would together (a pair's margin is the
+        larger of the two where a body of any of them is in it, and a pair under a
+        margin collides under any larger one)."""
         self._broad(scene)  # places the scene's movable bodies
         base = self._mode(scene)
-        carried = tuple(isinstance(p, Attached) and p.arm == arm
+        arms = (arm,) if isinstance(arm, str) else tuple(arm)
+        carried = tuple(isinstance(p, Attached) and p.arm in arms
                         for p in (scene.tool, scene.slider))
         kinds = {"tool"} if carried[0] else set()
         kinds |= {"slider"} if carried[1] else set()
 
         def pair_margin(k: int, own: float) -> float:
             ia, ib = self._pair_bodies[k]
-            moves = [self._arm_of[i] == arm or self._bodies[i].kind in kinds for i in (ia, ib)]
+            moves = [self._arm_of[i] in arms or self._bodies[i].kind in kinds for i in (ia, ib)]
             return max(margin, own) if any(moves) else own
 
-        bp, _ = self._margin_broadphase(base, ("near", margin, arm, carried), pair_margin)
+        key = ("near", margin, arm if isinstance(arm, str) else arms, carried)
+        bp, _ = self._margin_broadphase(base, key, pair_margin)
         return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
 
     def _margin_broadphase(self, base: tuple, key: tuple, pair_margin
