@@ -36,7 +36,7 @@ from tamp_tether.scenario.schema import Scenario
 from tamp_tether.task.actions import Action, Regrasp
 from tamp_tether.task.placements import task_poses
 from tamp_tether.task.tms import TaskPlan, TMSOptions, build_graph, plan_task
-from tamp_tether.task.trajectory import walk
+from tamp_tether.task.trajectory import Sample, walk
 from tamp_tether.timing.stops import stop_costs
 from tamp_tether.world.world import World, build_world
 
@@ -56,6 +56,12 @@ TURN_TORSO_AFTER = 20
 #: Master joint step between two assistant samples [rad]: finer than the cable
 #: judge's, so the slider follows the tool in small moves.
 AMS_SAMPLE_STEP = 0.02
+#: The same where the tool stays (the master's moving arm does not hold it: a
+#: handover's approach and depart, a place's release): the slider need not follow
+#: it, and the slider arm's sweep between two samples keeps the cable's margin at
+#: every ``AMSOptions.sweep_step`` (:meth:`CableChecks.sweep_collides`), as the
+#: finer samples did. About half of Alg. 1's samples on Table I (docs/performance.md).
+AMS_STILL_STEP = 0.05
 
 
 @dataclass(frozen=True)
@@ -124,6 +130,14 @@ class Solution:
     @property
     def n_holds(self) -> int:
         return sum(a.kind == "cable_hold" for a in self.actions)
+
+
+def assistant_samples(world: World, task: TaskPlan) -> list[Sample]:
+    """The master's samples of ``task`` that Alg. 1 plans the slider at (and that the
+    timing and the plan file follow): every :data:`AMS_SAMPLE_STEP`, every
+    :data:`AMS_STILL_STEP` where the tool stays."""
+    return list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
+                     max_step=AMS_SAMPLE_STEP, still_step=AMS_STILL_STEP))
 
 
 def solve(scenario: Scenario, options: SolveOptions | None = None,
@@ -234,8 +248,7 @@ def _solve_with_slider(scenario, world, gadget, graph, rng, opt, method, seed, t
                      feedback)
             _route_around(graph, task, again, grab_failures, repeated=True)
             continue
-        samples = list(walk(world, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                            max_step=AMS_SAMPLE_STEP))
+        samples = assistant_samples(world, task)
         # a cable fixed to a master hand does not pull on the tool it lets go of
         tension = gadget.tension_on_release and world.cable_end.on_tool
         windows = hold_windows(task.actions) if tension and by_free_hand else []

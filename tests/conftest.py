@@ -222,15 +222,13 @@ def raw_iii(solutions):
     from tamp_tether.cable.checks import CableChecks
     from tamp_tether.cable.hold import HoldTest, held_flags, hold_windows
     from tamp_tether.gadgets.registry import load_gadget
-    from tamp_tether.solver import AMS_SAMPLE_STEP
-    from tamp_tether.task.trajectory import walk
+    from tamp_tether.solver import assistant_samples
 
     sol = solutions["iii"]
     w, sc, task = sol.world, sol.scenario, sol.task
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
     ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     windows = hold_windows(task.actions)
     held = held_flags(samples, windows)
     test = HoldTest(ams.checks).use(samples, windows)

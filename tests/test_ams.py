@@ -558,3 +558,73 @@ def test_candidates_that_fail_the_look_ahead_by_their_point_alone_are_skipped_to
         for x, y in ((a.q_arm, b.q_arm), (a.slider, b.slider), (a.cable, b.cable),
                      (a.cable_before, b.cable_before)):
             assert (x is None and y is None) or np.array_equal(x, y)
+
+
+def test_a_sweep_that_brings_an_arm_within_the_cable_margin_between_its_ends_fails(
+        scenario, world):
+    """An arm of the master passes a cable segment 3 mm off between two steps of a
+    sweep whose ends both keep the cable's margin, touching nothing (the first of the
+    arm's joints, and sweep lengths, for which such a cable is found): the sweep
+    fails for the margin; with no margin asked it passes."""
+    from tamp_tether.world import Scene
+
+    ck = CableChecks(world, load_gadget(scenario.gadget.type, dict(scenario.gadget.params),
+                                        scenario.source), np.random.default_rng(0))
+    margin = ck.cable_margin
+    assert margin > 0.003
+    kin = world.kin
+    arm = kin.arms["master.rarm"]
+    step = ck.opt.sweep_step
+    far = (np.array([2.0, 2.0, 2.5]), np.array([2.0, 2.0, 2.6]))  # segment 1: far away
+
+    def found(j: int, k: int):
+        def at(theta: float):
+            q = world.home.copy()
+            q[j] += theta
+            return q
+
+        p = kin.tcp_pose(at(0.0), arm.name)[:3, 3]
+        v = kin.tcp_pose(at(1e-4), arm.name)[:3, 3] - p  # the hand's way
+        axis = np.cross(v, [0.0, 0.0, 1.0])
+        axis /= np.linalg.norm(axis)
+        u = np.cross(axis, v)
+        u /= np.linalg.norm(u)
+
+        def scene(s: float) -> Scene:
+            c = p + s * u
+            return Scene(cable=(far, (c - 0.03 * axis, c + 0.03 * axis)))
+
+        def offset(q) -> float:  # along u: leaves 3 mm at q
+            lo, hi = 0.0, 0.3
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if ck.clearance(q, scene(mid)) < 0.003:
+                    lo = mid
+                else:
+                    hi = mid
+            return hi
+
+        theta = 0.0  # where the arm passes nearest, the cable 3 mm off there
+        for _ in range(3):
+            s = offset(at(theta))
+            grid = theta + np.linspace(-0.05, 0.05, 51)
+            theta = float(grid[np.argmin([ck.clearance(at(t), scene(s)) for t in grid])])
+        q_mid = at(theta)
+        sc = scene(offset(q_mid))
+        q_from, q_to = at(theta - k * step), at(theta + k * step)  # q_mid a step between
+        if (0.0025 < ck.clearance(q_mid, sc) < margin and ck.clearance(q_from, sc) >= margin
+                and ck.clearance(q_to, sc) >= margin
+                and not world.collision.in_collision(q_mid, sc)):
+            return q_from, q_to, sc
+        return None
+
+    for j in arm.q_index:
+        for k in (2, 3, 4):
+            hit = found(int(j), k)
+            if hit is not None:
+                q_from, q_to, sc = hit
+                assert ck.sweep_collides(q_from, q_to, arm, sc)
+                ck.cable_margin = 0.0
+                assert not ck.sweep_collides(q_from, q_to, arm, sc)
+                return
+    pytest.fail("no joint of the arm passes a cable between two sweep ends")

@@ -115,13 +115,11 @@ def wide_world(scenario):
 def master_plan(solutions):
     """The master's plan of task iii and its samples (the suite's shared tms+ams
     solve)."""
-    from tamp_tether.solver import AMS_SAMPLE_STEP
-    from tamp_tether.task.trajectory import walk
+    from tamp_tether.solver import assistant_samples
 
     sol = solutions["iii"]
     task = sol.task
-    samples = list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(sol.world, task)
     return task, samples
 
 

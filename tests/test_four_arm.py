@@ -10,9 +10,8 @@ from conftest import PAPER_TASKS, SOLVED, TASKS
 from tamp_tether.cable.ends import TRIM_SLIDER, TRIM_SOURCE, TRIM_TOOL
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import trim_segment
-from tamp_tether.solver import AMS_SAMPLE_STEP
+from tamp_tether.solver import assistant_samples
 from tamp_tether.task.actions import CableHold, Regrasp, Release, SymbolicState
-from tamp_tether.task.trajectory import walk
 from tamp_tether.world.collision import Attached, Scene
 
 
@@ -32,8 +31,7 @@ def test_cable_is_clear_at_every_sample(solutions, task):
     assert sol.status == "success", sol.cable.summary()
     w, plan = sol.world, sol.assistant
     gadget = load_gadget(sol.scenario.gadget.type, dict(sol.scenario.gadget.params), "")
-    samples = list(walk(w, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
-                        sol.task.grasps, max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, sol.task)
     slider_idx = w.kin.arms[plan.grasp.arm].q_index
     free_idx = w.kin.arms[plan.free_arm].q_index
     held = _held_free_arm(sol)
@@ -82,8 +80,7 @@ def test_every_release_is_under_a_tension_hold(solutions, task):
         a.check(state)
         state = a.effect(state)
     # and the holding hand really is on the slider -> source segment
-    samples = list(walk(sol.world, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
-                        sol.task.grasps, max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(sol.world, sol.task)
     assert len(sol.holds) == len([a for a in sol.actions if isinstance(a, CableHold)]) > 0
     for h in sol.holds:
         last = max(s.index for s in samples if s.action < h.window.first)

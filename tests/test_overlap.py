@@ -11,8 +11,7 @@ from tamp_tether.cable.checks import CableChecks
 from tamp_tether.cable.lockstep import _Tie
 from tamp_tether.gadgets.registry import load_gadget
 from tamp_tether.geometry import along_joint_path
-from tamp_tether.solver import AMS_SAMPLE_STEP
-from tamp_tether.task.trajectory import walk
+from tamp_tether.solver import assistant_samples
 
 
 @pytest.mark.tasks("i")
@@ -22,8 +21,7 @@ def test_a_tied_move_through_a_collision_is_refused(solutions):
     w, sc, task = sol.world, sol.scenario, sol.task
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
     ams = AMSPlanner(CableChecks(w, gadget, np.random.default_rng(0)))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     tie = _Tie(ams.checks, sol.assistant, samples)
     rows = h.hold.segments[0].path
     assert tie._free(h.lead, rows)  # what the planner tied passes the check again
@@ -165,8 +163,7 @@ def test_between_two_holds_the_free_hand_goes_straight_on(solutions):
     assert pairs
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
     checks = CableChecks(w, gadget, np.random.default_rng(0))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     tie = _Tie(checks, sol.assistant, samples)
     for a, b in pairs:
         back, out = a.release.segments[-1].path, b.hold.segments[0].path
@@ -252,8 +249,7 @@ def _tie_of(sol):
     w, sc, task = sol.world, sol.scenario, sol.task
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
     checks = CableChecks(w, gadget, np.random.default_rng(0))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     return _Tie(checks, sol.assistant, samples)
 
 
@@ -391,8 +387,7 @@ def test_a_grab_after_a_hold_prefers_the_grip_nearer_to_where_the_hand_comes_fro
     vmax = np.asarray(kin.velocity_limits, dtype=float)[fa.q_index]
     gadget = load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source)
     checks = CableChecks(w, gadget, np.random.default_rng(0))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     h = sol.holds[1]
     start = samples[h.start]
     step = {s.sample: s for s in plan.steps if not s.transition}[start.index]

@@ -117,14 +117,12 @@ def _with_a_transition(sol, steps: int = 3):
 
     from tamp_tether.cable.checks import CableChecks
     from tamp_tether.gadgets.registry import load_gadget
-    from tamp_tether.solver import AMS_SAMPLE_STEP
-    from tamp_tether.task.trajectory import walk
+    from tamp_tether.solver import assistant_samples
 
     w, sc, task, plan = sol.world, sol.scenario, sol.task, sol.assistant
     checks = CableChecks(w, load_gadget(sc.gadget.type, dict(sc.gadget.params), sc.source),
                          np.random.default_rng(0))
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     busy = set()
     for h in sol.holds:
         busy.update(range(h.start - 1, h.end + 2))

@@ -16,8 +16,7 @@ from tamp_tether.cable.winding import plan_commands
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.gadgets.registry import scenario_gadget
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solver import AMS_SAMPLE_STEP, SolveOptions, solve
-from tamp_tether.task.trajectory import walk
+from tamp_tether.solver import SolveOptions, assistant_samples, solve
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.timing.stops import stop_costs
 from tamp_tether.validator import validate_plan
@@ -139,8 +138,7 @@ def test_the_stop_cost_estimate_is_what_the_stops_cost(pulley_plan):
 
 def _samples(sol):
     task = sol.task
-    return list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                     max_step=AMS_SAMPLE_STEP))
+    return assistant_samples(sol.world, task)
 
 
 def test_the_robots_wait_while_the_motor_runs(pulley_plan):
@@ -198,14 +196,12 @@ def test_transitions_in_a_row_are_spread_as_one_move(power_cord):
     from tamp_tether.cable.blend import blend_transitions
     from tamp_tether.cable.checks import CableChecks
     from tamp_tether.gadgets.registry import scenario_gadget
-    from tamp_tether.solver import AMS_SAMPLE_STEP
-    from tamp_tether.task.trajectory import walk
+    from tamp_tether.solver import assistant_samples
 
     sol = power_cord
     checks = CableChecks(sol.world, scenario_gadget(sol.scenario), np.random.default_rng(0))
     task = sol.task
-    samples = list(walk(sol.world, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(sol.world, task)
     held = [False] * len(samples)
     raw = AMSPlanner(checks).plan(samples, task.q_start, held)
     out = blend_transitions(checks, raw, samples, held)

@@ -13,10 +13,9 @@ from tamp_tether.cable.ends import TRIM_TOOL, WINDING_SLACK
 from tamp_tether.errors import PlanningFailed, ScenarioError
 from tamp_tether.export.planfile import plan_to_dict
 from tamp_tether.scenario import load_scenario
-from tamp_tether.solver import AMS_SAMPLE_STEP, SolveOptions, solve
+from tamp_tether.solver import SolveOptions, assistant_samples, solve
 from tamp_tether.task.actions import Handover
 from tamp_tether.task.ground import CABLE_CARRY
-from tamp_tether.task.trajectory import walk
 from tamp_tether.timing.schedule import time_plan
 from tamp_tether.validator import validate_plan
 from tamp_tether.world.collision import Scene
@@ -45,8 +44,7 @@ def handover():
 
 def _samples(sol):
     """The master's samples, as Alg. 1 walked them."""
-    return list(walk(sol.world, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
-                     sol.task.grasps, max_step=AMS_SAMPLE_STEP))
+    return assistant_samples(sol.world, sol.task)
 
 
 def _cup_attach(world, q):

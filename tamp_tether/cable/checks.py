@@ -289,12 +289,26 @@ class CableChecks:
         the master's arm when it moved between the two samples, on one straight joint
         line; the cable as at ``q_to``) hits something in between: checked every
         ``sweep_step`` rad, finer beside a configuration where a moving arm is near a
-        contact (:func:`tamp_tether.motion.paths.moves_collide`; the end itself is
-        checked by the caller)."""
+        contact (:func:`tamp_tether.motion.paths.moves_collide`), or, at those steps,
+        brings something closer to the cable than its margin (the end itself is
+        checked by the caller). A move longer than a step is as safe as two steps."""
         kin = self.w.kin
-        arms = [a.name for a in kin.arms.values() if a.name == arm.name or np.any(
+        moving = [a for a in kin.arms.values() if a.name == arm.name or np.any(
             np.abs(np.asarray(q_to)[a.q_index] - np.asarray(q_from)[a.q_index]) > 1e-12)]
-        return moves_collide(self.w, q_from, q_to, arms, scene, self.opt.sweep_step)
+        if moves_collide(self.w, q_from, q_to, [a.name for a in moving], scene,
+                         self.opt.sweep_step):
+            return True
+        if self.cable_margin <= 0:
+            return False
+        idx = np.concatenate([a.q_index for a in moving])
+        a, b = np.asarray(q_from, dtype=float)[idx], np.asarray(q_to, dtype=float)[idx]
+        n = int(np.ceil(np.max(np.abs(b - a)) / self.opt.sweep_step))
+        q = np.array(q_to, dtype=float, copy=True)
+        for k in range(1, n):
+            q[idx] = a + (b - a) * (k / n)
+            if self.clearance(q, scene) < self.cable_margin:
+                return True
+        return False
 
     def _exit_clearance(self, q, scene: Scene) -> float:
         """Clearance of segment 1 beyond the exit zone (MARGIN_EXIT from the tool):

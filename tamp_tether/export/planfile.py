@@ -21,8 +21,7 @@ from tamp_tether import __version__
 from tamp_tether.cable.slider import chain
 from tamp_tether.export.atomic import write_atomically
 from tamp_tether.gadgets.registry import scenario_gadget
-from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
-from tamp_tether.task.trajectory import walk
+from tamp_tether.solver import Solution, assistant_samples
 from tamp_tether.timing.schedule import TimedPlan
 
 FORMAT = "tamp-tether-plan/1"
@@ -85,8 +84,7 @@ def _samples(sol: Solution, timed: TimedPlan | None) -> list[dict[str, Any]]:
         return None if timed is None else _r(getattr(timed, times)[k])
 
     out = []
-    for s in walk(w, sol.task.actions, sol.task.q_start, sol.task.T_tool_start,
-                  sol.task.grasps, max_step=AMS_SAMPLE_STEP):
+    for s in assistant_samples(w, sol.task):
         entry = functools.partial(_sample_entry, s, np.round(s.T_world_tool, 6).tolist())
         steps = by_sample.get(s.index)
         if not steps:  # master alone: the straight cable to the source

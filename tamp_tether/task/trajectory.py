@@ -47,8 +47,12 @@ class Sample:
 
 
 def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_tool0: Mat4,
-         grasps: Sequence[Grasp], max_step: float = 0.05) -> Iterator[Sample]:
-    """Samples of a plan starting at configuration q0 with the tool resting at T_tool0."""
+         grasps: Sequence[Grasp], max_step: float = 0.05,
+         still_step: float | None = None) -> Iterator[Sample]:
+    """Samples of a plan starting at configuration q0 with the tool resting at T_tool0:
+    no joint moves more than ``max_step`` [rad] between two, or ``still_step`` (None:
+    ``max_step``) in a segment whose moving arm does not hold the tool (it stays where
+    it is: on the table, or in the other hand)."""
     q = np.array(q0, dtype=float, copy=True)
     T_tool = np.array(T_tool0, dtype=float, copy=True)
     grasp_of: dict[str, int] = {}
@@ -60,7 +64,8 @@ def walk(world: World, actions: Sequence[Action], q0: NDArray[np.float64], T_too
             grasp_of[act.to_arm] = act.grasp
         for si, seg in enumerate(act.segments):
             idx = world.kin.arms[seg.arm].q_index
-            for qa in densify(seg.path, max_step):
+            step = max_step if still_step is None or seg.arm in seg.holding else still_step
+            for qa in densify(seg.path, step):
                 q = q.copy()
                 q[idx] = qa
                 if seg.holding:

@@ -41,8 +41,7 @@ from tamp_tether import deadline
 from tamp_tether.cable.slider import chain
 from tamp_tether.gadgets.api import CableShape
 from tamp_tether.gadgets.registry import scenario_gadget
-from tamp_tether.solver import AMS_SAMPLE_STEP, Solution
-from tamp_tether.task.trajectory import walk
+from tamp_tether.solver import Solution, assistant_samples
 from tamp_tether.timing.motor import MotorRun, Spans, wind_while_moving
 from tamp_tether.timing.parametrize import TimedMove, time_move
 
@@ -301,8 +300,7 @@ def _time_plan(sol: Solution, dt: float, slowed: dict[int, float], cable=None,
         slider_idx = chain(kin, plan.grasp).q_index
         steps_at = plan.by_sample()  # transitions first, then the sample's own
         q0[slider_idx] = steps_at[0][-1].q_arm
-    samples = list(walk(w, task.actions, task.q_start, task.T_tool_start, task.grasps,
-                        max_step=AMS_SAMPLE_STEP))
+    samples = assistant_samples(w, task)
     memo: dict = {}  # moves by their exact inputs, for this timing only
     clock = _Clock(q0, vmax, amax, np.asarray(kin.lower, float), np.asarray(kin.upper, float),
                    dt, slowed, cable, motor_speed, {s.index: s.T_world_tool for s in samples},
