@@ -285,22 +285,24 @@ class CableChecks:
         return min(c2, self._exit_clearance(q, scene))
 
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:
-        """The move from the previous step ``q_from`` to ``q_to`` (the slider arm, and
-        the master's arm when it moved between the two samples, on one straight joint
-        line; the cable as at ``q_to``) hits something in between: checked every
+        """The move from the previous step ``q_from`` to ``q_to`` (the slider arm ``arm``,
+        and the master's arm when it moved between the two samples, on one straight
+        joint line; the cable as at ``q_to``) hits something in between: checked every
         ``sweep_step`` rad, finer beside a configuration where a moving arm is near a
-        contact (:func:`tamp_tether.motion.paths.moves_collide`), or, at those steps,
-        brings something closer to the cable than its margin (the end itself is
-        checked by the caller). A move longer than a step is as safe as two steps."""
+        contact (:func:`tamp_tether.motion.paths.moves_collide`); or the master's arms
+        on their line, the slider arm where the cable leaves it (at ``q_to``), come
+        closer to the cable than its margin at those steps. The end itself is checked
+        by the caller. A master move longer than a step keeps the margin as two do."""
         kin = self.w.kin
         moving = [a for a in kin.arms.values() if a.name == arm.name or np.any(
             np.abs(np.asarray(q_to)[a.q_index] - np.asarray(q_from)[a.q_index]) > 1e-12)]
         if moves_collide(self.w, q_from, q_to, [a.name for a in moving], scene,
                          self.opt.sweep_step):
             return True
-        if self.cable_margin <= 0:
+        others = [a for a in moving if a.name != arm.name]
+        if self.cable_margin <= 0 or not others:
             return False
-        idx = np.concatenate([a.q_index for a in moving])
+        idx = np.concatenate([a.q_index for a in others])
         a, b = np.asarray(q_from, dtype=float)[idx], np.asarray(q_to, dtype=float)[idx]
         n = int(np.ceil(np.max(np.abs(b - a)) / self.opt.sweep_step))
         q = np.array(q_to, dtype=float, copy=True)
