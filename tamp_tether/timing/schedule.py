@@ -57,8 +57,9 @@ class TimedPlan:
     t: (N,) times [s]; q, qd, qdd: (N, nq) positions, velocities, accelerations.
     action_times: (start, end) [s] of every action of ``Solution.actions``.
     segment_times: (start, end) [s] of every segment, per action.
-    sample_times: When each of the master's samples (``walk`` with the AMS step, the
-        samples Alg. 1 planned for) holds: the master there and the slider at that
+    sample_times: When each of the master's samples
+        (:func:`tamp_tether.solver.assistant_samples`, the samples Alg. 1 planned
+        for) holds: the master there and the slider at that
         sample's own pose, so that the sample's cable is the cable at that time [s].
         Where the slider moves while the master waits (a transition), that is when
         the slider arrives, after the master.
