@@ -294,10 +294,16 @@ def test_a_transition_the_joint_line_cannot_spread_moves_with_the_tool(stack, mo
     from tamp_tether.cable.ams import AMSPlanner
     from tamp_tether.cable.checks import CableChecks
     from tamp_tether.gadgets.registry import scenario_gadget
+    from tamp_tether.solver import AMS_SAMPLE_STEP
+    from tamp_tether.task.trajectory import walk
 
     sc, sol, _ = stack
     checks = CableChecks(sol.world, scenario_gadget(sc), np.random.default_rng(0))
-    samples = _samples(sol)
+    # the master's path every 0.02 rad throughout (where the cup stays too, unlike the
+    # solver's samples): the slider then meets a transition of this kind here
+    t = sol.task
+    samples = list(walk(sol.world, t.actions, t.q_start, t.T_tool_start, t.grasps,
+                        max_step=AMS_SAMPLE_STEP))
     held = [False] * len(samples)
     ams = AMSPlanner(checks)
     # the paper's candidates only: carried rigidly with the cup, the slider then needs
