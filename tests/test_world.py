@@ -578,3 +578,67 @@ def test_a_world_whose_query_data_was_dropped_answers_as_before(world, scenario)
     assert not coll._datas and coll.data_evictions > dropped
     assert answers() == before
     assert any(a[0] for a in before) and not all(a[0] for a in before)
+
+
+def test_pair_modes_set_by_pair_maps_are_the_pairs_and_margins_one_by_one(world):
+    """A pair mode's query data (its active pairs and every pair's security margin),
+    set through Pinocchio's pair maps, is what setting the pairs one by one gives: for
+    scene modes with and without the tool, slider and cable, and for the margin modes
+    that ``near`` and ``close_pairs`` build on them."""
+    c = world.collision
+    scenes = [Scene(), Scene(tool=Attached("master.rarm", np.eye(4))),
+              Scene(tool=Attached("master.larm", np.eye(4)),
+                    slider=Attached("assistant.larm", np.eye(4)),
+                    cable=((np.array([0.4, 0.0, 1.0]), np.array([0.4, 0.2, 1.2])),
+                           (np.array([0.4, 0.2, 1.25]), np.array([0.4, 0.3, 2.0]))))]
+    q = world.home
+    checked = 0
+    for scene in scenes:
+        base = c._mode(scene)
+        gd = c._data_for(base)
+        ref = c._mode_data()  # one by one, as the pairs of the mode say
+        ref.deactivateAllCollisionPairs()
+        for k, m in c._pairs_of(base):
+            ref.activateCollisionPair(k)
+            if m > 0.0:
+                ref.collisionRequests[k].security_margin = m
+        _same_pairs(gd, ref)
+        for arm, margin in (("master.rarm", 0.002), ("assistant.larm", 0.01),
+                            (("master.rarm", "master.larm"), 0.002)):
+            c.near(q, scene, margin, arm)
+            arms = (arm,) if isinstance(arm, str) else arm
+            carried = tuple(isinstance(p, Attached) and p.arm in arms
+                            for p in (scene.tool, scene.slider))
+            kinds = {k for k, on in zip(("tool", "slider"), carried, strict=True) if on}
+            key = ("near", margin, arm, carried)
+            near = c._datas[(*base, key)]
+            one = c._mode_data()
+            one.deactivateAllCollisionPairs()
+            for k, active in enumerate(gd.activeCollisionPairs):
+                req = one.collisionRequests[k]
+                req.security_margin = gd.collisionRequests[k].security_margin
+                if active:
+                    one.activateCollisionPair(k)
+                    ia, ib = c._pair_bodies[k]
+                    if any(c._arm_of[i] in arms or c._bodies[i].kind in kinds
+                           for i in (ia, ib)):
+                        req.security_margin = max(margin, req.security_margin)
+            _same_pairs(near, one)
+            checked += 1
+        c.close_pairs(q, scene, 0.03)
+        within = c._datas[(*base, ("within", 0.03))]
+        assert all(within.collisionRequests[k].security_margin == 0.03
+                   for k, a in enumerate(within.activeCollisionPairs) if a)
+        assert list(within.activeCollisionPairs) == list(gd.activeCollisionPairs)
+    assert checked == 9
+
+
+def _same_pairs(a, b) -> None:
+    assert list(a.activeCollisionPairs) == list(b.activeCollisionPairs)
+    assert sum(a.activeCollisionPairs) > 100
+    ma = [r.security_margin for r in a.collisionRequests]
+    mb = [r.security_margin for r in b.collisionRequests]
+    assert ma == mb
+    assert any(m > 0 for m in ma)
+    assert [r.distance_upper_bound for r in a.collisionRequests] == [
+        r.distance_upper_bound for r in b.collisionRequests]

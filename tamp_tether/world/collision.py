@@ -242,7 +242,15 @@ class CollisionWorld:
         self._broadphase: dict[tuple, pin.BroadPhaseManager_SSaPCollisionManager] = {}
         #: per pair mode met so far, its active pairs and their margins (small: kept
         #: when the mode's query data is dropped)
-        self._mode_pairs: dict[tuple, list[tuple[int, float]]] = {}
+        self._mode_pairs: dict[tuple, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+        #: per pair index, its two geometries (the first's index below the second's)
+        self._pair_geoms = (
+            np.array([p.first for p in self.geom_model.collisionPairs], dtype=np.int64),
+            np.array([p.second for p in self.geom_model.collisionPairs], dtype=np.int64))
+        assert np.all(self._pair_geoms[0] < self._pair_geoms[1])
+        #: (arms, body kinds) -> per pair index: a body of it moves with one of the arms
+        #: or is of one of the kinds (:meth:`near`)
+        self._moved_pairs: dict[tuple, NDArray[np.bool_]] = {}
         #: never-queried query data every pair mode's own is copied from (:meth:`_mode_data`)
         self._template: pin.GeometryData | None = None
         self._active: dict[tuple, list[int]] = {}  # pair mode -> indices of its active pairs
@@ -461,18 +469,37 @@ class CollisionWorld:
         if mode == ("static",):
             self._keep(mode, gd)
             return gd
-        pairs = self._mode_pairs.get(mode)
-        if pairs is None:  # a mode met again (its data dropped) reuses its pairs
-            pairs = self._mode_pairs[mode] = self._pairs_of(mode)
-        gd.deactivateAllCollisionPairs()
-        for k, m in pairs:
-            gd.activateCollisionPair(k)
-            if m > 0.0:
-                # coal reports the pair colliding closer than this; the broad phase
-                # built on this data inflates the pair's boxes to match
-                gd.collisionRequests[k].security_margin = m
+        # coal reports a pair colliding closer than its margin; the broad phase built
+        # on this data inflates the pair's boxes to match
+        self._set_pairs(gd, *self._mode_arrays(mode))
         self._keep(mode, gd)
         return gd
+
+    def _mode_arrays(self, mode: tuple) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """A pair mode's active pairs (indices) and their coal security margins [m]
+        (0 where the mode asks none)."""
+        arrays = self._mode_pairs.get(mode)
+        if arrays is None:  # a mode met again (its data dropped) reuses its pairs
+            pairs = self._pairs_of(mode)
+            arrays = self._mode_pairs[mode] = (
+                np.array([k for k, _ in pairs], dtype=np.int64),
+                np.array([m if m > 0.0 else 0.0 for _, m in pairs], dtype=float))
+        return arrays
+
+    def _set_pairs(self, gd: pin.GeometryData, active: NDArray[np.int64],
+                   margins: NDArray[np.float64]) -> None:
+        """Make exactly the pairs ``active`` active in ``gd``, with these security
+        margins (every other pair's 0): two calls into Pinocchio with pair maps, where
+        a Python loop over the 1 206 pairs took 2-5 ms a mode (and a long plan builds
+        hundreds of modes' data)."""
+        first, second = self._pair_geoms
+        n = self.geom_model.ngeoms
+        on = np.zeros((n, n), dtype=bool)
+        on[first[active], second[active]] = True
+        m = np.zeros((n, n))
+        m[first[active], second[active]] = margins
+        gd.setActiveCollisionPairs(self.geom_model, on, True)
+        gd.setSecurityMargins(self.geom_model, m, True, False)
 
     def _pairs_of(self, mode: tuple) -> list[tuple[int, float]]:
         """The active pairs of a pair mode and their margins [m]."""
@@ -620,35 +647,35 @@ class CollisionWorld:
         kinds = {"tool"} if carried[0] else set()
         kinds |= {"slider"} if carried[1] else set()
 
-        def pair_margin(k: int, own: float) -> float:
-            ia, ib = self._pair_bodies[k]
-            moves = [self._arm_of[i] in arms or self._bodies[i].kind in kinds for i in (ia, ib)]
-            return max(margin, own) if any(moves) else own
+        moved = self._moved_pairs.get((arms, frozenset(kinds)))
+        if moved is None:
+            moved = self._moved_pairs[(arms, frozenset(kinds))] = np.array(
+                [any(self._arm_of[i] in arms or self._bodies[i].kind in kinds for i in pair)
+                 for pair in self._pair_bodies], dtype=bool)
+
+        def pair_margins(ks, own):
+            return np.where(moved[ks], np.maximum(margin, own), own)
 
         key = ("near", margin, arm if isinstance(arm, str) else arms, carried)
-        bp, _ = self._margin_broadphase(base, key, pair_margin)
+        bp, _ = self._margin_broadphase(base, key, pair_margins)
         return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
 
-    def _margin_broadphase(self, base: tuple, key: tuple, pair_margin
+    def _margin_broadphase(self, base: tuple, key: tuple, pair_margins
                            ) -> tuple[pin.BroadPhaseManager_SSaPCollisionManager,
                                       pin.GeometryData]:
-        """The broad phase (and its data) of pair mode ``base`` with each active pair k's
-        coal security margin at ``pair_margin(k, its margin in base)``: a pair mode of
-        its own, (*base, key), whose broad phase inflates the boxes to match."""
+        """The broad phase (and its data) of pair mode ``base`` with its active pairs'
+        coal security margins at ``pair_margins(their indices, their margins in base)``:
+        a pair mode of its own, (*base, key), whose broad phase inflates the boxes to
+        match."""
         mode = (*base, key)
         bp = self._broadphase.get(mode)
         if bp is not None:
             self._datas.move_to_end(mode)
         else:
             gd = self._mode_data()
-            ref = self._data_for(base)
-            gd.deactivateAllCollisionPairs()
-            for k, active in enumerate(ref.activeCollisionPairs):
-                req = gd.collisionRequests[k]
-                req.security_margin = ref.collisionRequests[k].security_margin
-                if active:
-                    gd.activateCollisionPair(k)
-                    req.security_margin = pair_margin(k, req.security_margin)
+            self._data_for(base)  # the base mode's data used last, as its queries do
+            active, own = self._mode_arrays(base)
+            self._set_pairs(gd, active, pair_margins(active, own))
             bp = pin.BroadPhaseManager_SSaPCollisionManager(self.model, self.geom_model, gd)
             self._keep(mode, gd)
             self._broadphase[mode] = bp
@@ -667,7 +694,8 @@ class CollisionWorld:
         bound on their distance, all pairs at once) are measured exactly."""
         self._broad(scene)  # places the scene's movable bodies
         base = self._mode(scene)
-        bp, gd = self._margin_broadphase(base, ("within", within), lambda k, own: within)
+        bp, gd = self._margin_broadphase(base, ("within", within),
+                                         lambda ks, own: np.full(len(ks), within))
         out: list[tuple[str, Clearance]] = []
         if not pin.computeCollisions(self.model, self._data, bp, q, True):
             return out
