@@ -243,11 +243,11 @@ class CollisionWorld:
         #: per pair mode met so far, its active pairs and their margins (small: kept
         #: when the mode's query data is dropped)
         self._mode_pairs: dict[tuple, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-        #: per pair index, its two geometries (the first's index below the second's)
-        self._pair_geoms = (
-            np.array([p.first for p in self.geom_model.collisionPairs], dtype=np.int64),
-            np.array([p.second for p in self.geom_model.collisionPairs], dtype=np.int64))
-        assert np.all(self._pair_geoms[0] < self._pair_geoms[1])
+        #: per pair index, its two geometries, the lower index first (where Pinocchio's
+        #: upper-triangular pair maps hold the pair, whichever order it was added in)
+        ends = np.array([(p.first, p.second) for p in self.geom_model.collisionPairs],
+                        dtype=np.int64).reshape(-1, 2)
+        self._pair_geoms = (ends.min(axis=1), ends.max(axis=1))
         #: (arms, body kinds) -> per pair index: a body of it moves with one of the arms
         #: or is of one of the kinds (:meth:`near`)
         self._moved_pairs: dict[tuple, NDArray[np.bool_]] = {}
