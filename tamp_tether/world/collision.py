@@ -647,13 +647,13 @@ class CollisionWorld:
         kinds = {"tool"} if carried[0] else set()
         kinds |= {"slider"} if carried[1] else set()
 
-        moved = self._moved_pairs.get((arms, frozenset(kinds)))
-        if moved is None:
-            moved = self._moved_pairs[(arms, frozenset(kinds))] = np.array(
-                [any(self._arm_of[i] in arms or self._bodies[i].kind in kinds for i in pair)
-                 for pair in self._pair_bodies], dtype=bool)
-
-        def pair_margins(ks, own):
+        def pair_margins(ks, own):  # asked only when the mode's data is built
+            which = (arms, frozenset(kinds))
+            moved = self._moved_pairs.get(which)
+            if moved is None:
+                moved = self._moved_pairs[which] = np.array(
+                    [any(self._arm_of[i] in arms or self._bodies[i].kind in kinds
+                         for i in pair) for pair in self._pair_bodies], dtype=bool)
             return np.where(moved[ks], np.maximum(margin, own), own)
 
         key = ("near", margin, arm if isinstance(arm, str) else arms, carried)
