@@ -279,9 +279,7 @@ class CableChecks:
         tool -> slider segment's, against everything the scene checks them against."""
         p0, p1 = scene.cable[1]
         c2 = self.w.collision.segment_clearance(q, scene, p0, p1).distance
-        # two queries, not three: segment 1 whole first (to skip the part beyond the
-        # exit when it is farther than segment 2) was nearer than segment 2 in most
-        # checks, so the part beyond the exit was queried as well
+        # segment 1 is measured beyond the exit only (no margin is asked before it)
         return min(c2, self._exit_clearance(q, scene))
 
     def sweep_collides(self, q_from, q_to, arm, scene: Scene) -> bool:

@@ -93,7 +93,7 @@ def _first_hit(world: World, arms: tuple[str, ...], q: NDArray[np.float64],
         q[idx] = qa
         if constraint is not None and not constraint(q):
             return k
-        if not coll.near(q, scene, NEAR_MARGIN, arms[0] if len(arms) == 1 else arms):
+        if not coll.near(q, scene, NEAR_MARGIN, arms):
             continue
         if (ends or 0 < k < last) and coll.in_collision(q, scene):
             return k

@@ -656,7 +656,7 @@ class CollisionWorld:
                          for i in pair) for pair in self._pair_bodies], dtype=bool)
             return np.where(moved[ks], np.maximum(margin, own), own)
 
-        key = ("near", margin, arm if isinstance(arm, str) else arms, carried)
+        key = ("near", margin, arms[0] if len(arms) == 1 else arms, carried)
         bp, _ = self._margin_broadphase(base, key, pair_margins)
         return bool(pin.computeCollisions(self.model, self._data, bp, q, True))
 
